@@ -1,0 +1,31 @@
+# Every target creates the virtual environment it needs; nothing else must be installed by hand.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install test demo validate bench clean
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+demo: $(STAMP)
+	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet
+	$(BIN)/python -m meniscus.analysis.snapshot out/droplet docs/images/droplet.png
+
+validate: $(STAMP)
+	$(BIN)/python validation/run_all.py
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_droplet.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache
