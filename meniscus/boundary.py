@@ -1,0 +1,160 @@
+"""Exact per-triangle boundary integrals: the solid's share of the density and its gradient.
+
+For a particle at x and a triangle T with unit normal n, let z = (x - a).n be the particle's height
+over the triangle's plane, p = x - z n its foot point, and use polar coordinates (rho, theta)
+around p in the plane. With r^2 = rho^2 + z^2 and r dr = rho drho, both integrals are exact in r:
+
+    Phi_T = int_T G(r) (r_hat . n) / r^2 dA = sign(z) int dtheta [pf(zeta) - zeta/qR * pf(qR)]
+    A_T   = int_T W(r) dA                   = (1/h) int dtheta [eta(qR) - eta(zeta)]
+
+with zeta = |z|/h and qR = R(theta)/h the (clipped) distance to the triangle's far edge along
+theta (METHOD.md section 3; kernels.py for pf and eta). The theta integral is split into one signed
+sub-triangle (p, u, v) per edge, each cut where the edge crosses the support circle of radius
+sqrt(h^2 - z^2); outside the circle the integrand is constant, inside it a Gauss rule in theta
+integrates a smooth function. This is correct for triangles of any size.
+
+Sides: a closed mesh's triangles face out of the solid and contributions are signed, so the sum
+is the kernel's share inside the solid. A triangle of an open shell is solid on its far side
+from the particle (two-sided): its contribution is taken with |z| and the normal that faces the
+particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_T.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from meniscus.kernels import eta_of_q, pf_of_q
+
+# 8-point Gauss-Legendre rule on [-1, 1], symmetric nodes +-x_k with weights w_k.
+GAUSS_X = wp.constant(wp.vec4(0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363))
+GAUSS_W = wp.constant(wp.vec4(0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763))
+
+
+@wp.func
+def signed_angle(u: wp.vec3, p: wp.vec3, n: wp.vec3) -> float:
+    """Angle from u to p about the axis n, in (-pi, pi]."""
+    return wp.atan2(wp.dot(wp.cross(u, p), n), wp.dot(u, p))
+
+
+@wp.func
+def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec2:
+    """(Phi integrand, A integrand) per radian for a ray that leaves the triangle at rho."""
+    q_r = wp.min(wp.sqrt(rho * rho + z * z) / h, 1.0)
+    ratio = 1.0
+    if q_r > 0.0:
+        ratio = wp.min(zeta / q_r, 1.0)
+    return wp.vec2(pf_of_q(zeta) - ratio * pf_of_q(q_r), eta_of_q(q_r) - eta_of_q(zeta))
+
+
+@wp.func
+def arc_integral(
+    u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float
+) -> wp.vec2:
+    """Gauss rule in theta over [th0, th1] of the integrands, the far edge being the line u + t e."""
+    u_hat = wp.normalize(u)
+    v_hat = wp.cross(n, u_hat)
+    mid = 0.5 * (th0 + th1)
+    half = 0.5 * (th1 - th0)
+    acc = wp.vec2(0.0, 0.0)
+    for k in range(4):
+        for s in range(2):
+            sgn = 1.0 - 2.0 * float(s)
+            th = mid + sgn * half * GAUSS_X[k]
+            d = wp.cos(th) * u_hat + wp.sin(th) * v_hat
+            rho = c0 / wp.dot(wp.cross(d, e), n)
+            acc += GAUSS_W[k] * radial_integrands(rho, z, zeta, h)
+    return acc * half
+
+
+@wp.func
+def edge_integral(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float) -> wp.vec2:
+    """Integrals over the signed sub-triangle (foot point, u, v); u, v relative to the foot point."""
+    e = v - u
+    c0 = wp.dot(wp.cross(u, e), n)
+    scale = wp.dot(e, e) + wp.dot(u, u)
+    if wp.abs(c0) <= 1.0e-12 * scale or wp.length(u) <= 1.0e-9 * h:
+        return wp.vec2(0.0, 0.0)
+    zeta = wp.abs(z) / h
+    rho_h2 = h * h - z * z
+    # Split the edge where it crosses the support circle |P(t)| = rho_h.
+    a2 = wp.dot(e, e)
+    b = wp.dot(u, e)
+    c = wp.dot(u, u) - rho_h2
+    t1 = 0.0
+    t2 = 0.0
+    disc = b * b - a2 * c
+    if disc > 0.0:
+        sq = wp.sqrt(disc)
+        t1 = wp.clamp((-b - sq) / a2, 0.0, 1.0)
+        t2 = wp.clamp((-b + sq) / a2, 0.0, 1.0)
+    out = wp.vec2(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta))
+    acc = wp.vec2(0.0, 0.0)
+    t_start = 0.0
+    th_start = 0.0
+    for piece in range(3):
+        t_end = 1.0
+        if piece == 0:
+            t_end = t1
+        elif piece == 1:
+            t_end = t2
+        if t_end > t_start:
+            th_end = signed_angle(u, u + t_end * e, n)
+            pm = u + (0.5 * (t_start + t_end)) * e
+            if wp.dot(pm, pm) >= rho_h2:
+                acc += (th_end - th_start) * out
+            else:
+                acc += arc_integral(u, e, n, c0, th_start, th_end, z, zeta, h)
+            t_start = t_end
+            th_start = th_end
+    return acc
+
+
+@wp.func
+def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, h: float) -> wp.vec4:
+    """(N_T, Phi_T) of one triangle for a particle at x: N_T = n_facing * int_T W dA."""
+    nn = wp.cross(b - a, c - a)
+    area2 = wp.length(nn)
+    if area2 <= 0.0:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    n = nn / area2
+    z = wp.dot(x - a, n)
+    if wp.abs(z) >= h:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    foot = x - z * n
+    ua = a - foot
+    ub = b - foot
+    uc = c - foot
+    s = edge_integral(ua, ub, n, z, h) + edge_integral(ub, uc, n, z, h) + edge_integral(uc, ua, n, z, h)
+    side = 1.0
+    if z < 0.0:
+        side = -1.0
+    phi = side * s[0]
+    if two_sided != 0:
+        phi = s[0]
+    nf = n
+    if two_sided != 0:
+        nf = side * n
+    area_w = s[1] / h
+    return wp.vec4(nf[0] * area_w, nf[1] * area_w, nf[2] * area_w, phi)
+
+
+@wp.func
+def boundary_integrals(
+    x: wp.vec3,
+    mesh: wp.uint64,
+    points: wp.array(dtype=wp.vec3),
+    indices: wp.array(dtype=wp.int32),
+    two_sided: wp.array(dtype=wp.int32),
+    h: float,
+) -> wp.vec4:
+    """(N, Phi) summed over every triangle within the support of a particle at x."""
+    acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    ext = wp.vec3(h, h, h)
+    query = wp.mesh_query_aabb(mesh, x - ext, x + ext)
+    f = int(0)
+    while wp.mesh_query_aabb_next(query, f):
+        a = points[indices[3 * f + 0]]
+        b = points[indices[3 * f + 1]]
+        c = points[indices[3 * f + 2]]
+        acc += triangle_integrals(x, a, b, c, two_sided[f], h)
+    return acc

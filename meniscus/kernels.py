@@ -1,0 +1,120 @@
+"""The smoothing kernel and the radial antiderivatives that the boundary integrals need.
+
+The kernel is the C2 cubic spline with compact support h (q = r/h):
+    W(r) = 8/(pi h^3) * w(q),  w = 6q^3 - 6q^2 + 1 (q <= 1/2),  2(1-q)^3 (1/2 < q <= 1).
+Its integral over space is 1. The surface integrals of `meniscus.boundary` need, in units of q:
+    g(q)   = G(r)  = -int_r^h W(s) s^2 ds             (so G' = W r^2, G(h) = 0, 4 pi g(0) = -1)
+    pf(q)  = q * int g(q)/q^2 dq                       (the radial integral behind Phi, times q)
+    eta(q) = int (8/pi) w(q) q dq                      (the radial integral behind int W dA)
+    wt(q)  = W~(r) = -int_r^h s^3 dW/ds ds             (paper Eq. 6, W~' = r^3 dW/dr, W~(h) = 0)
+Every closed form here is checked against numerical quadrature in tests/test_kernels.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+PI = math.pi
+SIGMA = 8.0 / PI  # normalisation of w(q) in 3D with support h
+
+
+@wp.func
+def w_of_q(q: float) -> float:
+    """Dimensionless cubic spline w(q); zero for q >= 1."""
+    if q <= 0.5:
+        return 6.0 * q * q * q - 6.0 * q * q + 1.0
+    if q < 1.0:
+        u = 1.0 - q
+        return 2.0 * u * u * u
+    return 0.0
+
+
+@wp.func
+def dw_of_q(q: float) -> float:
+    """dw/dq of the cubic spline."""
+    if q <= 0.5:
+        return 18.0 * q * q - 12.0 * q
+    if q < 1.0:
+        u = 1.0 - q
+        return -6.0 * u * u
+    return 0.0
+
+
+@wp.func
+def kernel_w(r: float, h: float) -> float:
+    """W(r) with support h; integrates to 1 over space."""
+    return (8.0 / (wp.pi * h * h * h)) * w_of_q(r / h)
+
+
+@wp.func
+def kernel_dw(r: float, h: float) -> float:
+    """dW/dr."""
+    return (8.0 / (wp.pi * h * h * h * h)) * dw_of_q(r / h)
+
+
+@wp.func
+def kernel_grad(d: wp.vec3, h: float) -> wp.vec3:
+    """grad W(|d|) with respect to the first point, d = x_i - x_j."""
+    r = wp.length(d)
+    if r < 1.0e-12 * h or r >= h:
+        return wp.vec3(0.0, 0.0, 0.0)
+    return d * (kernel_dw(r, h) / r)
+
+
+@wp.func
+def g_of_q(q: float) -> float:
+    """G(r) = -int_r^h W s^2 ds, as a function of q (dimensionless)."""
+    if q >= 1.0:
+        return 0.0
+    q3 = q * q * q
+    if q <= 0.5:
+        return (8.0 * q3 * q3 - 9.6 * q3 * q * q + (8.0 / 3.0) * q3 - 0.25) / wp.pi
+    return (-(8.0 / 3.0) * q3 * q3 + 9.6 * q3 * q * q - 12.0 * q3 * q + (16.0 / 3.0) * q3 - 4.0 / 15.0) / wp.pi
+
+
+@wp.func
+def pf_of_q(q: float) -> float:
+    """q * F(q) with F = int g(q)/q^2 dq (continuous); q is clamped to [0, 1]."""
+    qc = wp.min(q, 1.0)
+    q2 = qc * qc
+    if qc <= 0.5:
+        return (0.25 + qc * (1.6 * q2 * q2 * qc - 2.4 * q2 * q2 + (4.0 / 3.0) * q2)) / wp.pi
+    return (4.0 / 15.0 + qc * (-(8.0 / 15.0) * q2 * q2 * qc + 2.4 * q2 * q2 - 4.0 * q2 * qc + (8.0 / 3.0) * q2 - 0.1)) / wp.pi
+
+
+@wp.func
+def eta_of_q(q: float) -> float:
+    """int (8/pi) w(q) q dq, continuous, constant for q >= 1."""
+    qc = wp.min(q, 1.0)
+    q2 = qc * qc
+    if qc <= 0.5:
+        return (9.6 * q2 * q2 * qc - 12.0 * q2 * q2 + 4.0 * q2) / wp.pi
+    return (-3.2 * q2 * q2 * qc + 12.0 * q2 * q2 - 16.0 * q2 * qc + 8.0 * q2 - 0.1) / wp.pi
+
+
+@wp.func
+def wt_of_q(q: float) -> float:
+    """W~ (paper Eq. 6): -int_q^1 t^3 (8/pi) w'(t) dt, zero for q >= 1."""
+    if q >= 1.0:
+        return 0.0
+    q5 = q * q * q * q * q
+    if q <= 0.5:
+        return (24.0 * q5 * q - 19.2 * q5 + 0.75) / wp.pi
+    return (-8.0 * q5 * q + 19.2 * q5 - 12.0 * q5 / q + 0.8) / wp.pi
+
+
+def lattice_correction(spacing: float, h: float) -> float:
+    """Factor that makes a perfect cubic lattice at `spacing` sum to exactly 1/spacing^3.
+
+    The sum is over lattice offsets (a few hundred points), evaluated once per run on the host.
+    """
+    n = int(math.ceil(h / spacing))
+    k = np.arange(-n, n + 1, dtype=np.float64)
+    gx, gy, gz = np.meshgrid(k, k, k, indexing="ij")
+    q = np.sqrt(gx**2 + gy**2 + gz**2).ravel() * spacing / h
+    w = np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
+    total = SIGMA / h**3 * w.sum()
+    return float(1.0 / (total * spacing**3))

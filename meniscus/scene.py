@@ -1,0 +1,286 @@
+"""Scene files: schema, defaults, validation and one-line errors.
+
+A scene is a TOML file (DESIGN.md). Every key is checked by pydantic models with unknown keys
+forbidden; any problem becomes a `SceneError` whose message names the file, the key path and
+what was expected, so the CLI can print one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+Vec3 = tuple[float, float, float]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+FiniteVec3 = tuple[Finite, Finite, Finite]
+
+
+class SceneError(ValueError):
+    """A problem with a scene or its inputs, phrased as one line for the user."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False, validate_default=True)
+
+
+class SimulationSettings(_Strict):
+    particle_spacing: Positive = 0.005
+    smoothing_ratio: Annotated[float, Field(ge=1.5, le=4.0)] = 2.4
+    rest_density: Positive = 1000.0
+    gravity: FiniteVec3 = (0.0, 0.0, -9.81)
+    frame_rate: Positive = 60.0
+    frames: Annotated[int, Field(ge=0)] = 120
+    time_step: Positive = 0.001
+    device: str = "auto"
+
+    @field_validator("device")
+    @classmethod
+    def _device(cls, v: str) -> str:
+        if v not in ("auto", "cpu", "cuda") and not v.startswith("cuda:"):
+            raise ValueError(f"expected 'cpu', 'cuda', 'cuda:N' or 'auto', got {v!r}")
+        return v
+
+
+class SolverSettings(_Strict):
+    """The descent on positions and the velocity update (METHOD.md sections 1-2)."""
+
+    max_iterations: Annotated[int, Field(ge=1, le=1000)] = 20
+    tolerance: Positive = 1.0e-3  # RMS preconditioned step, in units of d0
+    bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
+    viscosity: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
+
+
+class FluidBlock(_Strict):
+    shape: Literal["sphere", "box", "mesh"]
+    center: FiniteVec3 = (0.0, 0.0, 0.0)
+    radius: Positive | None = None
+    size: tuple[Positive, Positive, Positive] | None = None
+    mesh: str | None = None
+    velocity: FiniteVec3 = (0.0, 0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _shape_keys(self) -> "FluidBlock":
+        need = {"sphere": "radius", "box": "size", "mesh": "mesh"}[self.shape]
+        if getattr(self, need) is None:
+            raise ValueError(f"shape {self.shape!r} needs the key '{need}'")
+        return self
+
+
+class Solid(_Strict):
+    name: str | None = None
+    shape: Literal["plane", "box", "sphere", "cylinder"] | None = None
+    mesh: str | None = None
+    size: tuple[Positive, ...] | None = None  # plane [x, y]; box [x, y, z]
+    radius: Positive | None = None
+    height: Positive | None = None
+    segments: Annotated[int, Field(ge=1, le=2000)] = 1  # plane/box: grid cells per side; sphere: subdivisions
+    container: bool = False  # a closed mesh whose inside holds the fluid (the solid is outside)
+    translation: FiniteVec3 = (0.0, 0.0, 0.0)
+    rotation: FiniteVec3 = (0.0, 0.0, 0.0)
+    scale: Positive | tuple[Positive, Positive, Positive] = 1.0
+
+    @model_validator(mode="after")
+    def _source(self) -> "Solid":
+        if (self.shape is None) == (self.mesh is None):
+            raise ValueError("give exactly one of 'shape' or 'mesh'")
+        sizes = {"plane": 2, "box": 3}
+        if self.shape in sizes and self.size is not None and len(self.size) != sizes[self.shape]:
+            raise ValueError(f"'size' of a {self.shape} has {sizes[self.shape]} numbers")
+        return self
+
+
+class SceneModel(_Strict):
+    simulation: SimulationSettings = SimulationSettings()
+    solver: SolverSettings = SolverSettings()
+    fluid: list[FluidBlock] = Field(default_factory=list)
+    solid: list[Solid] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _has_fluid(self) -> "SceneModel":
+        if not self.fluid:
+            raise ValueError("a scene needs at least one [[fluid]] block")
+        return self
+
+
+def _known_keys(model: type[BaseModel]) -> list[str]:
+    return list(model.model_fields)
+
+
+def _location(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    model: type[BaseModel] | None = SceneModel
+    for part in loc:
+        if model is None or isinstance(part, int):
+            continue
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return None
+        ann = field.annotation
+        args = getattr(ann, "__args__", ()) or ()
+        candidates = [ann, *args]
+        model = next((c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None)
+    return model
+
+
+def format_validation_error(source: str, err: ValidationError) -> str:
+    """The first problem of a pydantic error as 'file: key: what was expected'."""
+    first = err.errors()[0]
+    loc = tuple(first["loc"])
+    where = _location(loc)
+    if first["type"] == "extra_forbidden":
+        parent = _model_at(loc[:-1])
+        hint = ""
+        if parent is not None:
+            close = difflib.get_close_matches(str(loc[-1]), _known_keys(parent), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+        return f"{source}: {where}: unknown key{hint}"
+    msg = first["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    got = first.get("input")
+    got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
+    return f"{source}: {where}: {msg}{got_txt}"
+
+
+def parse_override(text: str) -> tuple[list[str | int], Any]:
+    """Parse 'a.b[0].c=value' (or 'a.b.0.c=value'); the value is read as TOML, else as a string."""
+    if "=" not in text:
+        raise SceneError(f"--set {text!r}: expected key.path=value")
+    key, raw = text.split("=", 1)
+    path: list[str | int] = []
+    for part in key.replace("[", ".").replace("]", "").split("."):
+        if part == "":
+            continue
+        path.append(int(part) if part.isdigit() else part)
+    if not path:
+        raise SceneError(f"--set {text!r}: empty key path")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return path, value
+
+
+def apply_override(data: dict[str, Any], path: list[str | int], value: Any, text: str) -> None:
+    node: Any = data
+    for i, part in enumerate(path[:-1]):
+        nxt = path[i + 1]
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                raise SceneError(f"--set {text!r}: index [{part}] does not exist")
+            node = node[part]
+        else:
+            if not isinstance(node, dict):
+                raise SceneError(f"--set {text!r}: '{part}' is not a table")
+            node = node.setdefault(part, [] if isinstance(nxt, int) else {})
+    last = path[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise SceneError(f"--set {text!r}: index [{last}] does not exist")
+        node[last] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise SceneError(f"--set {text!r}: '{last}' is not inside a table")
+
+
+class Scene:
+    """A validated scene: its settings and the folder that relative paths start from."""
+
+    def __init__(self, model: SceneModel, base_dir: Path, source: str = "<scene>") -> None:
+        self.model = model
+        self.base_dir = base_dir
+        self.source = source
+
+    @classmethod
+    def load(cls, path: str | Path, overrides: list[str] | None = None) -> "Scene":
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise SceneError(f"{path}: cannot read the scene file ({exc.strerror})") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{path}: not valid TOML: {exc}") from None
+        return cls.from_dict(data, base_dir=path.parent, source=str(path), overrides=overrides)
+
+    @classmethod
+    def from_dict(
+        cls,
+        data: dict[str, Any],
+        base_dir: str | Path = ".",
+        source: str = "<scene>",
+        overrides: list[str] | None = None,
+    ) -> "Scene":
+        data = _deep_copy(data)
+        for text in overrides or []:
+            path, value = parse_override(text)
+            apply_override(data, path, value, text)
+        try:
+            model = SceneModel.model_validate(data)
+        except ValidationError as err:
+            raise SceneError(format_validation_error(source, err)) from None
+        scene = cls(model, Path(base_dir), source)
+        scene._check_paths()
+        return scene
+
+    def _check_paths(self) -> None:
+        for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):
+            for i, item in enumerate(items):
+                if item.mesh is not None and not self.resolve(item.mesh).is_file():
+                    raise SceneError(f"{self.source}: {kind}[{i}].mesh: file not found: {self.resolve(item.mesh)}")
+
+    def resolve(self, relative: str) -> Path:
+        p = Path(relative)
+        return p if p.is_absolute() else (self.base_dir / p)
+
+    # Derived quantities used throughout the solver.
+    @property
+    def spacing(self) -> float:
+        return self.model.simulation.particle_spacing
+
+    @property
+    def support(self) -> float:
+        return self.model.simulation.smoothing_ratio * self.spacing
+
+    @property
+    def frame_dt(self) -> float:
+        return 1.0 / self.model.simulation.frame_rate
+
+    @property
+    def substeps(self) -> int:
+        return max(1, math.ceil(self.frame_dt / self.model.simulation.time_step - 1e-9))
+
+    def resolved_dict(self) -> dict[str, Any]:
+        """The scene with every default filled in and mesh paths made absolute (for scene.toml)."""
+        data = self.model.model_dump(mode="json", exclude_none=True)
+        for kind in ("fluid", "solid"):
+            for item in data.get(kind, []):
+                if "mesh" in item:
+                    item["mesh"] = str(self.resolve(item["mesh"]).resolve())
+        return data
+
+
+def _deep_copy(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _deep_copy(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_deep_copy(v) for v in obj]
+    return obj

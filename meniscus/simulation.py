@@ -1,0 +1,244 @@
+"""The Python API: a Simulation owns the device state of one scene and advances it.
+
+    scene = Scene.load("scenes/droplet.toml")
+    sim = Simulation(scene)
+    sim.advance(10)            # frames
+    x = sim.positions()        # numpy (N, 3)
+
+Every device array is allocated once here; a step only launches kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from meniscus import solver as K
+from meniscus.kernels import lattice_correction
+from meniscus.neighbors import NeighborLists
+from meniscus.scene import Scene, SceneError
+from meniscus.seeding import seed_particles
+from meniscus.solids import SolidSet
+
+SKIN = 0.25  # neighbour skin as a fraction of h
+COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
+
+
+def resolve_device(requested: str) -> str:
+    """'auto' means CUDA when available; an unavailable device is a SceneError."""
+    wp.config.quiet = True
+    wp.init()
+    if requested == "auto":
+        return "cuda:0" if wp.is_cuda_available() else "cpu"
+    if requested == "cpu":
+        return "cpu"
+    if not wp.is_cuda_available():
+        raise SceneError(f"device {requested!r}: no CUDA device is available here (use 'cpu' or 'auto')")
+    try:
+        return str(wp.get_device(requested))
+    except (RuntimeError, ValueError):
+        raise SceneError(f"device {requested!r}: no such device") from None
+
+
+STAT_KEYS = ("steps", "iterations", "stopped_converged", "stopped_stalled", "stopped_at_cap", "max_iterations_used")
+
+
+class Simulation:
+    def __init__(self, scene: Scene, device: str | None = None) -> None:
+        self.scene = scene
+        sim = scene.model.simulation
+        self.device = resolve_device(device or sim.device)
+        self.solids = SolidSet.from_scene(scene, self.device)
+        self.solid_params = self._solid_params()
+        x, v = seed_particles(scene, self.solids, self.solid_params)
+        self.count = len(x)
+        self.frame = 0
+        self.time = 0.0
+        self.steps_per_frame = scene.substeps
+        self.dt = scene.frame_dt / self.steps_per_frame
+        self.gravity = wp.vec3(*sim.gravity)
+        self.params = self._fluid_params()
+        self.gap = COLLISION_GAP * scene.spacing
+        self._allocate(x, v)
+
+    # --- set-up -------------------------------------------------------------------------
+    def _solid_params(self) -> K.SolidParams:
+        s = K.SolidParams()
+        s.mesh = self.solids.mesh.id
+        s.points = self.solids.points
+        s.indices = self.solids.indices
+        s.two_sided = self.solids.two_sided
+        s.triangles = self.solids.triangle_count
+        return s
+
+    def _fluid_params(self) -> K.FluidParams:
+        sc = self.scene
+        d0, h = sc.spacing, sc.support
+        rho0 = sc.model.simulation.rest_density
+        mass = rho0 * d0**3
+        p = K.FluidParams()
+        p.h = h
+        p.trust = 0.5 * SKIN * h
+        p.mass = mass * lattice_correction(d0, h)
+        p.rho0 = rho0
+        p.volume = d0**3
+        p.stiffness = sc.model.solver.bulk_stiffness
+        p.inertia_weight = mass / self.dt**2
+        p.count = self.count
+        self.particle_mass = mass
+        return p
+
+    def _allocate(self, x: np.ndarray, v: np.ndarray) -> None:
+        dev, n = self.device, self.count
+        vec = lambda: wp.zeros(n, dtype=wp.vec3, device=dev)  # noqa: E731
+        scal = lambda: wp.zeros(n, dtype=float, device=dev)  # noqa: E731
+        self.x = wp.array(x, dtype=wp.vec3, device=dev)
+        self.v = wp.array(v, dtype=wp.vec3, device=dev)
+        self.v_smooth = vec()
+        self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
+        self.grad, self.normal_integral, self.normal_trial = vec(), vec(), vec()
+        self.rho, self.rho_trial, self.diag = scal(), scal(), scal()
+        self.fp, self.fp_trial, self.fpp, self.fpp_trial = scal(), scal(), scal(), scal()
+        f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
+        i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
+        self.energy, self.energy_trial, self.decrease, self.step_sq = f64(), f64(), f64(), f64()
+        self.alpha = wp.ones(1, dtype=float, device=dev)
+        self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
+        self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
+        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), dev)
+        self.params.max_neighbors = self.neighbors.max_neighbors
+        self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
+        self.neighbors.build(self.x, n)
+        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, self.energy, self.x)
+
+    # --- the step -----------------------------------------------------------------------
+    def _density(self, x, rho, n, fp, fpp, energy, x_pred) -> None:
+        nb = self.neighbors
+        wp.launch(
+            K.density_energy,
+            self.count,
+            [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, rho, n, fp, fpp, energy],
+            device=self.device,
+        )
+
+    def _descend(self) -> None:
+        cfg = self.scene.model.solver
+        dev, n, P = self.device, self.count, self.params
+        self.done.zero_()
+        self.status.zero_()
+        self.iterations.zero_()
+        self.energy.zero_()
+        self.alpha.fill_(1.0)
+        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, self.energy, self.x_pred)
+        if self.energy_trace is not None:
+            self.energy_trace.append(float(self.energy.numpy()[0]))
+        tol = cfg.tolerance * self.scene.spacing
+        for _ in range(cfg.max_iterations):
+            self.step_sq.zero_()
+            self.decrease.zero_()
+            self.energy_trial.zero_()
+            wp.launch(
+                K.energy_gradient,
+                n,
+                [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, P, self.done, self.normal_integral, self.fp, self.fpp,
+                 self.grad, self.diag, self.step_sq],
+                device=dev,
+            )
+            wp.launch(
+                K.trial_positions,
+                n,
+                [self.x, self.x_pred, self.grad, self.diag, self.alpha, P, self.solid_params, self.gap, self.done, self.x_trial,
+                 self.decrease],
+                device=dev,
+            )
+            self._density(self.x_trial, self.rho_trial, self.normal_trial, self.fp_trial, self.fpp_trial,
+                          self.energy_trial, self.x_pred)
+            wp.launch(
+                K.line_search_decide,
+                1,
+                [self.energy, self.energy_trial, self.decrease, self.step_sq, n, tol, cfg.max_iterations,
+                 self.alpha, self.accept, self.done, self.status, self.iterations],
+                device=dev,
+            )
+            wp.launch(
+                K.commit_trial,
+                n,
+                [self.accept, self.x_trial, self.rho_trial, self.normal_trial, self.fp_trial, self.fpp_trial,
+                 self.x, self.rho, self.normal_integral, self.fp, self.fpp],
+                device=dev,
+            )
+            if self.energy_trace is not None and self.accept.numpy()[0]:
+                self.energy_trace.append(float(self.energy.numpy()[0]))
+            if self.device == "cpu" and self.done.numpy()[0]:
+                break
+
+    def step(self) -> None:
+        """One time step of length dt."""
+        dev, n = self.device, self.count
+        wp.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
+                                 self.gap], device=dev)
+        self.neighbors.build(self.x_pred, n)
+        self._descend()
+        wp.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], device=dev)
+        visc = self.scene.model.solver.viscosity
+        if visc > 0.0:
+            nb = self.neighbors
+            wp.launch(K.xsph_viscosity, n, [nb.counts, nb.indices, self.x, self.v, self.rho, self.params, visc, self.v_smooth],
+                      device=dev)
+            self.v, self.v_smooth = self.v_smooth, self.v
+        wp.launch(K.accumulate_stats, 1, [self.iterations, self.status, self.stats], device=dev)
+        self.time += self.dt
+
+    def advance(self, frames: int = 1) -> None:
+        """Advance by whole frames (1 / frame_rate each)."""
+        for _ in range(frames):
+            for _ in range(self.steps_per_frame):
+                self.step()
+            self.frame += 1
+
+    def descent_report(self) -> dict:
+        """How the descent stopped, over all steps so far (read once, not inside a step)."""
+        st = dict(zip(STAT_KEYS, (int(v) for v in self.stats.numpy())))
+        st["mean_iterations"] = st["iterations"] / max(st["steps"], 1)
+        return st
+
+    # --- views ---------------------------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        return self.x.numpy().copy()
+
+    def velocities(self) -> np.ndarray:
+        return self.v.numpy().copy()
+
+    def densities(self) -> np.ndarray:
+        """Densities at the current positions (fluid sum plus the solid's rho0 Phi)."""
+        self.done.zero_()
+        tmp = wp.zeros(1, dtype=wp.float64, device=self.device)
+        self.neighbors.build(self.x, self.count)
+        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, tmp, self.x)
+        return self.rho.numpy().copy()
+
+    def health(self) -> dict:
+        """Max density error (compression) and minimum distance to any solid, at the current state."""
+        rho = self.densities()
+        rho0 = self.params.rho0
+        out = {"max_density_error": float(np.max(rho / rho0 - 1.0)), "mean_density": float(rho.mean())}
+        out["min_distance_to_solids"] = self.min_distance_to_solids()
+        return out
+
+    def min_distance_to_solids(self) -> float | None:
+        if not self.solids.triangle_count:
+            return None
+        dist = wp.zeros(self.count, dtype=float, device=self.device)
+        wp.launch(_distance_to_mesh, self.count, [self.x, self.solids.mesh.id, 10.0 * self.params.h, dist],
+                  device=self.device)
+        return float(dist.numpy().min())
+
+
+@wp.kernel
+def _distance_to_mesh(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, max_dist: float, out: wp.array(dtype=float)):
+    i = wp.tid()
+    q = wp.mesh_query_point_no_sign(mesh, x[i], max_dist)
+    d = max_dist
+    if q.result:
+        d = wp.length(x[i] - wp.mesh_eval_position(mesh, q.face, q.u, q.v))
+    out[i] = d

@@ -1,0 +1,165 @@
+"""Solids as triangle meshes: files and primitives, placement, checks, and the device BVH.
+
+All solids of a scene are merged into one `wp.Mesh` so that one BVH query per particle finds
+every nearby triangle. Per triangle we keep whether it belongs to an open shell (two-sided, see
+`meniscus.boundary`) and which solid it belongs to.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+import warp as wp
+
+from meniscus.scene import Scene, SceneError, Solid
+
+
+@dataclass
+class SolidMesh:
+    """One solid in world coordinates, ready to simulate."""
+
+    name: str
+    vertices: np.ndarray  # (V, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+    closed: bool
+
+
+def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
+    """Rotation about x, then y, then z (angles in degrees): R = Rz Ry Rx."""
+    ax, ay, az = (math.radians(a) for a in degrees_xyz)
+    cx, sx, cy, sy, cz, sz = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def grid_plane(sx: float, sy: float, segments: int) -> trimesh.Trimesh:
+    """A flat rectangle in z = 0, normal +z, split into segments x segments quads."""
+    xs = np.linspace(-sx / 2, sx / 2, segments + 1)
+    ys = np.linspace(-sy / 2, sy / 2, segments + 1)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    verts = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+    i, j = np.meshgrid(np.arange(segments), np.arange(segments), indexing="ij")
+    v00 = (i * (segments + 1) + j).ravel()
+    v10, v01, v11 = v00 + segments + 1, v00 + 1, v00 + segments + 2
+    faces = np.concatenate([np.column_stack([v00, v10, v11]), np.column_stack([v00, v11, v01])])
+    return trimesh.Trimesh(verts, faces, process=False)
+
+
+def grid_box(size: tuple[float, float, float], segments: int) -> trimesh.Trimesh:
+    """A closed box with each face split into segments x segments quads, normals outward."""
+    parts = []
+    sx, sy, sz = size
+    # (extent along local x, local y, offset along the normal, rotation taking +z to the face normal)
+    for dims, offset, rot in (
+        ((sx, sy), sz / 2, (0, 0, 0)),
+        ((sx, sy), sz / 2, (180, 0, 0)),
+        ((sx, sz), sy / 2, (-90, 0, 0)),
+        ((sx, sz), sy / 2, (90, 0, 0)),
+        ((sz, sy), sx / 2, (0, 90, 0)),
+        ((sz, sy), sx / 2, (0, -90, 0)),
+    ):
+        face = grid_plane(dims[0], dims[1], segments)
+        verts = face.vertices + np.array([0.0, 0.0, offset])
+        parts.append(trimesh.Trimesh(verts @ rotation_matrix(rot).T, face.faces, process=False))
+    box = trimesh.util.concatenate(parts)
+    box.merge_vertices()
+    return box
+
+
+def primitive(spec: Solid) -> trimesh.Trimesh:
+    """The triangle mesh of a built-in shape, before placement."""
+    if spec.shape == "plane":
+        sx, sy = spec.size or (1.0, 1.0)
+        return grid_plane(sx, sy, spec.segments)
+    if spec.shape == "box":
+        return grid_box(spec.size or (1.0, 1.0, 1.0), spec.segments)
+    if spec.shape == "sphere":
+        return trimesh.creation.icosphere(subdivisions=min(spec.segments + 2, 7), radius=spec.radius or 0.5)
+    if spec.shape == "cylinder":
+        return trimesh.creation.cylinder(radius=spec.radius or 0.5, height=spec.height or 1.0, sections=64)
+    raise AssertionError(spec.shape)
+
+
+def load_mesh_file(path: str, where: str) -> trimesh.Trimesh:
+    """Read OBJ/STL/PLY/OFF/GLB through trimesh as one triangle mesh, or raise SceneError."""
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise SceneError(f"{where}: cannot read mesh {path}: {exc}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise SceneError(f"{where}: mesh {path} has no triangles")
+    return loaded
+
+
+def check_mesh(vertices: np.ndarray, faces: np.ndarray, where: str) -> None:
+    """Refuse meshes the integrals cannot use: NaN/Inf vertices, bad indices, zero-area triangles."""
+    if not np.all(np.isfinite(vertices)):
+        raise SceneError(f"{where}: mesh has NaN or infinite vertex coordinates")
+    if faces.size == 0:
+        raise SceneError(f"{where}: mesh has no triangles")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise SceneError(f"{where}: mesh has triangle indices outside its vertex list")
+    tri = vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    scale = max(np.ptp(vertices, axis=0).max(), 1e-30)
+    bad = np.flatnonzero(area2 <= 1e-12 * scale * scale)
+    if bad.size:
+        raise SceneError(f"{where}: mesh has {bad.size} zero-area triangle(s), first is triangle {bad[0]}")
+
+
+def build_solid(scene: Scene, index: int) -> SolidMesh:
+    """Load or generate solid `index` of the scene, place it, check it and orient it."""
+    spec = scene.model.solid[index]
+    where = f"{scene.source}: solid[{index}]"
+    mesh = load_mesh_file(str(scene.resolve(spec.mesh)), where) if spec.mesh else primitive(spec)
+    scale = np.broadcast_to(np.asarray(spec.scale, dtype=np.float64), (3,))
+    verts = (np.asarray(mesh.vertices, dtype=np.float64) * scale) @ rotation_matrix(spec.rotation).T
+    verts = verts + np.asarray(spec.translation)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    check_mesh(verts, faces, where)
+    placed = trimesh.Trimesh(verts, faces, process=False)
+    closed = bool(placed.is_watertight)
+    if closed:
+        if not placed.is_winding_consistent:
+            trimesh.repair.fix_winding(placed)
+        outward = placed.volume > 0.0
+        if outward == spec.container:  # a container's solid is outside: its normals point in
+            placed.invert()
+    elif spec.container:
+        raise SceneError(f"{where}: container = true needs a closed (watertight) mesh")
+    name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{scene.resolve(spec.mesh).stem}{index}")
+    return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed)
+
+
+class SolidSet:
+    """Every solid of a scene merged into one device mesh with its BVH."""
+
+    def __init__(self, solids: list[SolidMesh], device: str) -> None:
+        self.solids = solids
+        self.device = device
+        if solids:
+            offsets = np.cumsum([0] + [len(s.vertices) for s in solids])
+            verts = np.concatenate([s.vertices for s in solids]).astype(np.float32)
+            faces = np.concatenate([s.faces + o for s, o in zip(solids, offsets[:-1])]).astype(np.int32)
+            two_sided = np.concatenate([np.full(len(s.faces), 0 if s.closed else 1, np.int32) for s in solids])
+            solid_of = np.concatenate([np.full(len(s.faces), k, np.int32) for k, s in enumerate(solids)])
+        else:  # a single far-away triangle keeps the BVH valid; it is never within reach
+            verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
+            faces = np.array([[0, 1, 2]], np.int32)
+            two_sided = np.ones(1, np.int32)
+            solid_of = np.full(1, -1, np.int32)
+        self.triangle_count = len(faces) if solids else 0
+        self.points = wp.array(verts, dtype=wp.vec3, device=device)
+        self.indices = wp.array(faces.ravel(), dtype=wp.int32, device=device)
+        self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)
+        self.solid_of = wp.array(solid_of, dtype=wp.int32, device=device)
+        self.mesh = wp.Mesh(points=self.points, indices=self.indices)
+
+    @classmethod
+    def from_scene(cls, scene: Scene, device: str) -> "SolidSet":
+        return cls([build_solid(scene, i) for i in range(len(scene.model.solid))], device)

@@ -1,0 +1,335 @@
+"""One time step (METHOD.md section 1): predict, descend on the total energy, collide, update.
+
+The descent minimises E(x) = sum_i [ m/(2 dt^2) |x_i - x*_i|^2 + V0 f(rho_i) ] over all positions
+(paper Eq. 8 in SI units; surface terms join in `meniscus.energies`). Each iteration:
+  1. g = dE/dx, the gradient of the TOTAL energy (reaction terms of neighbours included), and a
+     diagonal Gauss-Newton preconditioner D;
+  2. a trial x_t = x - alpha g / D, kept within a trust region around x* (half the neighbour
+     skin, so the neighbour lists built at x* stay exact for the whole step);
+  3. x_t is kept out of the solids by continuous collision (a projected step);
+  4. E(x_t) and the Armijo test E(x_t) <= E(x) - c * g.(x - x_t): accept (alpha grows) or
+     reject (alpha halves). So the objective never increases within a step.
+It stops when the RMS preconditioned step is below `tolerance * d0` (converged), when the
+possible decrease is below float resolution (stalled), or at `max_iterations` (capped).
+All decisions are taken on the device; the host only launches kernels (on the CPU it also
+reads the `done` flag to skip launches that would return at once).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from meniscus.boundary import boundary_integrals
+from meniscus.energies.bulk import bulk_curvature, bulk_derivative, bulk_energy
+from meniscus.energies.inertia import inertia_energy, inertia_gradient
+from meniscus.kernels import kernel_grad, kernel_w
+
+ARMIJO_C = 1.0e-4
+ALPHA_MIN = 1.0 / 1024.0
+
+
+@wp.struct
+class FluidParams:
+    h: float  # kernel support
+    trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
+    max_neighbors: int
+    mass: float  # particle mass times the lattice correction (what the density sum uses)
+    rho0: float
+    volume: float  # V0 = d0^3
+    stiffness: float  # lambda of the bulk energy, Pa
+    inertia_weight: float  # m / dt^2
+    count: int  # particles alive
+
+
+@wp.struct
+class SolidParams:
+    mesh: wp.uint64
+    points: wp.array(dtype=wp.vec3)
+    indices: wp.array(dtype=wp.int32)
+    two_sided: wp.array(dtype=wp.int32)
+    triangles: int  # 0 when the scene has no solids
+
+
+@wp.func
+def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> wp.vec4:
+    if S.triangles == 0:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, h)
+
+
+@wp.kernel
+def predict(
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    x_start: wp.array(dtype=wp.vec3),
+    x_pred: wp.array(dtype=wp.vec3),
+    gravity: wp.vec3,
+    dt: float,
+    S: SolidParams,
+    gap: float,
+):
+    """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact)."""
+    i = wp.tid()
+    vi = v[i] + dt * gravity
+    v[i] = vi
+    x_start[i] = x[i]
+    xp = constrained_move(x[i], x[i] + dt * vi, S, gap)
+    x_pred[i] = xp
+    x[i] = xp
+
+
+@wp.kernel
+def density_energy(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    x_pred: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    S: SolidParams,
+    done: wp.array(dtype=wp.int32),
+    rho: wp.array(dtype=float),
+    normal_integral: wp.array(dtype=wp.vec3),
+    fp: wp.array(dtype=float),
+    fpp: wp.array(dtype=float),
+    energy: wp.array(dtype=wp.float64),
+):
+    """Density (fluid sum + rho0 Phi), the solid's N, f'(rho), f''(rho), and the energy sum."""
+    i = wp.tid()
+    if done[0] != 0:
+        return
+    xi = x[i]
+    acc = kernel_w(0.0, P.h)
+    base = i * P.max_neighbors
+    for k in range(nbr_count[i]):
+        acc += kernel_w(wp.length(xi - x[nbr_index[base + k]]), P.h)
+    b = solid_integrals(xi, S, P.h)
+    r = P.mass * acc + P.rho0 * b[3]
+    rho[i] = r
+    normal_integral[i] = wp.vec3(b[0], b[1], b[2])
+    fp[i] = bulk_derivative(r, P.rho0, P.stiffness)
+    fpp[i] = bulk_curvature(r, P.rho0, P.stiffness)
+    e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, P.rho0, P.stiffness)
+    wp.atomic_add(energy, 0, wp.float64(e))
+
+
+@wp.kernel
+def energy_gradient(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    x_pred: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    done: wp.array(dtype=wp.int32),
+    normal_integral: wp.array(dtype=wp.vec3),
+    fp: wp.array(dtype=float),
+    fpp: wp.array(dtype=float),
+    grad: wp.array(dtype=wp.vec3),
+    diag: wp.array(dtype=float),
+    step_sq: wp.array(dtype=wp.float64),
+):
+    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i], and D_i."""
+    i = wp.tid()
+    if done[0] != 0:
+        return
+    xi = x[i]
+    pair = wp.vec3(0.0, 0.0, 0.0)
+    self_grad = wp.vec3(0.0, 0.0, 0.0)
+    cross_curv = float(0.0)
+    base = i * P.max_neighbors
+    for k in range(nbr_count[i]):
+        j = nbr_index[base + k]
+        gw = kernel_grad(xi - x[j], P.h)
+        pair += (fp[i] + fp[j]) * gw
+        self_grad += gw
+        cross_curv += fpp[j] * wp.dot(gw, gw)
+    drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
+    g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
+        P.mass * pair - fp[i] * P.rho0 * normal_integral[i]
+    )
+    d = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
+    grad[i] = g
+    diag[i] = d
+    s = g / d
+    wp.atomic_add(step_sq, 0, wp.float64(wp.dot(s, s)))
+
+
+@wp.kernel
+def trial_positions(
+    x: wp.array(dtype=wp.vec3),
+    x_pred: wp.array(dtype=wp.vec3),
+    grad: wp.array(dtype=wp.vec3),
+    diag: wp.array(dtype=float),
+    alpha: wp.array(dtype=float),
+    P: FluidParams,
+    S: SolidParams,
+    gap: float,
+    done: wp.array(dtype=wp.int32),
+    x_trial: wp.array(dtype=wp.vec3),
+    decrease: wp.array(dtype=wp.float64),
+):
+    """x_t = x - alpha g / D within the trust region around x*, kept out of the solids.
+
+    Both limits are projections, so the step stays a descent direction (Armijo checks it).
+    """
+    i = wp.tid()
+    if done[0] != 0:
+        return
+    g = grad[i]
+    target = x[i] - alpha[0] * g / diag[i]
+    off = target - x_pred[i]
+    dist = wp.length(off)
+    if dist > P.trust:
+        target = x_pred[i] + off * (P.trust / dist)
+    xt = constrained_move(x[i], target, S, gap)
+    if wp.length(xt - x_pred[i]) > P.trust:  # a slide left the region: keep this particle still
+        xt = x[i]
+    x_trial[i] = xt
+    wp.atomic_add(decrease, 0, wp.float64(-wp.dot(g, xt - x[i])))
+
+
+@wp.kernel
+def line_search_decide(
+    energy: wp.array(dtype=wp.float64),
+    energy_trial: wp.array(dtype=wp.float64),
+    decrease: wp.array(dtype=wp.float64),
+    step_sq: wp.array(dtype=wp.float64),
+    count: int,
+    tolerance: float,
+    max_iterations: int,
+    alpha: wp.array(dtype=float),
+    accept: wp.array(dtype=wp.int32),
+    done: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+    iterations: wp.array(dtype=wp.int32),
+):
+    """Armijo accept/reject and the stopping rule. status: 1 converged, 2 stalled, 3 capped."""
+    if done[0] != 0:
+        accept[0] = 0
+        return
+    it = iterations[0] + 1
+    iterations[0] = it
+    rms = wp.sqrt(step_sq[0] / wp.float64(count))
+    if rms < wp.float64(tolerance):
+        accept[0] = 0
+        done[0] = 1
+        status[0] = 1
+        return
+    e0 = energy[0]
+    if energy_trial[0] <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease[0], wp.float64(0.0)):
+        accept[0] = 1
+        energy[0] = energy_trial[0]
+        alpha[0] = wp.min(1.0, 2.0 * alpha[0])
+    else:
+        accept[0] = 0
+        alpha[0] = 0.5 * alpha[0]
+    if alpha[0] < ALPHA_MIN or decrease[0] <= wp.float64(1.0e-9) * wp.abs(e0):
+        done[0] = 1
+        status[0] = 2
+    elif it >= max_iterations:
+        done[0] = 1
+        status[0] = 3
+
+
+@wp.kernel
+def commit_trial(
+    accept: wp.array(dtype=wp.int32),
+    x_trial: wp.array(dtype=wp.vec3),
+    rho_trial: wp.array(dtype=float),
+    n_trial: wp.array(dtype=wp.vec3),
+    fp_trial: wp.array(dtype=float),
+    fpp_trial: wp.array(dtype=float),
+    x: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    n: wp.array(dtype=wp.vec3),
+    fp: wp.array(dtype=float),
+    fpp: wp.array(dtype=float),
+):
+    i = wp.tid()
+    if accept[0] == 0:
+        return
+    x[i] = x_trial[i]
+    rho[i] = rho_trial[i]
+    n[i] = n_trial[i]
+    fp[i] = fp_trial[i]
+    fpp[i] = fpp_trial[i]
+
+
+@wp.func
+def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp.vec3:
+    """Continuous collision along x0 -> x1: stop a gap off any triangle crossed, slide along it.
+
+    x0 is on the allowed side (by induction from the seeding: predictions and every descent
+    move go through here), so a particle never ends inside a closed solid or behind a shell.
+    """
+    if S.triangles == 0:
+        return x1
+    a = x0
+    b = x1
+    for it in range(4):
+        d = b - a
+        length = wp.length(d)
+        if length <= 0.0:
+            break
+        direction = d / length
+        hit = wp.mesh_query_ray(S.mesh, a, direction, length + gap)
+        if not hit.result:
+            break
+        nrm = wp.normalize(hit.normal)
+        cos_in = wp.dot(direction, nrm)
+        if cos_in > 0.0:
+            nrm = -nrm
+            cos_in = -cos_in
+        contact = a + direction * hit.t + gap * nrm  # on the particle's side, gap off the surface
+        rest = b - contact
+        a = contact
+        b = contact + rest - wp.min(wp.dot(rest, nrm), 0.0) * nrm
+        if it == 3:
+            b = contact
+    return b
+
+
+@wp.kernel
+def update_velocity(
+    x_start: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3), inv_dt: float, v: wp.array(dtype=wp.vec3)
+):
+    i = wp.tid()
+    v[i] = (x[i] - x_start[i]) * inv_dt
+
+
+@wp.kernel
+def xsph_viscosity(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    P: FluidParams,
+    factor: float,
+    v_out: wp.array(dtype=wp.vec3),
+):
+    """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
+    i = wp.tid()
+    xi = x[i]
+    vi = v[i]
+    acc = wp.vec3(0.0, 0.0, 0.0)
+    base = i * P.max_neighbors
+    for k in range(nbr_count[i]):
+        j = nbr_index[base + k]
+        acc += (2.0 * P.mass / (rho[i] + rho[j])) * kernel_w(wp.length(xi - x[j]), P.h) * (v[j] - vi)
+    v_out[i] = vi + factor * acc
+
+
+@wp.kernel
+def accumulate_stats(iterations: wp.array(dtype=wp.int32), status: wp.array(dtype=wp.int32), stats: wp.array(dtype=wp.int32)):
+    """stats: [steps, iterations, converged, stalled, capped, most iterations in one step]."""
+    it = iterations[0]
+    stats[0] += 1
+    stats[1] += it
+    st = status[0]
+    if st == 1:
+        stats[2] += 1
+    elif st == 2:
+        stats[3] += 1
+    else:
+        stats[4] += 1
+    stats[5] = wp.max(stats[5], it)
