@@ -7,7 +7,7 @@ integrals over their triangles.
 
 __version__ = "0.1.0"
 
+from meniscus.scene import Scene, SceneError  # noqa: E402
+from meniscus.simulation import Simulation  # noqa: E402
 
-
-
-
+__all__ = ["Scene", "SceneError", "Simulation", "__version__"]

@@ -63,11 +63,14 @@ class FluidBlock(_Strict):
     radius: Positive | None = None
     size: tuple[Positive, Positive, Positive] | None = None
     mesh: str | None = None
+    particles: Annotated[int, Field(ge=1)] | None = None  # sphere: exactly this many, nearest the centre
     velocity: FiniteVec3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
     def _shape_keys(self) -> "FluidBlock":
         need = {"sphere": "radius", "box": "size", "mesh": "mesh"}[self.shape]
+        if self.shape == "sphere" and self.particles is not None:
+            return self
         if getattr(self, need) is None:
             raise ValueError(f"shape {self.shape!r} needs the key '{need}'")
         return self

@@ -26,12 +26,17 @@ def sample_block(block: FluidBlock, scene: Scene, index: int) -> np.ndarray:
         half = np.asarray(block.size) / 2
         return lattice_in_box(c - half, c + half, d0)
     if block.shape == "sphere":
-        r = block.radius
-        n = int(np.ceil(r / d0)) + 1
+        if block.particles is not None:  # the N lattice points nearest the centre (ties in lattice order)
+            n = int(np.ceil((3 * block.particles / (4 * np.pi)) ** (1 / 3))) + 2
+        else:
+            n = int(np.ceil(block.radius / d0)) + 1
         k = np.arange(-n, n + 1) * d0
         g = np.meshgrid(k, k, k, indexing="ij")
         pts = np.column_stack([a.ravel() for a in g])
-        return pts[np.linalg.norm(pts, axis=1) <= r + 1e-9] + c
+        dist = np.linalg.norm(pts, axis=1)
+        if block.particles is not None:
+            return pts[np.argsort(dist, kind="stable")[: block.particles]] + c
+        return pts[dist <= block.radius + 1e-9] + c
     mesh = load_mesh_file(str(scene.resolve(block.mesh)), f"{scene.source}: fluid[{index}]")
     if not mesh.is_watertight:
         raise SceneError(f"{scene.source}: fluid[{index}].mesh: a fluid mesh must be closed (watertight)")

@@ -1,0 +1,1 @@
+"""Writers for frames, meshes and run summaries."""

@@ -1,0 +1,27 @@
+"""Shared test helpers: evaluating wp.funcs on arrays, and independent numpy references."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import quad
+
+H = 0.012  # support used throughout the tests (2.4 * 0.005)
+
+
+def spline_w(r: np.ndarray | float, h: float = H) -> np.ndarray:
+    """Independent numpy cubic spline W(r), support h."""
+    q = np.asarray(r, dtype=np.float64) / h
+    w = np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
+    return 8.0 / (np.pi * h**3) * w
+
+
+def radial_mass_table(h: float = H, n: int = 20001) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative int_0^r W(s) s^2 ds on a fine grid (trapezoid rule), for ray-based references."""
+    r = np.linspace(0.0, h, n)
+    f = spline_w(r, h) * r**2
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(r))])
+    return r, cum
+
+
+def quad_w(f, a: float, b: float) -> float:
+    return quad(f, a, b, epsabs=1e-13, epsrel=1e-11, limit=200, points=[0.5 * H] if a < 0.5 * H < b else None)[0]

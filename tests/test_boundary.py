@@ -1,0 +1,183 @@
+"""Phi_i, the solid's share of the kernel (METHOD.md section 3), against brute-force references.
+
+References are independent of the surface-integral method: an exact radial quadrature for a
+half-space (planes), and for other solids a ray-cast volume integral of W over the solid (every
+ray from the particle is followed through the mesh, its inside intervals integrated with a
+trapezoid table of W s^2). Tolerance 1e-3 absolute, at distances from 0 to h.
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from meniscus.boundary import boundary_integrals
+from meniscus.scene import Scene
+from meniscus.solids import SolidSet, build_solid
+from tests.helpers import H, quad_w, radial_mass_table, spline_w
+
+DISTANCES = np.array([1e-3, 0.1, 0.25, 0.5, 0.75, 0.95]) * H
+MAX_HITS = 8
+
+
+@wp.kernel
+def _integrals(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, pts: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
+               two: wp.array(dtype=wp.int32), h: float, out: wp.array(dtype=wp.vec4)):
+    i = wp.tid()
+    out[i] = boundary_integrals(x[i], mesh, pts, idx, two, h)
+
+
+@wp.kernel
+def _ray_hits(x: wp.vec3, dirs: wp.array(dtype=wp.vec3), mesh: wp.uint64, h: float, out: wp.array2d(dtype=float)):
+    k = wp.tid()
+    d = dirs[k]
+    t = float(0.0)
+    for m in range(MAX_HITS):
+        out[k, m] = -1.0
+    for m in range(MAX_HITS):
+        hit = wp.mesh_query_ray(mesh, x + d * t, d, h - t)
+        if not hit.result:
+            break
+        t = t + hit.t
+        out[k, m] = t
+        t = t + 1.0e-7
+
+
+def solid_set(solids: list[dict]) -> SolidSet:
+    scene = Scene.from_dict({"fluid": [{"shape": "sphere", "radius": 0.01}], "solid": solids})
+    return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu")
+
+
+def phi_and_n(ss: SolidSet, points: np.ndarray) -> np.ndarray:
+    out = wp.zeros(len(points), dtype=wp.vec4)
+    xs = wp.array(points.astype(np.float32), dtype=wp.vec3)
+    wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, H, out])
+    return out.numpy().astype(np.float64)
+
+
+def directions(n_mu: int = 240, n_phi: int = 480) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre in mu on [-1, 0] and [0, 1] separately, uniform in phi; weights sum to 4 pi."""
+    gx, gw = np.polynomial.legendre.leggauss(n_mu // 2)
+    mu = np.concatenate([(gx - 1) / 2, (gx + 1) / 2])
+    wmu = np.concatenate([gw / 2, gw / 2])
+    phi = (np.arange(n_phi) + 0.5) * 2 * np.pi / n_phi
+    m, p = np.meshgrid(mu, phi, indexing="ij")
+    s = np.sqrt(1 - m**2)
+    dirs = np.column_stack([(s * np.cos(p)).ravel(), (s * np.sin(p)).ravel(), m.ravel()])
+    weights = np.repeat(wmu, n_phi) * (2 * np.pi / n_phi)
+    return dirs, weights
+
+
+def ray_reference(ss: SolidSet, x: np.ndarray, start_solid: bool = False) -> float:
+    """Volume integral of W over the solid by ray casting; each crossing toggles solid/fluid."""
+    dirs, weights = directions()
+    hits = wp.zeros((len(dirs), MAX_HITS), dtype=float)
+    wp.launch(_ray_hits, len(dirs), [wp.vec3(*x), wp.array(dirs.astype(np.float32), dtype=wp.vec3), ss.mesh.id, H, hits])
+    t = hits.numpy().astype(np.float64)
+    r_tab, m_tab = radial_mass_table()
+    mass = lambda r: np.interp(r, r_tab, m_tab)  # noqa: E731
+    total = np.zeros(len(dirs))
+    solid = np.full(len(dirs), start_solid)
+    last = np.zeros(len(dirs))
+    for m in range(MAX_HITS):
+        valid = t[:, m] >= 0
+        total += np.where(valid & solid, mass(t[:, m]) - mass(last), 0.0)
+        last = np.where(valid, t[:, m], last)
+        solid = np.where(valid, ~solid, solid)
+    total += np.where(solid, mass(H) - mass(last), 0.0)
+    return float((total * weights).sum())
+
+
+def half_space_phi(z: float) -> float:
+    """Exact Phi of a half-space at distance z: int_z^h W(r) 2 pi r^2 (1 - z/r) dr."""
+    return quad_w(lambda r: spline_w(r) * 2 * np.pi * r * r * (1 - z / r), z, H) if z < H else 0.0
+
+
+@pytest.mark.parametrize("segments", [1, 100], ids=["2 triangles", "20000 triangles"])
+def test_plane_matches_half_space(segments):
+    ss = solid_set([{"shape": "plane", "size": [0.2, 0.2], "segments": segments}])
+    assert ss.triangle_count == 2 * segments**2
+    pts = np.column_stack([np.full_like(DISTANCES, 0.0031), np.full_like(DISTANCES, -0.0017), DISTANCES])
+    res = phi_and_n(ss, pts)
+    ref = np.array([half_space_phi(z) for z in DISTANCES])
+    assert np.abs(res[:, 3] - ref).max() < 1e-3
+    at_plane = phi_and_n(ss, np.array([[0.0031, -0.0017, 0.0]]))[0, 3]
+    assert at_plane == pytest.approx(0.5, abs=1e-4)
+
+
+def corner_reference(gaps: np.ndarray, panels: int = 48) -> float:
+    """Phi inside the corner of a box (solid outside), gaps = distances to the three walls.
+
+    1 - int of W over {X < a, Y < b, Z < c} (the fluid side, relative to the particle), by a
+    tensor composite Gauss rule whose panels end exactly on the walls.
+    """
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    axes = []
+    for a in gaps:
+        edges = np.linspace(-H, min(a, H), panels + 1)
+        mid, half = (edges[1:] + edges[:-1]) / 2, (edges[1:] - edges[:-1]) / 2
+        axes.append(((mid[:, None] + half[:, None] * gx).ravel(), (half[:, None] * gw).ravel()))
+    (x, wx), (y, wy), (z, wz) = axes
+    r = np.sqrt(x[:, None, None] ** 2 + y[None, :, None] ** 2 + z[None, None, :] ** 2)
+    inside = (spline_w(r) * wx[:, None, None] * wy[None, :, None] * wz[None, None, :]).sum()
+    return 1.0 - inside
+
+
+def test_box_inside_corner_up_to_seven_eighths():
+    ss = solid_set([{"shape": "box", "size": [0.1, 0.1, 0.1], "container": True}])
+    corner = np.array([0.05, 0.05, 0.05])
+    gaps = [np.full(3, d / np.sqrt(3)) for d in DISTANCES] + [np.array([0.2, 0.5, 0.7]) * H]
+    res = phi_and_n(ss, np.array([corner - g for g in gaps]))
+    ref = np.array([corner_reference(g) for g in gaps])
+    assert np.abs(res[:, 3] - ref).max() < 1e-3
+    assert res[0, 3] == pytest.approx(7 / 8, abs=1e-3)
+
+
+def test_thin_open_shell_from_both_sides():
+    # A 2-triangle sheet smaller than the support: its edges cut the kernel ball.
+    ss = solid_set([{"shape": "plane", "size": [H, H]}])
+    pts = [np.array([0.3 * H, 0.2 * H, s * d]) for d in DISTANCES for s in (1.0, -1.0)]
+    res = phi_and_n(ss, np.array(pts))
+    ref = np.array([ray_reference(ss, p) for p in pts])
+    assert np.abs(res[:, 3] - ref).max() < 1e-3
+    assert np.allclose(res[0::2, 3], res[1::2, 3], atol=1e-6)  # the same from either side
+
+
+def test_sphere_outside():
+    ss = solid_set([{"shape": "sphere", "radius": 0.02, "segments": 2}])
+    direction = np.array([0.3, -0.5, 0.81])
+    direction /= np.linalg.norm(direction)
+    radius = np.linalg.norm(ss.points.numpy(), axis=1).min()  # inscribed: outside the faceted mesh
+    pts = [direction * (radius + 0.002 * H + d) for d in DISTANCES]
+    res = phi_and_n(ss, np.array(pts))
+    ref = np.array([ray_reference(ss, p) for p in pts])
+    assert np.abs(res[:, 3] - ref).max() < 1e-3
+
+
+@pytest.mark.parametrize("solid", [
+    {"shape": "box", "size": [0.1, 0.1, 0.1], "container": True},
+    {"shape": "plane", "size": [0.2, 0.2]},
+    {"shape": "sphere", "radius": 0.02, "segments": 1},
+], ids=["box corner", "plane", "sphere"])
+def test_gradient_of_phi_is_minus_n(solid):
+    """N = int W n dA is minus the gradient of Phi (divergence theorem): check by central differences.
+
+    This holds for closed meshes and, away from its free edges, for an open shell; within h of a
+    shell's free edge the edge line term is missing (see docs/method.md).
+    """
+    ss = solid_set([solid])
+    rng = np.random.default_rng(3)
+    if solid["shape"] == "box":
+        base = np.array([0.05, 0.05, 0.05]) - rng.uniform(0.1, 0.6, (4, 3)) * H
+    elif solid["shape"] == "plane":
+        base = rng.uniform(-0.6, 0.6, (4, 3)) * H + np.array([0.0, 0.0, 0.0])
+        base[:, 2] = rng.uniform(0.1, 0.7, 4) * H
+    else:
+        base = rng.normal(size=(4, 3))
+        base = base / np.linalg.norm(base, axis=1, keepdims=True) * (0.0205 + rng.uniform(0.05, 0.6, (4, 1)) * H)
+    eps = 1e-3 * H
+    n = phi_and_n(ss, base)[:, :3]
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = eps
+        fd = (phi_and_n(ss, base + e)[:, 3] - phi_and_n(ss, base - e)[:, 3]) / (2 * eps)
+        assert np.allclose(-n[:, k], fd, atol=0.02 / H, rtol=2e-2)
