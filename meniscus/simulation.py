@@ -10,6 +10,8 @@ Every device array is allocated once here; a step only launches kernels.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import warp as wp
 
@@ -24,10 +26,29 @@ SKIN = 0.25  # neighbour skin as a fraction of h
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
 
 
+def init_warp() -> None:
+    """Initialise Warp without its start-up banner or the native 'no CUDA driver' warning.
+
+    The warning is printed by the native library on machines without a GPU; errors must stay
+    one line, so stderr is silenced at the file-descriptor level for the duration of init only.
+    """
+    wp.config.quiet = True
+    if getattr(init_warp, "done", False):
+        return
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    init_warp.done = True  # type: ignore[attr-defined]
+
+
 def resolve_device(requested: str) -> str:
     """'auto' means CUDA when available; an unavailable device is a SceneError."""
-    wp.config.quiet = True
-    wp.init()
+    init_warp()
     if requested == "auto":
         return "cuda:0" if wp.is_cuda_available() else "cpu"
     if requested == "cpu":

@@ -123,6 +123,7 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     faces = np.asarray(mesh.faces, dtype=np.int64)
     check_mesh(verts, faces, where)
     placed = trimesh.Trimesh(verts, faces, process=False)
+    placed.merge_vertices()  # files such as STL store each triangle's corners separately
     closed = bool(placed.is_watertight)
     if closed:
         if not placed.is_winding_consistent:

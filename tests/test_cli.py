@@ -1,0 +1,119 @@
+"""The CLI contract: outputs of `run`, overrides, and one-line errors with exit code 2 on bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from meniscus.io.ply import read_particles
+
+SMALL = """
+[simulation]
+frames = 2
+device = "cpu"
+[[fluid]]
+shape = "box"
+center = [0.0, 0.0, 0.012]
+size = [0.02, 0.02, 0.02]
+[[solid]]
+name = "floor"
+shape = "plane"
+size = [0.1, 0.1]
+"""
+
+
+def meniscus(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture()
+def scene(tmp_path: Path) -> Path:
+    path = tmp_path / "scene.toml"
+    path.write_text(SMALL)
+    return path
+
+
+def test_run_writes_the_contracted_outputs(scene: Path, tmp_path: Path):
+    out = tmp_path / "out"
+    res = meniscus("run", str(scene), "--out", str(out), "--set", "simulation.frames=3", "--set", "solver.viscosity=0.05")
+    assert res.returncode == 0, res.stderr
+    frames = sorted((out / "particles").glob("*.ply"))
+    assert [f.name for f in frames] == ["00000.ply", "00001.ply", "00002.ply", "00003.ply"]
+    data = read_particles(frames[-1])
+    assert list(data) == ["x", "y", "z", "vx", "vy", "vz", "density"]
+    assert len(data["x"]) == 64 and np.all(np.isfinite(data["density"]))
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("particles", "frames", "frame_dt", "steps", "device", "version", "seconds_per_frame",
+                "max_density_error", "min_distance_to_solids"):
+        assert key in summary
+    assert summary["frames"] == 3 and len(summary["seconds_per_frame"]) == 3 and summary["device"] == "cpu"
+    floor = trimesh.load(out / "solids" / "floor.ply")
+    assert len(floor.faces) == 2
+    resolved = (out / "scene.toml").read_text()
+    assert "viscosity = 0.05" in resolved and "particle_spacing = 0.005" in resolved
+
+
+BAD_SCENES = {
+    "missing key": (SMALL.replace('size = [0.02, 0.02, 0.02]\n', ''), "fluid[0]", "size"),
+    "misspelt key": (SMALL.replace("frames = 2", "frame = 2"), "simulation.frame", "did you mean 'frames'"),
+    "wrong type": (SMALL.replace("frames = 2", 'frames = "two"'), "simulation.frames", "integer"),
+    "negative spacing": (SMALL.replace("[simulation]", "[simulation]\nparticle_spacing = -0.005"),
+                         "simulation.particle_spacing", "greater than 0"),
+    "unknown device": (SMALL.replace('device = "cpu"', 'device = "tpu"'), "simulation.device", "expected"),
+    "broken toml": (SMALL.replace("frames = 2", "frames = = 2"), "not valid TOML", "line"),
+    "missing mesh file": (SMALL.replace('shape = "plane"', 'mesh = "nothere.obj"'), "solid[0].mesh", "not found"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_SCENES))
+def test_bad_scene_is_one_line_exit_2_and_output_untouched(case: str, tmp_path: Path):
+    text, where, what = BAD_SCENES[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    (out / "particles").mkdir(parents=True)
+    (out / "particles" / "00000.ply").write_bytes(b"precious")
+    res = meniscus("run", str(path), "--out", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert str(path) in lines[0] and where in lines[0] and what in lines[0], lines[0]
+    assert "Traceback" not in res.stderr
+    assert (out / "particles" / "00000.ply").read_bytes() == b"precious"
+    assert sorted(p.name for p in out.rglob("*")) == ["00000.ply", "particles"]
+
+
+def _write_obj(path: Path, vertices, faces) -> None:
+    lines = [f"v {a} {b} {c}" for a, b, c in vertices] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("case", ["nan vertex", "zero-area triangle", "garbage file"])
+def test_bad_mesh_is_refused(case: str, scene: Path, tmp_path: Path):
+    mesh = tmp_path / "bad.obj"
+    if case == "nan vertex":
+        _write_obj(mesh, [(0, 0, 0), (1, 0, 0), ("nan", 1, 0)], [(0, 1, 2)])
+    elif case == "zero-area triangle":
+        _write_obj(mesh, [(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0)], [(0, 1, 2), (0, 1, 3)])
+    else:
+        mesh = tmp_path / "bad.stl"
+        mesh.write_bytes(b"\x00\x01garbage" * 3)
+    scene.write_text(SMALL.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "solid[0]" in res.stderr, res.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_device_option(scene: Path, tmp_path: Path):
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "o"), "--device", "cuda")
+    assert res.returncode == 2 and "cuda" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_help_lists_commands():
+    res = meniscus("--help")
+    assert res.returncode == 0 and "run" in res.stdout

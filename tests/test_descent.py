@@ -1,0 +1,101 @@
+"""The Eq. 8 descent: exact gradient of the total energy, and an objective that never increases."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from meniscus import solver as K
+from meniscus.kernels import lattice_correction
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+from tests.helpers import spline_w
+
+BLOCK = {"shape": "box", "center": [0.0, 0.0, 0.01], "size": [0.02, 0.02, 0.02]}
+TANK = {"shape": "box", "size": [0.05, 0.05, 0.2], "translation": [0.0, 0.0, 0.1], "container": True}
+
+
+def make_sim(solids=(TANK,), **solver) -> Simulation:
+    return Simulation(Scene.from_dict({"fluid": [BLOCK], "solid": list(solids), "solver": solver}))
+
+
+def energy_at(sim: Simulation, x: np.ndarray) -> float:
+    sim.x.assign(x.astype(np.float32))
+    sim.neighbors.build(sim.x, sim.count)
+    sim.energy.zero_()
+    sim.done.zero_()
+    sim._density(sim.x, sim.rho, sim.normal_integral, sim.fp, sim.fpp, sim.energy, sim.x_pred)
+    return float(sim.energy.numpy()[0])
+
+
+def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
+    energy_at(sim, x)
+    wp.launch(K.energy_gradient, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.x_pred, sim.params,
+                                             sim.done, sim.normal_integral, sim.fp, sim.fpp, sim.grad, sim.diag, sim.step_sq])
+    return sim.grad.numpy().astype(np.float64)
+
+
+def perturbed(sim: Simulation, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Compressed, disordered positions near the tank floor, and a target x* off them."""
+    rng = np.random.default_rng(seed)
+    x = sim.positions() * np.array([1.0, 1.0, 0.85]) + rng.normal(0, 0.0012, (sim.count, 3))
+    x[:, 2] = np.abs(x[:, 2]) + 1e-4
+    sim.x_pred.assign((x + rng.normal(0, 0.0004, x.shape)).astype(np.float32))
+    return x, sim.x_pred.numpy()
+
+
+def test_gradient_matches_finite_differences_of_total_energy():
+    sim = make_sim()
+    x, _ = perturbed(sim)
+    g = gradient_at(sim, x)
+    order = np.argsort(x[:, 2])
+    picks = np.concatenate([order[:4], order[len(order) // 2 : len(order) // 2 + 3]])  # at the floor and inside
+    eps = 2e-5
+    for i in picks:
+        for k in range(3):
+            a, b = x.copy(), x.copy()
+            a[i, k] += eps
+            b[i, k] -= eps
+            fd = (energy_at(sim, a) - energy_at(sim, b)) / (2 * eps)
+            assert g[i, k] == pytest.approx(fd, rel=2e-2, abs=2e-3 * np.abs(g).max())
+
+
+def test_energy_matches_independent_evaluation_without_solids():
+    sim = make_sim(solids=())
+    x, xp = perturbed(sim, seed=1)
+    e = energy_at(sim, x)
+    d0, h = 0.005, 0.012
+    m = 1000.0 * d0**3
+    r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    rho = m * lattice_correction(d0, h) * spline_w(r, h).sum(axis=1)
+    s = np.maximum(rho / 1000.0, 1.0)
+    bulk = d0**3 * 0.25 * sim.params.stiffness * (s**2 - 1) ** 2
+    inertia = 0.5 * sim.params.inertia_weight * ((x - xp.astype(np.float64)) ** 2).sum(axis=1)
+    assert e == pytest.approx((bulk + inertia).sum(), rel=1e-4)
+
+
+def test_objective_never_increases_within_a_step():
+    sim = make_sim(max_iterations=40, tolerance=1e-5)
+    x, _ = perturbed(sim, seed=2)
+    sim.x.assign(x.astype(np.float32))
+    sim.v.assign(np.random.default_rng(5).normal(0, 0.3, (sim.count, 3)).astype(np.float32))
+    sim.energy_trace = []
+    for step in range(3):
+        start = len(sim.energy_trace)
+        sim.step()
+        trace = np.array(sim.energy_trace[start:])
+        assert np.all(np.diff(trace) <= 1e-9 * np.abs(trace).max())
+        if step == 0:  # the compressed start needs many accepted iterations
+            assert len(trace) >= 10 and trace[-1] < 0.5 * trace[0]
+    rep = sim.descent_report()
+    assert rep["steps"] == 3
+    assert rep["stopped_converged"] + rep["stopped_stalled"] + rep["stopped_at_cap"] == 3
+
+
+def test_stopping_rule_is_reported():
+    sim = make_sim(max_iterations=2, tolerance=1e-9)
+    sim.advance(1)
+    rep = sim.descent_report()
+    assert rep["steps"] == sim.steps_per_frame
+    assert rep["max_iterations_used"] <= 2
+    assert rep["stopped_at_cap"] + rep["stopped_stalled"] + rep["stopped_converged"] == rep["steps"]
+    assert rep["stopped_at_cap"] >= 1  # the first steps cannot reach 1e-9 d0 in two iterations
