@@ -1,0 +1,1 @@
+"""Looking at runs: pictures and measurements made from an output folder."""

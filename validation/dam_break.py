@@ -1,0 +1,49 @@
+"""Dam break against Martin & Moyce (1952): surge-front position Z = x/a against T = t sqrt(2g/a).
+
+Uses scenes/dam_break.toml (a = 0.06 m, height 2a, i.e. n^2 = 2). The reference points are
+Martin & Moyce's n^2 = 2 measurements as tabulated in the SPH literature (e.g. Koshizuka & Oka 1996).
+Run: .venv/bin/python validation/dam_break.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+# (T, Z) for n^2 = 2.
+MARTIN_MOYCE = [(0.41, 1.11), (0.84, 1.22), (1.19, 1.44), (1.43, 1.67), (1.63, 1.89), (1.83, 2.11),
+                (1.98, 2.33), (2.20, 2.56), (2.32, 2.78), (2.51, 3.00)]
+
+
+def run(scene_path: str = "scenes/dam_break.toml", overrides: list[str] | None = None) -> dict:
+    scene = Scene.load(scene_path, (overrides or []) + ['simulation.device="cpu"'])
+    a = scene.model.fluid[0].size[0]
+    g = 9.81
+    sim = Simulation(scene)
+    t_scale = np.sqrt(2 * g / a)
+    times, fronts = [0.0], [1.0]
+    t_end = 2.6 / t_scale
+    while sim.time < t_end:
+        sim.step()
+        x = sim.positions()
+        times.append(sim.time * t_scale)
+        fronts.append((x[:, 0].max() + scene.spacing / 2) / a)
+    times, fronts = np.array(times), np.array(fronts)
+    rows = []
+    for t_ref, z_ref in MARTIN_MOYCE:
+        z = float(np.interp(t_ref, times, fronts))
+        rows.append({"T": t_ref, "Z_martin_moyce": z_ref, "Z_meniscus": round(z, 3), "error": round(z / z_ref - 1, 4)})
+    return {"particles": sim.count, "spacing": scene.spacing, "a": a, "rows": rows,
+            "max_abs_error": max(abs(r["error"]) for r in rows)}
+
+
+if __name__ == "__main__":
+    res = run()
+    Path("validation/out").mkdir(parents=True, exist_ok=True)
+    Path("validation/out/dam_break.json").write_text(json.dumps(res, indent=2))
+    print(json.dumps(res, indent=2))

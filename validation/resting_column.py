@@ -1,0 +1,62 @@
+"""A column of water at rest in a box of 12 triangles and in the same box of ~20,000 triangles.
+
+Shows that the boundary integral does not depend on how finely the walls are meshed, and that
+the fluid stays at rest density (including the particles touching the walls) without drifting.
+Run: .venv/bin/python validation/resting_column.py  (prints a JSON line per mesh)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+SIZE = 0.04
+DEPTH = 0.06
+
+
+def run(segments: int, seconds: float) -> dict:
+    scene = Scene.from_dict({
+        "simulation": {"device": "cpu"},
+        "fluid": [{"shape": "box", "center": [0.0, 0.0, DEPTH / 2], "size": [SIZE, SIZE, DEPTH]}],
+        "solid": [{"shape": "box", "size": [SIZE, SIZE, 0.2], "translation": [0.0, 0.0, 0.1], "container": True,
+                   "segments": segments}],
+    })
+    sim = Simulation(scene)
+    frames = int(round(seconds * scene.model.simulation.frame_rate))
+    t0 = time.perf_counter()
+    sim.advance(frames // 2)
+    x_half = sim.positions()
+    sim.advance(frames - frames // 2)
+    x = sim.positions()
+    rho = sim.densities() / 1000.0 - 1.0
+    d0 = scene.spacing
+    below_surface = x[:, 2] < x[:, 2].max() - 2.5 * d0  # the top layers are a free surface (rho < rho0)
+    wall = (np.abs(x[:, :2]).max(axis=1) > SIZE / 2 - d0) | (x[:, 2] < d0)
+    return {
+        "triangles": sim.solids.triangle_count,
+        "particles": sim.count,
+        "seconds": seconds,
+        "mean_density_error": float(np.mean(rho[below_surface])),
+        "mean_abs_density_error": float(np.mean(np.abs(rho[below_surface]))),
+        "wall_mean_density_error": float(np.mean(rho[wall & below_surface])),
+        "max_compression": float(rho.max()),
+        "drift_second_half_mean_d0": float(np.linalg.norm(x - x_half, axis=1).mean() / d0),
+        "max_speed": float(np.linalg.norm(sim.velocities(), axis=1).max()),
+        "min_distance_to_walls": sim.min_distance_to_solids(),
+        "wall_seconds": time.perf_counter() - t0,
+    }
+
+
+if __name__ == "__main__":
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
+    results = [run(1, seconds), run(41, seconds)]
+    for r in results:
+        print(json.dumps(r))
+    diff = abs(results[0]["mean_density_error"] - results[1]["mean_density_error"])
+    print(json.dumps({"difference_between_meshes": diff}))
