@@ -32,8 +32,16 @@ GAUSS_W = wp.constant(wp.vec4(0.3626837833783620, 0.3137066458778873, 0.22238103
 
 @wp.func
 def signed_angle(u: wp.vec3, p: wp.vec3, n: wp.vec3) -> float:
-    """Angle from u to p about the axis n, in (-pi, pi]."""
-    return wp.atan2(wp.dot(wp.cross(u, p), n), wp.dot(u, p))
+    """Angle from u to p about the axis n, in (-pi, pi); 0 when the foot point is on their line.
+
+    The 0 matters when the foot point lies on an edge: that edge's sub-triangle has no area, and
+    the other two edges then sweep exactly half a turn, as the triangle covers half the circle.
+    """
+    c = wp.dot(wp.cross(u, p), n)
+    d = wp.dot(u, p)
+    if wp.abs(c) <= 1.0e-7 * wp.length(u) * wp.length(p):
+        return 0.0
+    return wp.atan2(c, d)
 
 
 @wp.func
@@ -47,10 +55,11 @@ def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec2:
 
 
 @wp.func
-def arc_integral(
-    u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float
+def arc_correction(
+    u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float,
+    far: wp.vec2,
 ) -> wp.vec2:
-    """Gauss rule in theta over [th0, th1] of the integrands, the far edge being the line u + t e."""
+    """Gauss rule in theta over [th0, th1] of (integrands - their value for rays beyond the support)."""
     u_hat = wp.normalize(u)
     v_hat = wp.cross(n, u_hat)
     mid = 0.5 * (th0 + th1)
@@ -62,56 +71,44 @@ def arc_integral(
             th = mid + sgn * half * GAUSS_X[k]
             d = wp.cos(th) * u_hat + wp.sin(th) * v_hat
             rho = c0 / wp.dot(wp.cross(d, e), n)
-            acc += GAUSS_W[k] * radial_integrands(rho, z, zeta, h)
+            acc += GAUSS_W[k] * (radial_integrands(rho, z, zeta, h) - far)
     return acc * half
 
 
 @wp.func
-def edge_integral(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float) -> wp.vec2:
-    """Integrals over the signed sub-triangle (foot point, u, v); u, v relative to the foot point."""
+def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec2) -> wp.vec2:
+    """Where the edge u -> v (relative to the foot point) passes inside the support circle, the
+    integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference."""
     e = v - u
     c0 = wp.dot(wp.cross(u, e), n)
-    scale = wp.dot(e, e) + wp.dot(u, u)
-    if wp.abs(c0) <= 1.0e-12 * scale or wp.length(u) <= 1.0e-9 * h:
+    if wp.abs(c0) <= 1.0e-7 * wp.length(u) * wp.length(v):
         return wp.vec2(0.0, 0.0)
     zeta = wp.abs(z) / h
     rho_h2 = h * h - z * z
-    # Split the edge where it crosses the support circle |P(t)| = rho_h.
     a2 = wp.dot(e, e)
     b = wp.dot(u, e)
     c = wp.dot(u, u) - rho_h2
-    t1 = 0.0
-    t2 = 0.0
     disc = b * b - a2 * c
-    if disc > 0.0:
-        sq = wp.sqrt(disc)
-        t1 = wp.clamp((-b - sq) / a2, 0.0, 1.0)
-        t2 = wp.clamp((-b + sq) / a2, 0.0, 1.0)
-    out = wp.vec2(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta))
-    acc = wp.vec2(0.0, 0.0)
-    t_start = 0.0
-    th_start = 0.0
-    for piece in range(3):
-        t_end = 1.0
-        if piece == 0:
-            t_end = t1
-        elif piece == 1:
-            t_end = t2
-        if t_end > t_start:
-            th_end = signed_angle(u, u + t_end * e, n)
-            pm = u + (0.5 * (t_start + t_end)) * e
-            if wp.dot(pm, pm) >= rho_h2:
-                acc += (th_end - th_start) * out
-            else:
-                acc += arc_integral(u, e, n, c0, th_start, th_end, z, zeta, h)
-            t_start = t_end
-            th_start = th_end
-    return acc
+    if disc <= 0.0:
+        return wp.vec2(0.0, 0.0)  # the edge's line misses the circle: rays all leave the support first
+    sq = wp.sqrt(disc)
+    t1 = wp.clamp((-b - sq) / a2, 0.0, 1.0)
+    t2 = wp.clamp((-b + sq) / a2, 0.0, 1.0)
+    if t2 <= t1:
+        return wp.vec2(0.0, 0.0)
+    th1 = signed_angle(u, u + t1 * e, n)
+    th2 = signed_angle(u, u + t2 * e, n)
+    return arc_correction(u, e, n, c0, th1, th2, z, zeta, h, far)
 
 
 @wp.func
-def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, h: float) -> wp.vec4:
-    """(N_T, Phi_T) of one triangle for a particle at x: N_T = n_facing * int_T W dA."""
+def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float) -> wp.vec4:
+    """(N_T, Phi_T) of one triangle for a particle at x: N_T = n_facing * int_T W dA.
+
+    The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
+    outside) plus a correction along each edge that enters the support circle. Bits of `skip` drop
+    corrections of edges shared with a coplanar neighbour, where the two cancel exactly.
+    """
     nn = wp.cross(b - a, c - a)
     area2 = wp.length(nn)
     if area2 <= 0.0:
@@ -124,15 +121,23 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     ua = a - foot
     ub = b - foot
     uc = c - foot
-    s = edge_integral(ua, ub, n, z, h) + edge_integral(ub, uc, n, z, h) + edge_integral(uc, ua, n, z, h)
+    zeta = wp.abs(z) / h
+    far = wp.vec2(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta))
+    sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
+    s = sweep * far
+    if (skip & 1) == 0:
+        s += edge_correction(ua, ub, n, z, h, far)
+    if (skip & 2) == 0:
+        s += edge_correction(ub, uc, n, z, h, far)
+    if (skip & 4) == 0:
+        s += edge_correction(uc, ua, n, z, h, far)
     side = 1.0
     if z < 0.0:
         side = -1.0
     phi = side * s[0]
-    if two_sided != 0:
-        phi = s[0]
     nf = n
     if two_sided != 0:
+        phi = s[0]
         nf = side * n
     area_w = s[1] / h
     return wp.vec4(nf[0] * area_w, nf[1] * area_w, nf[2] * area_w, phi)
@@ -145,6 +150,7 @@ def boundary_integrals(
     points: wp.array(dtype=wp.vec3),
     indices: wp.array(dtype=wp.int32),
     two_sided: wp.array(dtype=wp.int32),
+    skip_edges: wp.array(dtype=wp.int32),
     h: float,
 ) -> wp.vec4:
     """(N, Phi) summed over every triangle within the support of a particle at x."""
@@ -156,5 +162,5 @@ def boundary_integrals(
         a = points[indices[3 * f + 0]]
         b = points[indices[3 * f + 1]]
         c = points[indices[3 * f + 2]]
-        acc += triangle_integrals(x, a, b, c, two_sided[f], h)
+        acc += triangle_integrals(x, a, b, c, two_sided[f], skip_edges[f], h)
     return acc

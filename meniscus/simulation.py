@@ -89,6 +89,7 @@ class Simulation:
         s.points = self.solids.points
         s.indices = self.solids.indices
         s.two_sided = self.solids.two_sided
+        s.skip_edges = self.solids.skip_edges
         s.triangles = self.solids.triangle_count
         return s
 

@@ -137,6 +137,41 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed)
 
 
+def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Per triangle, a 3-bit mask of edges shared with a coplanar, consistently oriented neighbour.
+
+    Over such an edge the two triangles' edge integrals are equal and opposite (same plane, same
+    foot point, reversed direction), so both may be skipped: a finely meshed flat face then costs
+    no more than its outline (the effect of grouping coplanar triangles, without polygons).
+    Bit k stands for edge (k, k+1 mod 3).
+    """
+    tri = vertices[faces]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.einsum("ij,ij->i", normals, tri[:, 0])
+    scale = max(float(np.ptp(vertices, axis=0).max()), 1e-30)
+    flat = np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(faces)), 3)
+    slot = np.tile(np.arange(3), len(faces))
+    key = np.minimum(flat[:, 0], flat[:, 1]) * len(vertices) + np.maximum(flat[:, 0], flat[:, 1])
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    first = np.flatnonzero(ks[1:] == ks[:-1])
+    # only edges shared by exactly two triangles (manifold), traversed in opposite directions
+    alone = np.ones(len(first), bool)
+    alone &= (first + 2 >= len(ks)) | (ks[np.minimum(first + 2, len(ks) - 1)] != ks[first])
+    alone &= (first == 0) | (ks[np.maximum(first - 1, 0)] != ks[first])
+    i, j = order[first[alone]], order[first[alone] + 1]
+    f, g = owner[i], owner[j]
+    ok = (flat[i, 0] == flat[j, 1]) & (f != g)
+    ok &= np.einsum("ij,ij->i", normals[f], normals[g]) > 1.0 - tol
+    ok &= np.abs(offsets[f] - offsets[g]) < tol * scale
+    mask = np.zeros(len(faces), dtype=np.int32)
+    np.bitwise_or.at(mask, f[ok], (1 << slot[i[ok]]).astype(np.int32))
+    np.bitwise_or.at(mask, g[ok], (1 << slot[j[ok]]).astype(np.int32))
+    return mask
+
+
 class SolidSet:
     """Every solid of a scene merged into one device mesh with its BVH."""
 
@@ -149,16 +184,19 @@ class SolidSet:
             faces = np.concatenate([s.faces + o for s, o in zip(solids, offsets[:-1])]).astype(np.int32)
             two_sided = np.concatenate([np.full(len(s.faces), 0 if s.closed else 1, np.int32) for s in solids])
             solid_of = np.concatenate([np.full(len(s.faces), k, np.int32) for k, s in enumerate(solids)])
+            skip = np.concatenate([coplanar_interior_edges(s.vertices, s.faces) for s in solids])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
             faces = np.array([[0, 1, 2]], np.int32)
             two_sided = np.ones(1, np.int32)
             solid_of = np.full(1, -1, np.int32)
+            skip = np.zeros(1, np.int32)
         self.triangle_count = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
         self.indices = wp.array(faces.ravel(), dtype=wp.int32, device=device)
         self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)
         self.solid_of = wp.array(solid_of, dtype=wp.int32, device=device)
+        self.skip_edges = wp.array(skip, dtype=wp.int32, device=device)
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
 
     @classmethod

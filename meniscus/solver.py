@@ -47,6 +47,7 @@ class SolidParams:
     points: wp.array(dtype=wp.vec3)
     indices: wp.array(dtype=wp.int32)
     two_sided: wp.array(dtype=wp.int32)
+    skip_edges: wp.array(dtype=wp.int32)
     triangles: int  # 0 when the scene has no solids
 
 
@@ -54,7 +55,7 @@ class SolidParams:
 def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> wp.vec4:
     if S.triangles == 0:
         return wp.vec4(0.0, 0.0, 0.0, 0.0)
-    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, h)
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, h)
 
 
 @wp.kernel

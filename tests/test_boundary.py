@@ -21,9 +21,9 @@ MAX_HITS = 8
 
 @wp.kernel
 def _integrals(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, pts: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
-               two: wp.array(dtype=wp.int32), h: float, out: wp.array(dtype=wp.vec4)):
+               two: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), h: float, out: wp.array(dtype=wp.vec4)):
     i = wp.tid()
-    out[i] = boundary_integrals(x[i], mesh, pts, idx, two, h)
+    out[i] = boundary_integrals(x[i], mesh, pts, idx, two, skip, h)
 
 
 @wp.kernel
@@ -50,7 +50,7 @@ def solid_set(solids: list[dict]) -> SolidSet:
 def phi_and_n(ss: SolidSet, points: np.ndarray) -> np.ndarray:
     out = wp.zeros(len(points), dtype=wp.vec4)
     xs = wp.array(points.astype(np.float32), dtype=wp.vec3)
-    wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, H, out])
+    wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, ss.skip_edges, H, out])
     return out.numpy().astype(np.float64)
 
 
@@ -96,9 +96,11 @@ def half_space_phi(z: float) -> float:
 def test_plane_matches_half_space(segments):
     ss = solid_set([{"shape": "plane", "size": [0.2, 0.2], "segments": segments}])
     assert ss.triangle_count == 2 * segments**2
-    pts = np.column_stack([np.full_like(DISTANCES, 0.0031), np.full_like(DISTANCES, -0.0017), DISTANCES])
+    # generic points, points over the 2-triangle diagonal and over a vertex of the fine grid
+    pts = np.concatenate([np.column_stack([np.full_like(DISTANCES, cx), np.full_like(DISTANCES, cy), DISTANCES])
+                          for cx, cy in ((0.0031, -0.0017), (0.001, 0.001), (0.0, 0.0))])
     res = phi_and_n(ss, pts)
-    ref = np.array([half_space_phi(z) for z in DISTANCES])
+    ref = np.array([half_space_phi(z) for z in DISTANCES] * 3)
     assert np.abs(res[:, 3] - ref).max() < 1e-3
     at_plane = phi_and_n(ss, np.array([[0.0031, -0.0017, 0.0]]))[0, 3]
     assert at_plane == pytest.approx(0.5, abs=1e-4)
