@@ -123,6 +123,10 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     uc = c - foot
     zeta = wp.abs(z) / h
     far = wp.vec2(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta))
+    if skip == 7:  # an interior triangle of a flat patch: only whether it holds the foot point matters
+        lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
+        if lowest < -1.0e-7 * area2:
+            return wp.vec4(0.0, 0.0, 0.0, 0.0)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
     s = sweep * far
     if (skip & 1) == 0:
