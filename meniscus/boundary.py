@@ -17,13 +17,18 @@ Sides: a closed mesh's triangles face out of the solid and contributions are sig
 is the kernel's share inside the solid. A triangle of an open shell is solid on its far side
 from the particle (two-sided): its contribution is taken with |z| and the normal that faces the
 particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_T.
+
+Adhesion (meniscus.energies.adhesion) also needs how N changes with x: dN_T/dx = n_facing (x) M_T
+with M_T = int_T grad_x W dA = n z int_T W'(r)/r dA - (line integral of W nu along the edges),
+the first part exact in r like the others, the second by the in-plane divergence theorem
+(nu: the edge's outward normal in the plane), with a Gauss rule along each edge's chord.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from meniscus.kernels import eta_of_q, pf_of_q
+from meniscus.kernels import eta_of_q, kernel_w, pf_of_q, w_of_q
 
 # 8-point Gauss-Legendre rule on [-1, 1], symmetric nodes +-x_k with weights w_k.
 GAUSS_X = wp.constant(wp.vec4(0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363))
@@ -44,27 +49,74 @@ def signed_angle(u: wp.vec3, p: wp.vec3, n: wp.vec3) -> float:
     return wp.atan2(c, d)
 
 
+@wp.struct
+class TriangleTerms:
+    phi: float  # Phi_T
+    n_w: wp.vec3  # N_T = n_facing int_T W dA
+    m: wp.vec3  # M_T = int_T grad_x W dA
+    nf: wp.vec3  # the normal facing the particle (closed: the outward normal)
+
+
 @wp.func
-def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec2:
-    """(Phi integrand, A integrand) per radian for a ray that leaves the triangle at rho."""
+def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec3:
+    """(Phi, A, B) integrands per radian for a ray that leaves the triangle at rho.
+
+    B is the dimensionless w(q_R) - w(zeta), behind int_T W'(r)/r dA."""
     q_r = wp.min(wp.sqrt(rho * rho + z * z) / h, 1.0)
     ratio = 1.0
     if q_r > 0.0:
         ratio = wp.min(zeta / q_r, 1.0)
-    return wp.vec2(pf_of_q(zeta) - ratio * pf_of_q(q_r), eta_of_q(q_r) - eta_of_q(zeta))
+    return wp.vec3(pf_of_q(zeta) - ratio * pf_of_q(q_r), eta_of_q(q_r) - eta_of_q(zeta), w_of_q(q_r) - w_of_q(zeta))
+
+
+@wp.func
+def far_integrands(zeta: float) -> wp.vec3:
+    """The integrands for rays that leave the support before the triangle ends."""
+    return wp.vec3(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta), -w_of_q(zeta))
+
+
+@wp.func
+def edge_chord(a: wp.vec3, e: wp.vec3, x: wp.vec3, r2: float) -> wp.vec2:
+    """Parameters [t1, t2] of the segment a + t e, t in [0, 1], that lie within distance sqrt(r2) of x."""
+    u = a - x
+    a2 = wp.dot(e, e)
+    b = wp.dot(u, e)
+    disc = b * b - a2 * (wp.dot(u, u) - r2)
+    if disc <= 0.0 or a2 <= 0.0:
+        return wp.vec2(0.0, 0.0)
+    sq = wp.sqrt(disc)
+    return wp.vec2(wp.clamp((-b - sq) / a2, 0.0, 1.0), wp.clamp((-b + sq) / a2, 0.0, 1.0))
+
+
+@wp.func
+def edge_line_w(a: wp.vec3, b: wp.vec3, x: wp.vec3, h: float) -> float:
+    """int over the segment a-b of W(|y - x|) dl (Gauss rule on the chord inside the support)."""
+    e = b - a
+    t = edge_chord(a, e, x, h * h)
+    if t[1] <= t[0]:
+        return 0.0
+    mid = 0.5 * (t[0] + t[1])
+    half = 0.5 * (t[1] - t[0])
+    acc = float(0.0)
+    for k in range(4):
+        for s in range(2):
+            sgn = 1.0 - 2.0 * float(s)
+            y = a + (mid + sgn * half * GAUSS_X[k]) * e
+            acc += GAUSS_W[k] * kernel_w(wp.length(y - x), h)
+    return acc * half * wp.length(e)
 
 
 @wp.func
 def arc_correction(
     u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float,
-    far: wp.vec2,
-) -> wp.vec2:
+    far: wp.vec3,
+) -> wp.vec3:
     """Gauss rule in theta over [th0, th1] of (integrands - their value for rays beyond the support)."""
     u_hat = wp.normalize(u)
     v_hat = wp.cross(n, u_hat)
     mid = 0.5 * (th0 + th1)
     half = 0.5 * (th1 - th0)
-    acc = wp.vec2(0.0, 0.0)
+    acc = wp.vec3(0.0, 0.0, 0.0)
     for k in range(4):
         for s in range(2):
             sgn = 1.0 - 2.0 * float(s)
@@ -76,75 +128,80 @@ def arc_correction(
 
 
 @wp.func
-def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec2) -> wp.vec2:
+def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec3) -> wp.vec3:
     """Where the edge u -> v (relative to the foot point) passes inside the support circle, the
     integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference."""
     e = v - u
     c0 = wp.dot(wp.cross(u, e), n)
     if wp.abs(c0) <= 1.0e-7 * wp.length(u) * wp.length(v):
-        return wp.vec2(0.0, 0.0)
+        return wp.vec3(0.0, 0.0, 0.0)
     zeta = wp.abs(z) / h
-    rho_h2 = h * h - z * z
-    a2 = wp.dot(e, e)
-    b = wp.dot(u, e)
-    c = wp.dot(u, u) - rho_h2
-    disc = b * b - a2 * c
-    if disc <= 0.0:
-        return wp.vec2(0.0, 0.0)  # the edge's line misses the circle: rays all leave the support first
-    sq = wp.sqrt(disc)
-    t1 = wp.clamp((-b - sq) / a2, 0.0, 1.0)
-    t2 = wp.clamp((-b + sq) / a2, 0.0, 1.0)
-    if t2 <= t1:
-        return wp.vec2(0.0, 0.0)
-    th1 = signed_angle(u, u + t1 * e, n)
-    th2 = signed_angle(u, u + t2 * e, n)
+    t = edge_chord(u, e, wp.vec3(0.0, 0.0, 0.0), h * h - z * z)
+    if t[1] <= t[0]:
+        return wp.vec3(0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
+    th1 = signed_angle(u, u + t[0] * e, n)
+    th2 = signed_angle(u, u + t[1] * e, n)
     return arc_correction(u, e, n, c0, th1, th2, z, zeta, h, far)
 
 
 @wp.func
-def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float) -> wp.vec4:
-    """(N_T, Phi_T) of one triangle for a particle at x: N_T = n_facing * int_T W dA.
+def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float) -> TriangleTerms:
+    """Phi_T, N_T and M_T of one triangle for a particle at x.
 
     The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
     outside) plus a correction along each edge that enters the support circle. Bits of `skip` drop
-    corrections of edges shared with a coplanar neighbour, where the two cancel exactly.
+    the edge terms of edges shared with a coplanar neighbour, where the two cancel exactly.
     """
+    out = TriangleTerms()
     nn = wp.cross(b - a, c - a)
     area2 = wp.length(nn)
     if area2 <= 0.0:
-        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+        return out
     n = nn / area2
     z = wp.dot(x - a, n)
     if wp.abs(z) >= h:
-        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+        return out
     foot = x - z * n
     ua = a - foot
     ub = b - foot
     uc = c - foot
-    zeta = wp.abs(z) / h
-    far = wp.vec2(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta))
     if skip == 7:  # an interior triangle of a flat patch: only whether it holds the foot point matters
         lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
         if lowest < -1.0e-7 * area2:
-            return wp.vec4(0.0, 0.0, 0.0, 0.0)
+            return out
+    zeta = wp.abs(z) / h
+    far = far_integrands(zeta)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
     s = sweep * far
+    line = wp.vec3(0.0, 0.0, 0.0)  # sum of nu_e * int_e W dl
     if (skip & 1) == 0:
         s += edge_correction(ua, ub, n, z, h, far)
+        line += wp.normalize(wp.cross(b - a, n)) * edge_line_w(a, b, x, h)
     if (skip & 2) == 0:
         s += edge_correction(ub, uc, n, z, h, far)
+        line += wp.normalize(wp.cross(c - b, n)) * edge_line_w(b, c, x, h)
     if (skip & 4) == 0:
         s += edge_correction(uc, ua, n, z, h, far)
+        line += wp.normalize(wp.cross(a - c, n)) * edge_line_w(c, a, x, h)
     side = 1.0
     if z < 0.0:
         side = -1.0
-    phi = side * s[0]
-    nf = n
+    out.phi = side * s[0]
+    out.nf = n
     if two_sided != 0:
-        phi = s[0]
-        nf = side * n
-    area_w = s[1] / h
-    return wp.vec4(nf[0] * area_w, nf[1] * area_w, nf[2] * area_w, phi)
+        out.phi = s[0]
+        out.nf = side * n
+    out.n_w = out.nf * (s[1] / h)
+    out.m = n * (z * (8.0 / (wp.pi * h * h * h)) * s[2]) - line
+    return out
+
+
+@wp.struct
+class BoundaryTerms:
+    phi: float  # the solid's share of the kernel
+    n_w: wp.vec3  # N = -grad Phi
+    q: wp.vec3  # sum of adhesion_T * N_T
+    j: wp.mat33  # dq/dx = sum of adhesion_T * n_facing (x) M_T
 
 
 @wp.func
@@ -155,16 +212,20 @@ def boundary_integrals(
     indices: wp.array(dtype=wp.int32),
     two_sided: wp.array(dtype=wp.int32),
     skip_edges: wp.array(dtype=wp.int32),
+    adhesion: wp.array(dtype=float),
     h: float,
-) -> wp.vec4:
-    """(N, Phi) summed over every triangle within the support of a particle at x."""
-    acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
+) -> BoundaryTerms:
+    """Phi, N and the adhesion-weighted q, dq/dx over every triangle within the support of x."""
+    acc = BoundaryTerms()
     ext = wp.vec3(h, h, h)
     query = wp.mesh_query_aabb(mesh, x - ext, x + ext)
     f = int(0)
     while wp.mesh_query_aabb_next(query, f):
-        a = points[indices[3 * f + 0]]
-        b = points[indices[3 * f + 1]]
-        c = points[indices[3 * f + 2]]
-        acc += triangle_integrals(x, a, b, c, two_sided[f], skip_edges[f], h)
+        t = triangle_integrals(x, points[indices[3 * f + 0]], points[indices[3 * f + 1]], points[indices[3 * f + 2]],
+                               two_sided[f], skip_edges[f], h)
+        acc.phi += t.phi
+        acc.n_w += t.n_w
+        k = adhesion[f]
+        acc.q += k * t.n_w
+        acc.j += k * wp.outer(t.nf, t.m)
     return acc

@@ -22,6 +22,9 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 FiniteVec3 = tuple[Finite, Finite, Finite]
 
 
+REFERENCE_STEP = 1.0e-3  # s
+
+
 class SceneError(ValueError):
     """A problem with a scene or its inputs, phrased as one line for the user."""
 
@@ -57,6 +60,12 @@ class SolverSettings(_Strict):
     viscosity: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
 
 
+class SurfaceTension(_Strict):
+    """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md)."""
+
+    cohesion: NonNegative = 0.0
+
+
 class FluidBlock(_Strict):
     shape: Literal["sphere", "box", "mesh"]
     center: FiniteVec3 = (0.0, 0.0, 0.0)
@@ -85,6 +94,7 @@ class Solid(_Strict):
     height: Positive | None = None
     segments: Annotated[int, Field(ge=1, le=2000)] = 1  # plane/box: grid cells per side; sphere: subdivisions
     container: bool = False  # a closed mesh whose inside holds the fluid (the solid is outside)
+    adhesion: NonNegative = 0.0  # kappa_s of this solid (same units as cohesion)
     translation: FiniteVec3 = (0.0, 0.0, 0.0)
     rotation: FiniteVec3 = (0.0, 0.0, 0.0)
     scale: Positive | tuple[Positive, Positive, Positive] = 1.0
@@ -102,6 +112,7 @@ class Solid(_Strict):
 class SceneModel(_Strict):
     simulation: SimulationSettings = SimulationSettings()
     solver: SolverSettings = SolverSettings()
+    surface_tension: SurfaceTension = SurfaceTension()
     fluid: list[FluidBlock] = Field(default_factory=list)
     solid: list[Solid] = Field(default_factory=list)
 
@@ -262,6 +273,16 @@ class Scene:
     @property
     def support(self) -> float:
         return self.model.simulation.smoothing_ratio * self.spacing
+
+    @property
+    def surface_unit(self) -> float:
+        """K0 = rho0 d0^4 / dt_ref^2 (J/m), dt_ref = 1 ms: a surface coefficient kappa means K = kappa K0.
+
+        Eq. 8 weighs the surface terms against 1/2 |x - x*|^2 / d0^2; multiplied by m d0^2 / dt^2
+        it becomes the SI objective, so the paper's kappa maps to K = kappa K0 at the paper's
+        1 ms step. Fixing dt_ref keeps the physics independent of the step a user picks.
+        """
+        return self.model.simulation.rest_density * self.spacing**4 / REFERENCE_STEP**2
 
     @property
     def frame_dt(self) -> float:

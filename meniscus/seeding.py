@@ -50,7 +50,7 @@ def _blocked_by_solids(x: wp.array(dtype=wp.vec3), S: SolidParams, h: float, min
     i = wp.tid()
     b = solid_integrals(x[i], S, h)
     blocked = int(0)
-    if b[3] > 0.5:  # more than half the support is solid: the point is inside a solid
+    if b.phi > 0.5:  # more than half the support is solid: the point is inside a solid
         blocked = 1
     q = wp.mesh_query_point_no_sign(S.mesh, x[i], min_dist)
     if q.result:

@@ -61,6 +61,24 @@ def resolve_device(requested: str) -> str:
         raise SceneError(f"device {requested!r}: no such device") from None
 
 
+class ParticleFields:
+    """Per-particle quantities the descent evaluates at one set of positions."""
+
+    NAMES = ("rho", "normal_integral", "fp", "fpp", "colour_grad", "surface_u", "adhesion_jac")
+
+    def __init__(self, n: int, device: str) -> None:
+        self.rho = wp.zeros(n, dtype=float, device=device)
+        self.normal_integral = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.fp = wp.zeros(n, dtype=float, device=device)
+        self.fpp = wp.zeros(n, dtype=float, device=device)
+        self.colour_grad = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.surface_u = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.adhesion_jac = wp.zeros(n, dtype=wp.mat33, device=device)
+
+    def arrays(self) -> list[wp.array]:
+        return [getattr(self, name) for name in self.NAMES]
+
+
 STAT_KEYS = ("steps", "iterations", "stopped_converged", "stopped_stalled", "stopped_at_cap", "max_iterations_used")
 
 
@@ -90,6 +108,7 @@ class Simulation:
         s.indices = self.solids.indices
         s.two_sided = self.solids.two_sided
         s.skip_edges = self.solids.skip_edges
+        s.adhesion = self.solids.adhesion
         s.triangles = self.solids.triangle_count
         return s
 
@@ -107,6 +126,9 @@ class Simulation:
         p.stiffness = sc.model.solver.bulk_stiffness
         p.inertia_weight = mass / self.dt**2
         p.count = self.count
+        p.colour_volume = p.mass / rho0
+        p.cohesion = sc.model.surface_tension.cohesion * sc.surface_unit
+        p.surface = int(p.cohesion > 0.0 or self.solids.has_adhesion)
         self.particle_mass = mass
         return p
 
@@ -118,9 +140,8 @@ class Simulation:
         self.v = wp.array(v, dtype=wp.vec3, device=dev)
         self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
-        self.grad, self.normal_integral, self.normal_trial = vec(), vec(), vec()
-        self.rho, self.rho_trial, self.diag = scal(), scal(), scal()
-        self.fp, self.fp_trial, self.fpp, self.fpp_trial = scal(), scal(), scal(), scal()
+        self.grad, self.diag = vec(), scal()
+        self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
         self.energy, self.energy_trial, self.decrease, self.step_sq = f64(), f64(), f64(), f64()
@@ -131,15 +152,15 @@ class Simulation:
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         self.neighbors.build(self.x, n)
-        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, self.energy, self.x)
+        self._density(self.x, self.fields, self.energy, self.x)
 
     # --- the step -----------------------------------------------------------------------
-    def _density(self, x, rho, n, fp, fpp, energy, x_pred) -> None:
+    def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
         nb = self.neighbors
         wp.launch(
             K.density_energy,
             self.count,
-            [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, rho, n, fp, fpp, energy],
+            [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy],
             device=self.device,
         )
 
@@ -151,7 +172,7 @@ class Simulation:
         self.iterations.zero_()
         self.energy.zero_()
         self.alpha.fill_(1.0)
-        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, self.energy, self.x_pred)
+        self._density(self.x, self.fields, self.energy, self.x_pred)
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy()[0]))
         tol = cfg.tolerance * self.scene.spacing
@@ -162,8 +183,8 @@ class Simulation:
             wp.launch(
                 K.energy_gradient,
                 n,
-                [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, P, self.done, self.normal_integral, self.fp, self.fpp,
-                 self.grad, self.diag, self.step_sq],
+                [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, P, self.done,
+                 *self.fields.arrays()[1:], self.grad, self.diag, self.step_sq],
                 device=dev,
             )
             wp.launch(
@@ -173,8 +194,7 @@ class Simulation:
                  self.decrease],
                 device=dev,
             )
-            self._density(self.x_trial, self.rho_trial, self.normal_trial, self.fp_trial, self.fpp_trial,
-                          self.energy_trial, self.x_pred)
+            self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             wp.launch(
                 K.line_search_decide,
                 1,
@@ -185,8 +205,7 @@ class Simulation:
             wp.launch(
                 K.commit_trial,
                 n,
-                [self.accept, self.x_trial, self.rho_trial, self.normal_trial, self.fp_trial, self.fpp_trial,
-                 self.x, self.rho, self.normal_integral, self.fp, self.fpp],
+                [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
                 device=dev,
             )
             if self.energy_trace is not None and self.accept.numpy()[0]:
@@ -205,7 +224,8 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            wp.launch(K.xsph_viscosity, n, [nb.counts, nb.indices, self.x, self.v, self.rho, self.params, visc, self.v_smooth],
+            wp.launch(K.xsph_viscosity, n, [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc,
+                                            self.v_smooth],
                       device=dev)
             self.v, self.v_smooth = self.v_smooth, self.v
         wp.launch(K.accumulate_stats, 1, [self.iterations, self.status, self.stats], device=dev)
@@ -236,8 +256,8 @@ class Simulation:
         self.done.zero_()
         tmp = wp.zeros(1, dtype=wp.float64, device=self.device)
         self.neighbors.build(self.x, self.count)
-        self._density(self.x, self.rho, self.normal_integral, self.fp, self.fpp, tmp, self.x)
-        return self.rho.numpy().copy()
+        self._density(self.x, self.fields, tmp, self.x)
+        return self.fields.rho.numpy().copy()
 
     def health(self) -> dict:
         """Max density error (compression) and minimum distance to any solid, at the current state."""

@@ -25,6 +25,7 @@ class SolidMesh:
     vertices: np.ndarray  # (V, 3) float64
     faces: np.ndarray  # (F, 3) int64
     closed: bool
+    adhesion: float = 0.0  # K_s, J/m
 
 
 def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
@@ -134,7 +135,8 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     elif spec.container:
         raise SceneError(f"{where}: container = true needs a closed (watertight) mesh")
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{scene.resolve(spec.mesh).stem}{index}")
-    return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed)
+    adhesion = spec.adhesion * scene.surface_unit
+    return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion)
 
 
 def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> np.ndarray:
@@ -176,6 +178,7 @@ class SolidSet:
     """Every solid of a scene merged into one device mesh with its BVH."""
 
     def __init__(self, solids: list[SolidMesh], device: str) -> None:
+        self.has_adhesion = any(s.adhesion > 0.0 for s in solids)
         self.solids = solids
         self.device = device
         if solids:
@@ -185,18 +188,21 @@ class SolidSet:
             two_sided = np.concatenate([np.full(len(s.faces), 0 if s.closed else 1, np.int32) for s in solids])
             solid_of = np.concatenate([np.full(len(s.faces), k, np.int32) for k, s in enumerate(solids)])
             skip = np.concatenate([coplanar_interior_edges(s.vertices, s.faces) for s in solids])
+            adhesion = np.concatenate([np.full(len(s.faces), s.adhesion, np.float32) for s in solids])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
             faces = np.array([[0, 1, 2]], np.int32)
             two_sided = np.ones(1, np.int32)
             solid_of = np.full(1, -1, np.int32)
             skip = np.zeros(1, np.int32)
+            adhesion = np.zeros(1, np.float32)
         self.triangle_count = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
         self.indices = wp.array(faces.ravel(), dtype=wp.int32, device=device)
         self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)
         self.solid_of = wp.array(solid_of, dtype=wp.int32, device=device)
         self.skip_edges = wp.array(skip, dtype=wp.int32, device=device)
+        self.adhesion = wp.array(adhesion, dtype=float, device=device)
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
 
     @classmethod

@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import warp as wp
 
-from meniscus.boundary import boundary_integrals
+from meniscus.boundary import BoundaryTerms, boundary_integrals
 from meniscus.energies.bulk import bulk_curvature, bulk_derivative, bulk_energy
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
+from meniscus.energies.surface import surface_energy, surface_pair_gradient, surface_solid_gradient
 from meniscus.kernels import kernel_grad, kernel_w
 
 ARMIJO_C = 1.0e-4
@@ -33,6 +34,9 @@ class FluidParams:
     h: float  # kernel support
     trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
     max_neighbors: int
+    colour_volume: float  # V in g = sum_j V grad W_ij (mass / rho0, lattice-corrected)
+    cohesion: float  # K_f, J/m
+    surface: int  # 1 when any surface term is on
     mass: float  # particle mass times the lattice correction (what the density sum uses)
     rho0: float
     volume: float  # V0 = d0^3
@@ -48,14 +52,15 @@ class SolidParams:
     indices: wp.array(dtype=wp.int32)
     two_sided: wp.array(dtype=wp.int32)
     skip_edges: wp.array(dtype=wp.int32)
+    adhesion: wp.array(dtype=float)  # K_T of each triangle's solid, J/m
     triangles: int  # 0 when the scene has no solids
 
 
 @wp.func
-def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> wp.vec4:
+def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
     if S.triangles == 0:
-        return wp.vec4(0.0, 0.0, 0.0, 0.0)
-    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, h)
+        return BoundaryTerms()
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h)
 
 
 @wp.kernel
@@ -92,24 +97,36 @@ def density_energy(
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
+    colour_grad: wp.array(dtype=wp.vec3),
+    surface_u: wp.array(dtype=wp.vec3),
+    adhesion_jac: wp.array(dtype=wp.mat33),
     energy: wp.array(dtype=wp.float64),
 ):
-    """Density (fluid sum + rho0 Phi), the solid's N, f'(rho), f''(rho), and the energy sum."""
+    """Density (fluid sum + rho0 Phi), N, f', f'', the colour gradient g, u = K_f g - q, dq/dx, energy."""
     i = wp.tid()
     if done[0] != 0:
         return
     xi = x[i]
     acc = kernel_w(0.0, P.h)
+    g = wp.vec3(0.0, 0.0, 0.0)
     base = i * P.max_neighbors
     for k in range(nbr_count[i]):
-        acc += kernel_w(wp.length(xi - x[nbr_index[base + k]]), P.h)
+        d = xi - x[nbr_index[base + k]]
+        acc += kernel_w(wp.length(d), P.h)
+        g += kernel_grad(d, P.h)
     b = solid_integrals(xi, S, P.h)
-    r = P.mass * acc + P.rho0 * b[3]
+    r = P.mass * acc + P.rho0 * b.phi
     rho[i] = r
-    normal_integral[i] = wp.vec3(b[0], b[1], b[2])
+    normal_integral[i] = b.n_w
     fp[i] = bulk_derivative(r, P.rho0, P.stiffness)
     fpp[i] = bulk_curvature(r, P.rho0, P.stiffness)
     e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, P.rho0, P.stiffness)
+    if P.surface != 0:
+        g = g * P.colour_volume
+        colour_grad[i] = g
+        surface_u[i] = P.cohesion * g - b.q
+        adhesion_jac[i] = b.j
+        e += surface_energy(g, b.q, P.cohesion, P.volume)
     wp.atomic_add(energy, 0, wp.float64(e))
 
 
@@ -124,6 +141,9 @@ def energy_gradient(
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
+    colour_grad: wp.array(dtype=wp.vec3),
+    surface_u: wp.array(dtype=wp.vec3),
+    adhesion_jac: wp.array(dtype=wp.mat33),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
     step_sq: wp.array(dtype=wp.float64),
@@ -136,21 +156,27 @@ def energy_gradient(
     pair = wp.vec3(0.0, 0.0, 0.0)
     self_grad = wp.vec3(0.0, 0.0, 0.0)
     cross_curv = float(0.0)
+    surf = wp.vec3(0.0, 0.0, 0.0)
     base = i * P.max_neighbors
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
-        gw = kernel_grad(xi - x[j], P.h)
+        d = xi - x[j]
+        gw = kernel_grad(d, P.h)
         pair += (fp[i] + fp[j]) * gw
         self_grad += gw
         cross_curv += fpp[j] * wp.dot(gw, gw)
+        if P.surface != 0:
+            surf += surface_pair_gradient(d, surface_u[i], surface_u[j], P.h)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp[i] * P.rho0 * normal_integral[i]
     )
-    d = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
+    if P.surface != 0:
+        g += (P.volume * P.colour_volume) * surf + surface_solid_gradient(colour_grad[i], adhesion_jac[i], P.volume)
+    dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
     grad[i] = g
-    diag[i] = d
-    s = g / d
+    diag[i] = dii
+    s = g / dii
     wp.atomic_add(step_sq, 0, wp.float64(wp.dot(s, s)))
 
 
@@ -239,12 +265,19 @@ def commit_trial(
     n_trial: wp.array(dtype=wp.vec3),
     fp_trial: wp.array(dtype=float),
     fpp_trial: wp.array(dtype=float),
+    g_trial: wp.array(dtype=wp.vec3),
+    u_trial: wp.array(dtype=wp.vec3),
+    j_trial: wp.array(dtype=wp.mat33),
     x: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     n: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
+    g: wp.array(dtype=wp.vec3),
+    u: wp.array(dtype=wp.vec3),
+    j: wp.array(dtype=wp.mat33),
 ):
+    """Copy the accepted trial's fields into the current iterate (nothing when rejected)."""
     i = wp.tid()
     if accept[0] == 0:
         return
@@ -253,6 +286,9 @@ def commit_trial(
     n[i] = n_trial[i]
     fp[i] = fp_trial[i]
     fpp[i] = fpp_trial[i]
+    g[i] = g_trial[i]
+    u[i] = u_trial[i]
+    j[i] = j_trial[i]
 
 
 @wp.func

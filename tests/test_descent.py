@@ -14,8 +14,9 @@ BLOCK = {"shape": "box", "center": [0.0, 0.0, 0.01], "size": [0.02, 0.02, 0.02]}
 TANK = {"shape": "box", "size": [0.05, 0.05, 0.2], "translation": [0.0, 0.0, 0.1], "container": True}
 
 
-def make_sim(solids=(TANK,), **solver) -> Simulation:
-    return Simulation(Scene.from_dict({"fluid": [BLOCK], "solid": list(solids), "solver": solver}))
+def make_sim(solids=(TANK,), cohesion: float = 0.0, **solver) -> Simulation:
+    return Simulation(Scene.from_dict({"fluid": [BLOCK], "solid": list(solids), "solver": solver,
+                                       "surface_tension": {"cohesion": cohesion}}))
 
 
 def energy_at(sim: Simulation, x: np.ndarray) -> float:
@@ -23,29 +24,40 @@ def energy_at(sim: Simulation, x: np.ndarray) -> float:
     sim.neighbors.build(sim.x, sim.count)
     sim.energy.zero_()
     sim.done.zero_()
-    sim._density(sim.x, sim.rho, sim.normal_integral, sim.fp, sim.fpp, sim.energy, sim.x_pred)
+    sim._density(sim.x, sim.fields, sim.energy, sim.x_pred)
     return float(sim.energy.numpy()[0])
 
 
 def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
     energy_at(sim, x)
     wp.launch(K.energy_gradient, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.x_pred, sim.params,
-                                             sim.done, sim.normal_integral, sim.fp, sim.fpp, sim.grad, sim.diag, sim.step_sq])
+                                             sim.done, *sim.fields.arrays()[1:], sim.grad, sim.diag, sim.step_sq])
     return sim.grad.numpy().astype(np.float64)
 
 
-def perturbed(sim: Simulation, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Compressed, disordered positions near the tank floor, and a target x* off them."""
+def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85) -> tuple[np.ndarray, np.ndarray]:
+    """Disordered positions near the floor (compressed in z by `stretch` < 1), and a target x* off them."""
     rng = np.random.default_rng(seed)
-    x = sim.positions() * np.array([1.0, 1.0, 0.85]) + rng.normal(0, 0.0012, (sim.count, 3))
+    x = sim.positions() * np.array([1.0, 1.0, stretch]) + rng.normal(0, 0.0012 * min(stretch, 1.0), (sim.count, 3))
     x[:, 2] = np.abs(x[:, 2]) + 1e-4
     sim.x_pred.assign((x + rng.normal(0, 0.0004, x.shape)).astype(np.float32))
     return x, sim.x_pred.numpy()
 
 
-def test_gradient_matches_finite_differences_of_total_energy():
-    sim = make_sim()
-    x, _ = perturbed(sim)
+FLOOR = {"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.08}
+SHELL = {"shape": "plane", "size": [0.012, 0.012], "translation": [0.004, 0.0, 0.0], "adhesion": 0.05}
+
+
+@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion to a small shell"])
+def test_gradient_matches_finite_differences_of_total_energy(case):
+    if case == "bulk in a tank":
+        sim = make_sim()
+        x, _ = perturbed(sim)
+    else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
+        sim = make_sim(solids=(FLOOR,) if "floor" in case else (SHELL,), cohesion=0.05)
+        x, _ = perturbed(sim, stretch=1.25)
+        sim.x_pred.assign(x.astype(np.float32))
+        assert sim.params.surface == 1
     g = gradient_at(sim, x)
     order = np.argsort(x[:, 2])
     picks = np.concatenate([order[:4], order[len(order) // 2 : len(order) // 2 + 3]])  # at the floor and inside
