@@ -18,17 +18,17 @@ is the kernel's share inside the solid. A triangle of an open shell is solid on 
 from the particle (two-sided): its contribution is taken with |z| and the normal that faces the
 particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_T.
 
-Adhesion (meniscus.energies.adhesion) also needs how N changes with x: dN_T/dx = n_facing (x) M_T
-with M_T = int_T grad_x W dA = n z int_T W'(r)/r dA - (line integral of W nu along the edges),
-the first part exact in r like the others, the second by the in-plane divergence theorem
-(nu: the edge's outward normal in the plane), with a Gauss rule along each edge's chord.
+Adhesion needs the same two integrals for the surface-energy pair kernel Psi instead of W
+(meniscus.surface_kernel): Phi_Psi = int over the solid of Psi dV, whose gradient is -N_Psi.
+They come from the same rays, so one pass over the triangles gives all four.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from meniscus.kernels import eta_of_q, kernel_w, pf_of_q, w_of_q
+from meniscus.kernels import eta_of_q, pf_of_q
+from meniscus.surface_kernel import eta_psi_of_q, pf_psi_of_q
 
 # 8-point Gauss-Legendre rule on [-1, 1], symmetric nodes +-x_k with weights w_k.
 GAUSS_X = wp.constant(wp.vec4(0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363))
@@ -53,26 +53,29 @@ def signed_angle(u: wp.vec3, p: wp.vec3, n: wp.vec3) -> float:
 class TriangleTerms:
     phi: float  # Phi_T
     n_w: wp.vec3  # N_T = n_facing int_T W dA
-    m: wp.vec3  # M_T = int_T grad_x W dA
-    nf: wp.vec3  # the normal facing the particle (closed: the outward normal)
+    phi_psi: float  # int over the solid side of Psi, for this triangle (units 1/h^2)
+    n_psi: wp.vec3  # n_facing int_T Psi dA
 
 
 @wp.func
-def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec3:
-    """(Phi, A, B) integrands per radian for a ray that leaves the triangle at rho.
-
-    B is the dimensionless w(q_R) - w(zeta), behind int_T W'(r)/r dA."""
+def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec4:
+    """(Phi, A) integrands per radian for W and for Psi, for a ray that leaves the triangle at rho."""
     q_r = wp.min(wp.sqrt(rho * rho + z * z) / h, 1.0)
     ratio = 1.0
     if q_r > 0.0:
         ratio = wp.min(zeta / q_r, 1.0)
-    return wp.vec3(pf_of_q(zeta) - ratio * pf_of_q(q_r), eta_of_q(q_r) - eta_of_q(zeta), w_of_q(q_r) - w_of_q(zeta))
+    return wp.vec4(
+        pf_of_q(zeta) - ratio * pf_of_q(q_r),
+        eta_of_q(q_r) - eta_of_q(zeta),
+        pf_psi_of_q(zeta) - ratio * pf_psi_of_q(q_r),
+        eta_psi_of_q(q_r) - eta_psi_of_q(zeta),
+    )
 
 
 @wp.func
-def far_integrands(zeta: float) -> wp.vec3:
+def far_integrands(zeta: float) -> wp.vec4:
     """The integrands for rays that leave the support before the triangle ends."""
-    return wp.vec3(pf_of_q(zeta) - zeta * pf_of_q(1.0), eta_of_q(1.0) - eta_of_q(zeta), -w_of_q(zeta))
+    return radial_integrands(2.0, 0.0, zeta, 1.0)
 
 
 @wp.func
@@ -89,34 +92,16 @@ def edge_chord(a: wp.vec3, e: wp.vec3, x: wp.vec3, r2: float) -> wp.vec2:
 
 
 @wp.func
-def edge_line_w(a: wp.vec3, b: wp.vec3, x: wp.vec3, h: float) -> float:
-    """int over the segment a-b of W(|y - x|) dl (Gauss rule on the chord inside the support)."""
-    e = b - a
-    t = edge_chord(a, e, x, h * h)
-    if t[1] <= t[0]:
-        return 0.0
-    mid = 0.5 * (t[0] + t[1])
-    half = 0.5 * (t[1] - t[0])
-    acc = float(0.0)
-    for k in range(4):
-        for s in range(2):
-            sgn = 1.0 - 2.0 * float(s)
-            y = a + (mid + sgn * half * GAUSS_X[k]) * e
-            acc += GAUSS_W[k] * kernel_w(wp.length(y - x), h)
-    return acc * half * wp.length(e)
-
-
-@wp.func
 def arc_correction(
     u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float,
-    far: wp.vec3,
-) -> wp.vec3:
+    far: wp.vec4,
+) -> wp.vec4:
     """Gauss rule in theta over [th0, th1] of (integrands - their value for rays beyond the support)."""
     u_hat = wp.normalize(u)
     v_hat = wp.cross(n, u_hat)
     mid = 0.5 * (th0 + th1)
     half = 0.5 * (th1 - th0)
-    acc = wp.vec3(0.0, 0.0, 0.0)
+    acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
     for k in range(4):
         for s in range(2):
             sgn = 1.0 - 2.0 * float(s)
@@ -128,17 +113,17 @@ def arc_correction(
 
 
 @wp.func
-def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec3) -> wp.vec3:
+def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec4) -> wp.vec4:
     """Where the edge u -> v (relative to the foot point) passes inside the support circle, the
     integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference."""
     e = v - u
     c0 = wp.dot(wp.cross(u, e), n)
     if wp.abs(c0) <= 1.0e-7 * wp.length(u) * wp.length(v):
-        return wp.vec3(0.0, 0.0, 0.0)
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
     zeta = wp.abs(z) / h
     t = edge_chord(u, e, wp.vec3(0.0, 0.0, 0.0), h * h - z * z)
     if t[1] <= t[0]:
-        return wp.vec3(0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
     th1 = signed_angle(u, u + t[0] * e, n)
     th2 = signed_angle(u, u + t[1] * e, n)
     return arc_correction(u, e, n, c0, th1, th2, z, zeta, h, far)
@@ -146,7 +131,7 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far:
 
 @wp.func
 def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float) -> TriangleTerms:
-    """Phi_T, N_T and M_T of one triangle for a particle at x.
+    """Phi_T and N_T of one triangle for a particle at x, for W and for Psi.
 
     The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
     outside) plus a correction along each edge that enters the support circle. Bits of `skip` drop
@@ -173,26 +158,24 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     far = far_integrands(zeta)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
     s = sweep * far
-    line = wp.vec3(0.0, 0.0, 0.0)  # sum of nu_e * int_e W dl
     if (skip & 1) == 0:
         s += edge_correction(ua, ub, n, z, h, far)
-        line += wp.normalize(wp.cross(b - a, n)) * edge_line_w(a, b, x, h)
     if (skip & 2) == 0:
         s += edge_correction(ub, uc, n, z, h, far)
-        line += wp.normalize(wp.cross(c - b, n)) * edge_line_w(b, c, x, h)
     if (skip & 4) == 0:
         s += edge_correction(uc, ua, n, z, h, far)
-        line += wp.normalize(wp.cross(a - c, n)) * edge_line_w(c, a, x, h)
     side = 1.0
     if z < 0.0:
         side = -1.0
-    out.phi = side * s[0]
-    out.nf = n
-    if two_sided != 0:
-        out.phi = s[0]
-        out.nf = side * n
-    out.n_w = out.nf * (s[1] / h)
-    out.m = n * (z * (8.0 / (wp.pi * h * h * h)) * s[2]) - line
+    nf = n
+    if two_sided == 0:
+        s = wp.vec4(side * s[0], s[1], side * s[2], s[3])
+    else:
+        nf = side * n
+    out.phi = s[0]
+    out.n_w = nf * (s[1] / h)
+    out.phi_psi = s[2] / (h * h)
+    out.n_psi = nf * (s[3] / (h * h * h))
     return out
 
 
@@ -200,8 +183,8 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
 class BoundaryTerms:
     phi: float  # the solid's share of the kernel
     n_w: wp.vec3  # N = -grad Phi
-    q: wp.vec3  # sum of adhesion_T * N_T
-    j: wp.mat33  # dq/dx = sum of adhesion_T * n_facing (x) M_T
+    adhesion: float  # sum of K_T Phi_Psi,T: the particle's adhesion energy is V times this
+    adhesion_n: wp.vec3  # sum of K_T N_Psi,T = -grad adhesion
 
 
 @wp.func
@@ -215,7 +198,7 @@ def boundary_integrals(
     adhesion: wp.array(dtype=float),
     h: float,
 ) -> BoundaryTerms:
-    """Phi, N and the adhesion-weighted q, dq/dx over every triangle within the support of x."""
+    """Phi, N and the adhesion-weighted Psi integrals over every triangle within the support of x."""
     acc = BoundaryTerms()
     ext = wp.vec3(h, h, h)
     query = wp.mesh_query_aabb(mesh, x - ext, x + ext)
@@ -226,6 +209,6 @@ def boundary_integrals(
         acc.phi += t.phi
         acc.n_w += t.n_w
         k = adhesion[f]
-        acc.q += k * t.n_w
-        acc.j += k * wp.outer(t.nf, t.m)
+        acc.adhesion += k * t.phi_psi
+        acc.adhesion_n += k * t.n_psi
     return acc

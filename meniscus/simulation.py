@@ -64,16 +64,14 @@ def resolve_device(requested: str) -> str:
 class ParticleFields:
     """Per-particle quantities the descent evaluates at one set of positions."""
 
-    NAMES = ("rho", "normal_integral", "fp", "fpp", "colour_grad", "surface_u", "adhesion_jac")
+    NAMES = ("rho", "normal_integral", "fp", "fpp", "adhesion_n")
 
     def __init__(self, n: int, device: str) -> None:
         self.rho = wp.zeros(n, dtype=float, device=device)
         self.normal_integral = wp.zeros(n, dtype=wp.vec3, device=device)
         self.fp = wp.zeros(n, dtype=float, device=device)
         self.fpp = wp.zeros(n, dtype=float, device=device)
-        self.colour_grad = wp.zeros(n, dtype=wp.vec3, device=device)
-        self.surface_u = wp.zeros(n, dtype=wp.vec3, device=device)
-        self.adhesion_jac = wp.zeros(n, dtype=wp.mat33, device=device)
+        self.adhesion_n = wp.zeros(n, dtype=wp.vec3, device=device)
 
     def arrays(self) -> list[wp.array]:
         return [getattr(self, name) for name in self.NAMES]
@@ -126,9 +124,9 @@ class Simulation:
         p.stiffness = sc.model.solver.bulk_stiffness
         p.inertia_weight = mass / self.dt**2
         p.count = self.count
-        p.colour_volume = p.mass / rho0
-        p.cohesion = sc.model.surface_tension.cohesion * sc.surface_unit
-        p.surface = int(p.cohesion > 0.0 or self.solids.has_adhesion)
+        cohesion = sc.model.surface_tension.cohesion * sc.surface_unit
+        p.cohesion_weight = 0.5 * cohesion * d0**6
+        p.surface = int(cohesion > 0.0 or self.solids.has_adhesion)
         self.particle_mass = mass
         return p
 

@@ -22,7 +22,7 @@ import warp as wp
 from meniscus.boundary import BoundaryTerms, boundary_integrals
 from meniscus.energies.bulk import bulk_curvature, bulk_derivative, bulk_energy
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
-from meniscus.energies.surface import surface_energy, surface_pair_gradient, surface_solid_gradient
+from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
 from meniscus.kernels import kernel_grad, kernel_w
 
 ARMIJO_C = 1.0e-4
@@ -34,9 +34,8 @@ class FluidParams:
     h: float  # kernel support
     trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
     max_neighbors: int
-    colour_volume: float  # V in g = sum_j V grad W_ij (mass / rho0, lattice-corrected)
-    cohesion: float  # K_f, J/m
-    surface: int  # 1 when any surface term is on
+    cohesion_weight: float  # K_f V0^2 / 2 (J m^5)
+    surface: int  # 1 when cohesion or any adhesion is on
     mass: float  # particle mass times the lattice correction (what the density sum uses)
     rho0: float
     volume: float  # V0 = d0^3
@@ -97,23 +96,22 @@ def density_energy(
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
-    colour_grad: wp.array(dtype=wp.vec3),
-    surface_u: wp.array(dtype=wp.vec3),
-    adhesion_jac: wp.array(dtype=wp.mat33),
+    adhesion_n: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=wp.float64),
 ):
-    """Density (fluid sum + rho0 Phi), N, f', f'', the colour gradient g, u = K_f g - q, dq/dx, energy."""
+    """Density (fluid sum + rho0 Phi), N, f', f'', the adhesion gradient, and the energy sum."""
     i = wp.tid()
     if done[0] != 0:
         return
     xi = x[i]
     acc = kernel_w(0.0, P.h)
-    g = wp.vec3(0.0, 0.0, 0.0)
+    e_coh = float(0.0)
     base = i * P.max_neighbors
     for k in range(nbr_count[i]):
         d = xi - x[nbr_index[base + k]]
         acc += kernel_w(wp.length(d), P.h)
-        g += kernel_grad(d, P.h)
+        if P.surface != 0:
+            e_coh += cohesion_pair_energy(d, P.h, P.cohesion_weight)
     b = solid_integrals(xi, S, P.h)
     r = P.mass * acc + P.rho0 * b.phi
     rho[i] = r
@@ -122,11 +120,8 @@ def density_energy(
     fpp[i] = bulk_curvature(r, P.rho0, P.stiffness)
     e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, P.rho0, P.stiffness)
     if P.surface != 0:
-        g = g * P.colour_volume
-        colour_grad[i] = g
-        surface_u[i] = P.cohesion * g - b.q
-        adhesion_jac[i] = b.j
-        e += surface_energy(g, b.q, P.cohesion, P.volume)
+        adhesion_n[i] = b.adhesion_n
+        e += e_coh + P.volume * b.adhesion
     wp.atomic_add(energy, 0, wp.float64(e))
 
 
@@ -141,9 +136,7 @@ def energy_gradient(
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
-    colour_grad: wp.array(dtype=wp.vec3),
-    surface_u: wp.array(dtype=wp.vec3),
-    adhesion_jac: wp.array(dtype=wp.mat33),
+    adhesion_n: wp.array(dtype=wp.vec3),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
     step_sq: wp.array(dtype=wp.float64),
@@ -166,13 +159,13 @@ def energy_gradient(
         self_grad += gw
         cross_curv += fpp[j] * wp.dot(gw, gw)
         if P.surface != 0:
-            surf += surface_pair_gradient(d, surface_u[i], surface_u[j], P.h)
+            surf += cohesion_pair_gradient(d, P.h, P.cohesion_weight)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp[i] * P.rho0 * normal_integral[i]
     )
     if P.surface != 0:
-        g += (P.volume * P.colour_volume) * surf + surface_solid_gradient(colour_grad[i], adhesion_jac[i], P.volume)
+        g += surf - P.volume * adhesion_n[i]
     dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
     grad[i] = g
     diag[i] = dii
@@ -265,17 +258,13 @@ def commit_trial(
     n_trial: wp.array(dtype=wp.vec3),
     fp_trial: wp.array(dtype=float),
     fpp_trial: wp.array(dtype=float),
-    g_trial: wp.array(dtype=wp.vec3),
-    u_trial: wp.array(dtype=wp.vec3),
-    j_trial: wp.array(dtype=wp.mat33),
+    adh_trial: wp.array(dtype=wp.vec3),
     x: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     n: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
-    g: wp.array(dtype=wp.vec3),
-    u: wp.array(dtype=wp.vec3),
-    j: wp.array(dtype=wp.mat33),
+    adh: wp.array(dtype=wp.vec3),
 ):
     """Copy the accepted trial's fields into the current iterate (nothing when rejected)."""
     i = wp.tid()
@@ -286,9 +275,7 @@ def commit_trial(
     n[i] = n_trial[i]
     fp[i] = fp_trial[i]
     fpp[i] = fpp_trial[i]
-    g[i] = g_trial[i]
-    u[i] = u_trial[i]
-    j[i] = j_trial[i]
+    adh[i] = adh_trial[i]
 
 
 @wp.func

@@ -22,11 +22,11 @@ MAX_HITS = 8
 @wp.kernel
 def _integrals(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, pts: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
                two: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), adh: wp.array(dtype=float), h: float,
-               out: wp.array(dtype=wp.vec4), jac: wp.array(dtype=wp.mat33)):
+               out: wp.array(dtype=wp.vec4), psi_out: wp.array(dtype=wp.vec4)):
     i = wp.tid()
     b = boundary_integrals(x[i], mesh, pts, idx, two, skip, adh, h)
     out[i] = wp.vec4(b.n_w[0], b.n_w[1], b.n_w[2], b.phi)
-    jac[i] = b.j
+    psi_out[i] = wp.vec4(b.adhesion_n[0], b.adhesion_n[1], b.adhesion_n[2], b.adhesion)
 
 
 @wp.kernel
@@ -51,9 +51,9 @@ def solid_set(solids: list[dict]) -> SolidSet:
 
 
 def integrals(ss: SolidSet, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(N, Phi) as (P, 4) and dN/dx as (P, 3, 3), with adhesion weight 1 on every triangle."""
+    """(N, Phi) for W and (N_Psi, Phi_Psi) for Psi, each (P, 4), adhesion weight 1 on every triangle."""
     out = wp.zeros(len(points), dtype=wp.vec4)
-    jac = wp.zeros(len(points), dtype=wp.mat33)
+    jac = wp.zeros(len(points), dtype=wp.vec4)
     xs = wp.array(points.astype(np.float32), dtype=wp.vec3)
     ones = wp.array(np.ones(ss.triangle_count, np.float32), dtype=float)
     wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, ss.skip_edges, ones, H,
@@ -194,30 +194,3 @@ def test_gradient_of_phi_is_minus_n(solid):
         e[k] = eps
         fd = (phi_and_n(ss, base + e)[:, 3] - phi_and_n(ss, base - e)[:, 3]) / (2 * eps)
         assert np.allclose(-n[:, k], fd, atol=0.02 / H, rtol=2e-2)
-
-
-@pytest.mark.parametrize("solid", [
-    {"shape": "box", "size": [0.1, 0.1, 0.1], "container": True},
-    {"shape": "plane", "size": [0.012, 0.012]},
-    {"shape": "sphere", "radius": 0.02, "segments": 1},
-], ids=["box corner", "small shell", "sphere"])
-def test_jacobian_of_n_matches_finite_differences(solid):
-    """dN/dx = sum n_facing (x) M_T, M_T = int grad W dA (exact in r plus an edge line integral)."""
-    ss = solid_set([solid])
-    rng = np.random.default_rng(4)
-    if solid["shape"] == "box":
-        base = np.array([0.05, 0.05, 0.05]) - rng.uniform(0.1, 0.6, (4, 3)) * H
-    elif solid["shape"] == "plane":
-        base = rng.uniform(-0.7, 0.7, (4, 3)) * H
-        base[:, 2] = rng.uniform(0.1, 0.7, 4) * H * np.array([1, -1, 1, -1])
-    else:
-        base = rng.normal(size=(4, 3))
-        base = base / np.linalg.norm(base, axis=1, keepdims=True) * (0.0205 + rng.uniform(0.05, 0.6, (4, 1)) * H)
-    _, jac = integrals(ss, base)
-    eps = 1e-3 * H
-    scale = np.abs(jac).max()
-    for k in range(3):
-        e = np.zeros(3)
-        e[k] = eps
-        fd = (phi_and_n(ss, base + e)[:, :3] - phi_and_n(ss, base - e)[:, :3]) / (2 * eps)
-        assert np.allclose(jac[:, :, k], fd, atol=1e-2 * scale, rtol=2e-2)

@@ -45,22 +45,23 @@ def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85) -> tuple[np
 
 
 FLOOR = {"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.08}
-SHELL = {"shape": "plane", "size": [0.012, 0.012], "translation": [0.004, 0.0, 0.0], "adhesion": 0.05}
+# an open shell just above the block: adhesion acts on its underside too (two-sided)
+CEILING = {"shape": "plane", "size": [0.1, 0.1], "translation": [0.0, 0.0, 0.028], "adhesion": 0.05}
 
 
-@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion to a small shell"])
+@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion under a shell"])
 def test_gradient_matches_finite_differences_of_total_energy(case):
     if case == "bulk in a tank":
         sim = make_sim()
         x, _ = perturbed(sim)
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
-        sim = make_sim(solids=(FLOOR,) if "floor" in case else (SHELL,), cohesion=0.05)
+        sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05)
         x, _ = perturbed(sim, stretch=1.25)
         sim.x_pred.assign(x.astype(np.float32))
         assert sim.params.surface == 1
     g = gradient_at(sim, x)
     order = np.argsort(x[:, 2])
-    picks = np.concatenate([order[:4], order[len(order) // 2 : len(order) // 2 + 3]])  # at the floor and inside
+    picks = np.concatenate([order[:4], order[len(order) // 2 : len(order) // 2 + 3], order[-3:]])  # bottom, middle, top
     eps = 2e-5
     for i in picks:
         for k in range(3):

@@ -1,37 +1,32 @@
-"""Surface energy: cohesion and adhesion from one squared-colour-gradient functional.
+"""Surface energy: cohesion and adhesion from one squared-colour-gradient functional (paper Eq. 4).
 
-With g_i = grad c_f(i) = sum_j V grad W_ij (the fluid's colour gradient, paper Eq. 4 first term,
-He et al. 2015) and s_i = grad c_s(i) = grad Phi_i = -N_i (the solid's, from its triangles), the
-squared gradient of the total composition c_f + c_s is |g|^2 + 2 g.s + |s|^2. Per particle we keep
+The energy is the integral over space of K_f/2 |grad c_f|^2 + K_s grad c_f . grad c_s: the
+squared gradient of the total composition c_f + c_s with its own coefficient per part, the
+|grad c_s|^2 part left out (it depends on the solid alone). With c_f = sum_j V W_c(x - x_j) and
+c_s = W_c * (indicator of the solid), both integrals are exact:
 
-    e_i = V0 [ K_f/2 |g_i|^2 + g_i . sum_T K_T s_T ] = V0 [ K_f/2 |g_i|^2 - g_i . q_i ],
+    E_coh = K_f/2 V^2 sum_i sum_j Psi(|x_i - x_j|)          (a pair sum; Psi of meniscus.surface_kernel)
+    E_adh = sum_i V sum_T K_T Phi_Psi,T(x_i)                 (a boundary integral of Psi, as for Phi)
 
-q_i = sum_T K_T N_T over the triangles T of solids with adhesion K_T. The cross term is negative
-where liquid touches a solid (g points away from the wall, s into it), so contact lowers the
-energy: adhesion, zero when K_T = 0 and stronger as K_T grows. The |s|^2 term is dropped: it
-depends on the distance to the wall alone and would repel (docs/method.md).
-
-Gradient of the total energy (u_i = K_f g_i - q_i, H the Hessian of W):
-    dE/dx_k = V0 V sum_j H(x_k - x_j) (u_k - u_j) - V0 J_k^T g_k,   J_k = dq_k/dx_k.
+Psi is positive at short range and negative beyond, with zero integral: a particle with missing
+neighbours (at a free surface, or alone) has higher energy, which is surface tension; near a
+solid Phi_Psi < 0, so contact lowers the energy, which is adhesion. K_T = 0 means no adhesion,
+and larger K_T means more wetting. Why not the literal |grad c(x_i)|^2 sampled at particles:
+docs/method.md.
 """
 
 import warp as wp
 
-from meniscus.kernels import kernel_hessian_times
+from meniscus.surface_kernel import pair_energy, pair_force_along
 
 
 @wp.func
-def surface_energy(g: wp.vec3, q: wp.vec3, cohesion: float, volume: float) -> float:
-    return volume * (0.5 * cohesion * wp.dot(g, g) - wp.dot(g, q))
+def cohesion_pair_energy(d: wp.vec3, h: float, weight: float) -> float:
+    """Particle i's half of the pair (i, j) energy; weight = K_f V^2 / 2."""
+    return weight * pair_energy(wp.length(d), h)
 
 
 @wp.func
-def surface_pair_gradient(d: wp.vec3, u_i: wp.vec3, u_j: wp.vec3, h: float) -> wp.vec3:
-    """H(x_i - x_j) (u_i - u_j): the pair part of dE/dx_i, before the factor V0 V."""
-    return kernel_hessian_times(d, u_i - u_j, h)
-
-
-@wp.func
-def surface_solid_gradient(g: wp.vec3, j: wp.mat33, volume: float) -> wp.vec3:
-    """-V0 J^T g: how the solid's colour gradient moves with the particle itself."""
-    return -volume * (wp.transpose(j) @ g)
+def cohesion_pair_gradient(d: wp.vec3, h: float, weight: float) -> wp.vec3:
+    """d/dx_i of the pair's whole energy (both ordered halves): 2 weight grad Psi."""
+    return (2.0 * weight) * pair_force_along(d, h)

@@ -1,0 +1,85 @@
+"""The pair kernel psi of the squared-colour-gradient energy, and its radial antiderivatives.
+
+For the colour field c(x) = sum_j V W_c(x - x_j), with W_c the cubic spline of support h/2, the
+surface energy of paper Eq. 4 integrated exactly is a pair sum,
+    int K/2 |grad c|^2 dV = K/2 V^2 sum_i sum_j Psi(|x_i - x_j|),
+    Psi(d) = int grad W_c(y) . grad W_c(y - d) dy = psi(d/h) / h^5,
+with support h. Psi is positive at short range and negative further out (its integral is 0), so
+a particle that loses neighbours, at a free surface or alone, raises the energy: cohesion. The
+same energy with the solid's colour c_s = W_c * (solid) gives adhesion as a boundary integral
+of Psi over the solid, evaluated like Phi (meniscus.boundary). Tables: meniscus/surface_tables.py.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from meniscus.surface_tables import COLUMNS, DPSI, ETA_PSI, PF_PSI, PSI
+
+_Table = wp.types.matrix(shape=(4, COLUMNS), dtype=wp.float32)
+
+
+def _table(rows: tuple) -> _Table:
+    return wp.constant(_Table(*[v for row in rows for v in row]))
+
+
+PSI_T = _table(PSI)
+DPSI_T = _table(DPSI)
+PF_PSI_T = _table(PF_PSI)
+ETA_PSI_T = _table(ETA_PSI)
+
+
+@wp.func
+def piecewise(table: _Table, q: float) -> float:
+    """Horner evaluation of the piece holding q (q in [0, 1])."""
+    x = wp.clamp(q, 0.0, 1.0) * 4.0
+    k = wp.min(int(x), 3)
+    t = x - float(k)
+    acc = float(0.0)
+    for m in range(COLUMNS):
+        acc = acc * t + table[k, COLUMNS - 1 - m]
+    return acc
+
+
+@wp.func
+def psi_of_q(q: float) -> float:
+    if q >= 1.0:
+        return 0.0
+    return piecewise(PSI_T, q)
+
+
+@wp.func
+def dpsi_of_q(q: float) -> float:
+    """d psi / dq."""
+    if q >= 1.0:
+        return 0.0
+    return piecewise(DPSI_T, q)
+
+
+@wp.func
+def pf_psi_of_q(q: float) -> float:
+    """q int_0^q g_psi / t^2 dt (clamped at q = 1, like pf_of_q for W)."""
+    return piecewise(PF_PSI_T, q)
+
+
+@wp.func
+def eta_psi_of_q(q: float) -> float:
+    """int_0^q psi t dt (clamped at q = 1)."""
+    return piecewise(ETA_PSI_T, q)
+
+
+@wp.func
+def pair_energy(r: float, h: float) -> float:
+    """Psi(r) = psi(r/h) / h^5."""
+    h2 = h * h
+    return psi_of_q(r / h) / (h2 * h2 * h)
+
+
+@wp.func
+def pair_force_along(d: wp.vec3, h: float) -> wp.vec3:
+    """grad_x_i Psi(|x_i - x_j|) for d = x_i - x_j."""
+    r = wp.length(d)
+    if r < 1.0e-9 * h or r >= h:
+        return wp.vec3(0.0, 0.0, 0.0)
+    h3 = h * h * h
+    return d * (dpsi_of_q(r / h) / (h3 * h3 * r))

@@ -1,0 +1,80 @@
+"""The surface-energy pair kernel Psi (meniscus.surface_kernel) against its definition.
+
+Psi(d) = int grad W_c(y) . grad W_c(y - d) dy for the cubic spline W_c of support h/2; the
+reference is the 1D quadrature of tools/derive_surface_kernel.py (independent of the fitted tables).
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+from scipy.integrate import quad
+
+from meniscus.surface_kernel import dpsi_of_q, eta_psi_of_q, pf_psi_of_q, psi_of_q
+from tests.test_boundary import H, integrals, solid_set
+from tools.derive_surface_kernel import psi as psi_reference
+
+QS = np.linspace(0.0, 1.0, 33)
+
+
+@wp.kernel
+def _eval(q: wp.array(dtype=float), out: wp.array2d(dtype=float)):
+    i = wp.tid()
+    out[i, 0] = psi_of_q(q[i])
+    out[i, 1] = dpsi_of_q(q[i])
+    out[i, 2] = pf_psi_of_q(q[i])
+    out[i, 3] = eta_psi_of_q(q[i])
+
+
+def evaluate(qs: np.ndarray) -> np.ndarray:
+    out = wp.zeros((len(qs), 4), dtype=float)
+    wp.launch(_eval, len(qs), [wp.array(qs.astype(np.float32), dtype=float), out])
+    return out.numpy().astype(np.float64)
+
+
+def test_psi_matches_its_definition_and_integrates_to_zero():
+    tab = evaluate(QS)
+    ref = np.array([psi_reference(q) for q in QS])
+    assert np.abs(tab[:, 0] - ref).max() < 1e-5 * np.abs(ref).max()
+    total = quad(lambda r: 4 * np.pi * r * r * psi_reference(r), 0, 1, points=[0.25, 0.5, 0.75], limit=200)[0]
+    assert abs(total) < 1e-9 * ref[0]
+    assert ref[0] > 0 and ref.min() < 0  # repulsive core, attractive tail
+
+
+def test_derivative_and_antiderivatives():
+    tab = evaluate(QS)
+    inner = (QS > 0.02) & (QS < 0.98)
+    e = 1e-5
+    fd = np.array([(psi_reference(q + e) - psi_reference(q - e)) / (2 * e) for q in QS[inner]])
+    assert np.allclose(tab[inner, 1], fd, atol=2e-4 * np.abs(fd).max())
+    for a, b in [(0.0, 0.3), (0.2, 0.6), (0.5, 1.0)]:
+        ea, eb = evaluate(np.array([a, b]))[:, 3]
+        assert eb - ea == pytest.approx(quad(lambda t: psi_reference(t) * t, a, b, limit=200)[0], abs=1e-4)
+    g = lambda q: -quad(lambda t: psi_reference(t) * t * t, q, 1.0, limit=200)[0]  # noqa: E731
+    for a, b in [(0.1, 0.4), (0.4, 0.9)]:
+        pa, pb = evaluate(np.array([a, b]))[:, 2]
+        assert pb / b - pa / a == pytest.approx(quad(lambda q: g(q) / q**2, a, b, limit=200)[0], abs=1e-4)
+
+
+def test_half_space_adhesion_integral():
+    """Phi_Psi of a large plane against the exact half-space quadrature; negative near the wall."""
+    ss = solid_set([{"shape": "plane", "size": [0.2, 0.2]}])
+    zs = np.array([1e-3, 0.1, 0.3, 0.5, 0.8]) * H
+    pts = np.column_stack([np.full_like(zs, 0.002), np.full_like(zs, 0.001), zs])
+    _, psi_terms = integrals(ss, pts)
+    ref = np.array([quad(lambda r: psi_reference(r / H) / H**5 * 2 * np.pi * r * r * (1 - z / r), z, H, limit=200)[0]
+                    for z in zs])
+    assert np.abs(psi_terms[:, 3] - ref).max() < 2e-3 * np.abs(ref).max()
+    assert ref[0] < 0
+
+
+def test_gradient_of_adhesion_integral_is_minus_n_psi():
+    ss = solid_set([{"shape": "box", "size": [0.1, 0.1, 0.1], "container": True}])
+    rng = np.random.default_rng(7)
+    base = np.array([0.05, 0.05, 0.05]) - rng.uniform(0.05, 0.7, (5, 3)) * H
+    _, psi_terms = integrals(ss, base)
+    eps = 1e-3 * H
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = eps
+        fd = (integrals(ss, base + e)[1][:, 3] - integrals(ss, base - e)[1][:, 3]) / (2 * eps)
+        assert np.allclose(-psi_terms[:, k], fd, atol=2e-3 * np.abs(psi_terms[:, :3]).max(), rtol=2e-2)

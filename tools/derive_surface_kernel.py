@@ -1,0 +1,141 @@
+"""Derive Psi, the pair kernel of the exact squared-colour-gradient energy, as piecewise polynomials.
+
+With the colour field c(x) = sum_j V W_c(x - x_j), W_c the cubic spline of support h/2,
+    int |grad c|^2 dV = V^2 sum_i sum_j Psi(|x_i - x_j|),  Psi(d) = int grad W_c(y) . grad W_c(y - d) dy,
+and Psi has support h. This script evaluates Psi(d) = -(W_c * Laplacian W_c)(d) by 1D quadrature,
+fits a polynomial on each of [0, 1/4], [1/4, 1/2], [1/2, 3/4], [3/4, 1] (q = d/h, h = 1), and prints
+the coefficients, with the derived radial functions, as the module meniscus/surface_tables.py.
+Run: .venv/bin/python -W ignore tools/derive_surface_kernel.py > meniscus/surface_tables.py
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import quad
+
+HC = 0.5  # support of the colour kernel, in units of h
+DEGREE = 9
+COLUMNS = 13  # stored coefficients per piece (pf = q * int g/t^2 reaches degree 12)
+BREAKS = [0.0, 0.25, 0.5, 0.75, 1.0]
+
+
+def w(r: float) -> float:
+    q = r / HC
+    s = 8.0 / (np.pi * HC**3)
+    if q <= 0.5:
+        return s * (6 * q**3 - 6 * q**2 + 1)
+    if q < 1.0:
+        return s * 2 * (1 - q) ** 3
+    return 0.0
+
+
+def dw(r: float) -> float:
+    q = r / HC
+    s = 8.0 / (np.pi * HC**4)
+    if q <= 0.5:
+        return s * (18 * q**2 - 12 * q)
+    if q < 1.0:
+        return -s * 6 * (1 - q) ** 2
+    return 0.0
+
+
+def lap_moment(s: float) -> float:
+    """Q(s) = int_0^s t Lap W(t) dt = s W'(s) + W(s) - W(0)."""
+    return s * dw(s) + w(s) - w(0.0)
+
+
+def psi(d: float) -> float:
+    if d >= 2 * HC:
+        return 0.0
+    if d < 1e-9:  # Psi(0) = int |grad W|^2 dV
+        return quad(lambda r: 4 * np.pi * r * r * dw(r) ** 2, 0, HC, points=[HC / 2], epsabs=1e-14, limit=200)[0]
+    f = lambda r: r * w(r) * (lap_moment(r + d) - lap_moment(abs(r - d)))  # noqa: E731
+    pts = sorted({HC / 2, abs(d - HC / 2), min(d, HC), abs(HC - d)} - {0.0})
+    return -(2 * np.pi / d) * quad(f, 0, HC, points=pts, epsabs=1e-14, epsrel=1e-12, limit=400)[0]
+
+
+P = np.polynomial.Polynomial
+
+
+def fit_psi() -> list[P]:
+    """psi on each piece as a polynomial in q (float64), fitted at Chebyshev points."""
+    pieces = []
+    for a, b in zip(BREAKS[:-1], BREAKS[1:]):
+        q = (a + b) / 2 + (b - a) / 2 * np.cos(np.pi * (np.arange(60) + 0.5) / 60)
+        y = np.array([psi(v) for v in q])
+        poly = P.fit(q, y, DEGREE).convert()
+        err = np.abs(poly(q) - y).max() / np.abs(y).max()
+        print(f"psi on [{a}, {b}]: relative fit error {err:.1e}", file=__import__("sys").stderr)
+        pieces.append(poly)
+    return pieces
+
+
+def piecewise(pieces: list[P], q: np.ndarray) -> np.ndarray:
+    k = np.clip(np.searchsorted(BREAKS, q, side="right") - 1, 0, len(pieces) - 1)
+    return np.choose(k, [p(q) for p in pieces])
+
+
+def derived(psi_pieces: list[P]) -> dict[str, list[P]]:
+    """dpsi, pf = q int_0^q g/t^2 dt with g = -int_q^1 psi t^2, and eta = int_0^q psi t dt, per piece."""
+    t2, t1 = P([0, 0, 1]), P([0, 1])
+    # g(q) per piece, continuous, g(1) = 0
+    g, upper = [None] * 4, 0.0
+    for k in range(3, -1, -1):
+        anti = (psi_pieces[k] * t2).integ()
+        g[k] = anti - anti(BREAKS[k + 1]) + upper
+        upper = g[k](BREAKS[k])
+    g[0] = P(np.concatenate([[0.0, 0.0, 0.0], g[0].coef[3:]]))  # g = O(q^3): drop fit noise below q^3
+    eta, lower = [], 0.0
+    for k in range(4):
+        anti = (psi_pieces[k] * t1).integ()
+        eta.append(anti - anti(BREAKS[k]) + lower)
+        lower = eta[-1](BREAKS[k + 1])
+    # F = int_0^q g/t^2: a polynomial on the first piece, a Gauss-Legendre integral fitted elsewhere
+    f0 = P(g[0].coef[2:]).integ()
+    pf = [f0 * t1]
+    gx, gw = np.polynomial.legendre.leggauss(40)
+    base = f0(BREAKS[1])
+    for k in range(1, 4):
+        a, b = BREAKS[k], BREAKS[k + 1]
+        qs = (a + b) / 2 + (b - a) / 2 * np.cos(np.pi * (np.arange(60) + 0.5) / 60)
+        vals = []
+        for q in qs:
+            tt = (a + q) / 2 + (q - a) / 2 * gx
+            vals.append(q * (base + ((q - a) / 2 * gw * g[k](tt) / tt**2).sum()))
+        pf.append(P.fit(qs, np.array(vals), DEGREE).convert())
+        tt = (a + b) / 2 + (b - a) / 2 * gx
+        base = base + ((b - a) / 2 * gw * g[k](tt) / tt**2).sum()
+    return {"DPSI": [p.deriv() for p in psi_pieces], "PF_PSI": pf, "ETA_PSI": eta, "G_PSI": g}
+
+
+def local_coefficients(pieces: list[P]) -> list[np.ndarray]:
+    """Coefficients in t = (q - a) / (b - a): well scaled for float32 Horner evaluation."""
+    out = []
+    for k, poly in enumerate(pieces):
+        a, b = BREAKS[k], BREAKS[k + 1]
+        local = poly(P([a, b - a]))
+        c = np.zeros(COLUMNS)
+        c[: len(local.coef)] = local.coef
+        out.append(c)
+    return out
+
+
+if __name__ == "__main__":
+    import sys
+
+    fits = fit_psi()
+    tables = {"PSI": fits, **{k: v for k, v in derived(fits).items() if k != "G_PSI"}}
+    out = ['"""Generated by tools/derive_surface_kernel.py: do not edit by hand.',
+           "",
+           "Piecewise polynomials on q in [0, 1/4, 1/2, 3/4, 1] (q = r/h), coefficients in t = 4q - piece:",
+           "psi (the pair kernel of int |grad c|^2 for a colour kernel of support h/2), its derivative,",
+           "pf_psi = q int_0^q g/t^2 dt with g = -int_q^1 psi t^2 dt, and eta_psi = int_0^q psi t dt.",
+           f"int psi dV = {quad(lambda r: 4 * np.pi * r * r * psi(r), 0, 1, points=BREAKS[1:-1], limit=200)[0]:.1e}",
+           '"""', "", f"COLUMNS = {COLUMNS}", ""]
+    for name, pieces in tables.items():
+        out.append(f"{name} = (")
+        for c in local_coefficients(pieces):
+            out.append("    (" + ", ".join(f"{v:.12g}" for v in c) + "),")
+        out.append(")")
+    print("\n".join(out))
+    print("# fitted; see the fit errors on stderr", file=sys.stderr)
