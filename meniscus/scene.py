@@ -54,8 +54,8 @@ class SimulationSettings(_Strict):
 class SolverSettings(_Strict):
     """The descent on positions and the velocity update (METHOD.md sections 1-2)."""
 
-    max_iterations: Annotated[int, Field(ge=1, le=1000)] = 20
-    tolerance: Positive = 1.0e-3  # RMS preconditioned step, in units of d0
+    max_iterations: Annotated[int, Field(ge=1, le=1000)] = 40
+    tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
     bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
     viscosity: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
 

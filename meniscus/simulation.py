@@ -138,12 +138,14 @@ class Simulation:
         self.v = wp.array(v, dtype=wp.vec3, device=dev)
         self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
-        self.grad, self.diag = vec(), scal()
+        self.grad, self.diag, self.grad_prev, self.direction = vec(), scal(), vec(), vec()
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
-        self.energy, self.energy_trial, self.decrease, self.step_sq = f64(), f64(), f64(), f64()
+        self.energy, self.energy_trial, self.zg_old = f64(), f64(), f64()
+        self.sums = wp.zeros(4, dtype=wp.float64, device=dev)
         self.alpha = wp.ones(1, dtype=float, device=dev)
+        self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
         self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), dev)
@@ -169,34 +171,35 @@ class Simulation:
         self.status.zero_()
         self.iterations.zero_()
         self.energy.zero_()
+        self.zg_old.zero_()
         self.alpha.fill_(1.0)
         self._density(self.x, self.fields, self.energy, self.x_pred)
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy()[0]))
         tol = cfg.tolerance * self.scene.spacing
         for _ in range(cfg.max_iterations):
-            self.step_sq.zero_()
-            self.decrease.zero_()
+            self.sums.zero_()
             self.energy_trial.zero_()
             wp.launch(
                 K.energy_gradient,
                 n,
                 [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, P, self.done,
-                 *self.fields.arrays()[1:], self.grad, self.diag, self.step_sq],
+                 *self.fields.arrays()[1:], self.grad, self.diag, self.grad_prev, self.sums],
                 device=dev,
             )
+            wp.launch(K.conjugate_beta, 1, [self.sums, self.zg_old, self.done, self.beta], device=dev)
             wp.launch(
                 K.trial_positions,
                 n,
-                [self.x, self.x_pred, self.grad, self.diag, self.alpha, P, self.solid_params, self.gap, self.done, self.x_trial,
-                 self.decrease],
+                [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P, self.solid_params,
+                 self.gap, self.done, self.x_trial, self.sums],
                 device=dev,
             )
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             wp.launch(
                 K.line_search_decide,
                 1,
-                [self.energy, self.energy_trial, self.decrease, self.step_sq, n, tol, cfg.max_iterations,
+                [self.energy, self.energy_trial, self.sums, n, tol, cfg.max_iterations,
                  self.alpha, self.accept, self.done, self.status, self.iterations],
                 device=dev,
             )

@@ -4,8 +4,9 @@ The descent minimises E(x) = sum_i [ m/(2 dt^2) |x_i - x*_i|^2 + V0 f(rho_i) ] o
 (paper Eq. 8 in SI units; surface terms join in `meniscus.energies`). Each iteration:
   1. g = dE/dx, the gradient of the TOTAL energy (reaction terms of neighbours included), and a
      diagonal Gauss-Newton preconditioner D;
-  2. a trial x_t = x - alpha g / D, kept within a trust region around x* (half the neighbour
-     skin, so the neighbour lists built at x* stay exact for the whole step);
+  2. a preconditioned nonlinear conjugate-gradient direction p = -g/D + beta p_prev (Polak-Ribiere+,
+     restarting after a rejected trial) and a trial x_t = x + alpha p, kept within a trust region
+     around x* (half the neighbour skin, so the lists built at x* stay exact for the whole step);
   3. x_t is kept out of the solids by continuous collision (a projected step);
   4. E(x_t) and the Armijo test E(x_t) <= E(x) - c * g.(x - x_t): accept (alpha grows) or
      reject (alpha halves). So the objective never increases within a step.
@@ -27,6 +28,11 @@ from meniscus.kernels import kernel_grad, kernel_w
 
 ARMIJO_C = 1.0e-4
 ALPHA_MIN = 1.0 / 1024.0
+# slots of the per-iteration sums
+SUM_STEP_SQ = wp.constant(0)
+SUM_ZG = wp.constant(1)
+SUM_ZG_PREV = wp.constant(2)
+SUM_DECREASE = wp.constant(3)
 
 
 @wp.struct
@@ -139,9 +145,13 @@ def energy_gradient(
     adhesion_n: wp.array(dtype=wp.vec3),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
-    step_sq: wp.array(dtype=wp.float64),
+    grad_prev: wp.array(dtype=wp.vec3),
+    sums: wp.array(dtype=wp.float64),
 ):
-    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i], and D_i."""
+    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i] + surface, and D_i.
+
+    Also the sums the stopping rule and the conjugate direction need (z = g / D):
+    sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient)."""
     i = wp.tid()
     if done[0] != 0:
         return
@@ -169,8 +179,27 @@ def energy_gradient(
     dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
     grad[i] = g
     diag[i] = dii
-    s = g / dii
-    wp.atomic_add(step_sq, 0, wp.float64(wp.dot(s, s)))
+    z = g / dii
+    wp.atomic_add(sums, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
+    wp.atomic_add(sums, SUM_ZG, wp.float64(wp.dot(z, g)))
+    wp.atomic_add(sums, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
+    grad_prev[i] = g
+
+
+@wp.kernel
+def conjugate_beta(sums: wp.array(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
+                   beta: wp.array(dtype=float)):
+    """Polak-Ribiere+ with the diagonal preconditioner: beta = max(0, z.(g - g_prev) / z_prev.g_prev).
+
+    beta is 0 on a step's first iteration (zg_old = 0) and after a rejected trial (then g = g_prev):
+    the descent restarts from the preconditioned gradient."""
+    if done[0] != 0:
+        return
+    b = wp.float64(0.0)
+    if zg_old[0] > wp.float64(0.0):
+        b = wp.max((sums[SUM_ZG] - sums[SUM_ZG_PREV]) / zg_old[0], wp.float64(0.0))
+    beta[0] = float(b)
+    zg_old[0] = sums[SUM_ZG]
 
 
 @wp.kernel
@@ -179,23 +208,27 @@ def trial_positions(
     x_pred: wp.array(dtype=wp.vec3),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
+    beta: wp.array(dtype=float),
+    direction: wp.array(dtype=wp.vec3),
     alpha: wp.array(dtype=float),
     P: FluidParams,
     S: SolidParams,
     gap: float,
     done: wp.array(dtype=wp.int32),
     x_trial: wp.array(dtype=wp.vec3),
-    decrease: wp.array(dtype=wp.float64),
+    sums: wp.array(dtype=wp.float64),
 ):
-    """x_t = x - alpha g / D within the trust region around x*, kept out of the solids.
+    """x_t = x + alpha p, p = -g / D + beta p_prev, within the trust region around x*, out of the solids.
 
-    Both limits are projections, so the step stays a descent direction (Armijo checks it).
+    The limits are projections; Armijo checks that the step still descends.
     """
     i = wp.tid()
     if done[0] != 0:
         return
     g = grad[i]
-    target = x[i] - alpha[0] * g / diag[i]
+    p = -g / diag[i] + beta[0] * direction[i]
+    direction[i] = p
+    target = x[i] + alpha[0] * p
     off = target - x_pred[i]
     dist = wp.length(off)
     if dist > P.trust:
@@ -204,15 +237,14 @@ def trial_positions(
     if wp.length(xt - x_pred[i]) > P.trust:  # a slide left the region: keep this particle still
         xt = x[i]
     x_trial[i] = xt
-    wp.atomic_add(decrease, 0, wp.float64(-wp.dot(g, xt - x[i])))
+    wp.atomic_add(sums, SUM_DECREASE, wp.float64(-wp.dot(g, xt - x[i])))
 
 
 @wp.kernel
 def line_search_decide(
     energy: wp.array(dtype=wp.float64),
     energy_trial: wp.array(dtype=wp.float64),
-    decrease: wp.array(dtype=wp.float64),
-    step_sq: wp.array(dtype=wp.float64),
+    sums: wp.array(dtype=wp.float64),
     count: int,
     tolerance: float,
     max_iterations: int,
@@ -228,21 +260,22 @@ def line_search_decide(
         return
     it = iterations[0] + 1
     iterations[0] = it
-    rms = wp.sqrt(step_sq[0] / wp.float64(count))
+    rms = wp.sqrt(sums[SUM_STEP_SQ] / wp.float64(count))
+    decrease = sums[SUM_DECREASE]
     if rms < wp.float64(tolerance):
         accept[0] = 0
         done[0] = 1
         status[0] = 1
         return
     e0 = energy[0]
-    if energy_trial[0] <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease[0], wp.float64(0.0)):
+    if energy_trial[0] <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
         accept[0] = 1
         energy[0] = energy_trial[0]
         alpha[0] = wp.min(1.0, 2.0 * alpha[0])
     else:
         accept[0] = 0
         alpha[0] = 0.5 * alpha[0]
-    if alpha[0] < ALPHA_MIN or decrease[0] <= wp.float64(1.0e-9) * wp.abs(e0):
+    if alpha[0] < ALPHA_MIN or wp.abs(decrease) <= wp.float64(1.0e-9) * wp.abs(e0):
         done[0] = 1
         status[0] = 2
     elif it >= max_iterations:

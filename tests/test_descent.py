@@ -31,7 +31,7 @@ def energy_at(sim: Simulation, x: np.ndarray) -> float:
 def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
     energy_at(sim, x)
     wp.launch(K.energy_gradient, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.x_pred, sim.params,
-                                             sim.done, *sim.fields.arrays()[1:], sim.grad, sim.diag, sim.step_sq])
+                                             sim.done, *sim.fields.arrays()[1:], sim.grad, sim.diag, sim.grad_prev, sim.sums])
     return sim.grad.numpy().astype(np.float64)
 
 

@@ -54,9 +54,7 @@ def run(segments: int, seconds: float) -> dict:
 
 
 if __name__ == "__main__":
+    # usage: resting_column.py [seconds] [segments ...]; segments 1 = 12 triangles, 41 = 20,172
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
-    results = [run(1, seconds), run(41, seconds)]
-    for r in results:
-        print(json.dumps(r))
-    diff = abs(results[0]["mean_density_error"] - results[1]["mean_density_error"])
-    print(json.dumps({"difference_between_meshes": diff}))
+    for segments in [int(a) for a in sys.argv[2:]] or [1, 41]:
+        print(json.dumps(run(segments, seconds)), flush=True)

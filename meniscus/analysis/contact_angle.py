@@ -1,0 +1,55 @@
+"""Contact angle of a drop resting on a flat, horizontal solid, from particle positions.
+
+Two independent estimates (METHOD.md section 7):
+- spherical cap: a sphere fitted by least squares to the drop's free-surface particles, leaving
+  out those within `exclude` of the wall; cos(theta) = (z_wall - z_centre) / R;
+- 2 atan(height / base radius), with height and base radius taken from the particles (plus half
+  a particle spacing for the particles' own extent).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass
+class AngleEstimate:
+    cap_degrees: float
+    height_degrees: float
+    height: float
+    base_radius: float
+    cap_radius: float
+
+
+def free_surface(x: np.ndarray, h: float) -> np.ndarray:
+    """Particles with clearly fewer neighbours within h than the bulk: the free surface."""
+    counts = np.array([len(n) for n in cKDTree(x).query_ball_point(x, h)])
+    return counts < 0.7 * np.percentile(counts, 90)
+
+
+def fit_sphere(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares sphere |p - c|^2 = R^2 (linear in c and R^2 - |c|^2)."""
+    a = np.column_stack([2 * p, np.ones(len(p))])
+    b = (p**2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
+    c = sol[:3]
+    return c, math.sqrt(max(sol[3] + c @ c, 0.0))
+
+
+def drop_angle(x: np.ndarray, z_wall: float, spacing: float, h: float, exclude: float | None = None) -> AngleEstimate:
+    exclude = 1.5 * h if exclude is None else exclude
+    surface = free_surface(x, h) & (x[:, 2] > z_wall + exclude)
+    if surface.sum() < 10:
+        raise ValueError("too few free-surface particles above the excluded band to fit a cap")
+    centre, radius = fit_sphere(x[surface])
+    cos_cap = np.clip((z_wall - centre[2]) / radius, -1.0, 1.0)
+    axis = np.median(x[:, :2], axis=0)
+    height = x[:, 2].max() - z_wall + 0.5 * spacing
+    contact = x[:, 2] < z_wall + spacing
+    base = (np.linalg.norm(x[contact, :2] - axis, axis=1).max() + 0.5 * spacing) if contact.any() else 0.0
+    height_angle = math.degrees(2 * math.atan2(height, base)) if base > 0 else 180.0
+    return AngleEstimate(math.degrees(math.acos(cos_cap)), height_angle, height, base, radius)
