@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 from typing import Optional
 
@@ -56,7 +55,7 @@ def run(
     overrides: list[str] = typer.Option([], "--set", help="Override a scene key: key.path=value (repeatable)."),
 ) -> None:
     """Simulate SCENE and write frames, solids and a summary to OUT."""
-    from meniscus.io.output import RunOutput
+    from meniscus.io.output import run_to_folder
     from meniscus.simulation import Simulation
 
     if frames is not None and frames < 0:
@@ -71,22 +70,58 @@ def run(
     if out.exists() and not out.is_dir():
         fail(f"--out {out}: exists and is not a folder")
     total = sc.model.simulation.frames if frames is None else frames
-    output = RunOutput(out, sim)
-    output.start()
     progress = Progress(total, sys.stderr.isatty())
-    for _ in range(total):
-        t0 = time.perf_counter()
-        sim.advance(1)
-        output.write_frame()
-        dt = time.perf_counter() - t0
-        output.seconds_per_frame.append(dt)
-        progress.update(sim.frame, sim.time, dt * 1e3, sim.count)
+    summary = run_to_folder(sim, out, total, lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count))
     progress.close()
-    summary = output.finish()
     typer.echo(
         f"wrote {summary['frames']} frames of {summary['particles']} particles to {out} "
         f"(max density error {summary['max_density_error']:.4f})"
     )
+
+
+@app.command()
+def sweep(
+    scene: Path = typer.Argument(..., help="Scene file (TOML)."),
+    vary: list[str] = typer.Option(..., "--vary", help="key.path=v1,v2,... (repeatable: the grid of all combinations)."),
+    out: Path = typer.Option(..., "--out", help="Output folder: one sub-folder per run, plus sweep.csv / sweep.json."),
+    frames: Optional[int] = typer.Option(None, "--frames", help="Frames per run (default: the scene's)."),
+    overrides: list[str] = typer.Option([], "--set", help="Override applied to every run: key.path=value."),
+    jobs: int = typer.Option(0, "--jobs", help="Local worker processes (default: one per core)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler."),
+) -> None:
+    """Run a grid of variations of SCENE and collect their results (contact angle included) in one table."""
+    from meniscus.sweep import SweepError, run_sweep
+
+    try:
+        rows = run_sweep(scene, vary, out, frames=frames, overrides=overrides, jobs=jobs, scheduler=scheduler)
+    except (SceneError, SweepError) as exc:
+        fail(str(exc))
+    for row in rows:
+        typer.echo("  ".join(f"{k}={v}" for k, v in row.items() if k in row.get("varied", []) or k in
+                             ("run", "status", "contact_angle")))
+
+
+@app.command("contact-angle")
+def contact_angle(
+    run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run` with a drop on a flat solid."),
+    first_frame: Optional[int] = typer.Option(None, "--from", help="First frame to average (default: last third)."),
+) -> None:
+    """Print a resting drop's contact angle in degrees and write RUN_DIR/contact_angle.json."""
+    import json
+
+    from meniscus.analysis.contact_angle import measure_run
+
+    if not (run_dir / "scene.toml").is_file():
+        fail(f"{run_dir}: not a run folder (no scene.toml)")
+    try:
+        result = measure_run(run_dir, first_frame)
+    except ValueError as exc:
+        fail(str(exc))
+    (run_dir / "contact_angle.json").write_text(json.dumps(result, indent=2))
+    cap, hb = result["spherical_cap"], result["height_base"]
+    typer.echo(f"{result['contact_angle']:.1f}")
+    typer.echo(f"spherical cap {cap['mean']:.1f} +- {cap['std']:.1f} deg, 2 atan(height/base) {hb['mean']:.1f} "
+               f"+- {hb['std']:.1f} deg over {len(result['frames'])} frames", err=True)
 
 
 def main() -> None:

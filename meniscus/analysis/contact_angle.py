@@ -10,10 +10,15 @@ Two independent estimates (METHOD.md section 7):
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import trimesh
 from scipy.spatial import cKDTree
+
+from meniscus.io.ply import read_particles
 
 
 @dataclass
@@ -53,3 +58,48 @@ def drop_angle(x: np.ndarray, z_wall: float, spacing: float, h: float, exclude: 
     base = (np.linalg.norm(x[contact, :2] - axis, axis=1).max() + 0.5 * spacing) if contact.any() else 0.0
     height_angle = math.degrees(2 * math.atan2(height, base)) if base > 0 else 180.0
     return AngleEstimate(math.degrees(math.acos(cos_cap)), height_angle, height, base, radius)
+
+
+def wall_height(run_dir: Path, x: np.ndarray, spacing: float) -> float:
+    """Height of the horizontal solid face under the drop (from solids/*.ply), else below the lowest particle."""
+    centre = np.median(x[:, :2], axis=0)
+    lowest = x[:, 2].min()
+    best = None
+    for path in sorted((run_dir / "solids").glob("*.ply")):
+        mesh = trimesh.load(path, process=False)
+        tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        flat = np.abs(normals[:, 2]) > 0.99 * np.linalg.norm(normals, axis=1)
+        lo, hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+        under = flat & np.all(lo <= centre, axis=1) & np.all(hi >= centre, axis=1)
+        heights = tri[under, 0, 2]
+        heights = heights[heights <= lowest + spacing]
+        if heights.size and (best is None or heights.max() > best):
+            best = float(heights.max())
+    return best if best is not None else float(lowest - 0.5 * spacing)
+
+
+def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
+    """Mean and spread of both estimates over the settled frames of a run (default: its last third)."""
+    run_dir = Path(run_dir)
+    scene = tomllib.loads((run_dir / "scene.toml").read_text())
+    spacing = scene["simulation"]["particle_spacing"]
+    h = spacing * scene["simulation"]["smoothing_ratio"]
+    frames = sorted((run_dir / "particles").glob("*.ply"))
+    if len(frames) < 2:
+        raise ValueError(f"{run_dir}: needs at least 2 frames")
+    start = len(frames) - max(1, len(frames) // 3) if first_frame is None else first_frame
+    caps, heights, used = [], [], []
+    for path in frames[start:]:
+        p = read_particles(path)
+        x = np.column_stack([p["x"], p["y"], p["z"]]).astype(np.float64)
+        est = drop_angle(x, wall_height(run_dir, x, spacing), spacing, h)
+        caps.append(est.cap_degrees)
+        heights.append(est.height_degrees)
+        used.append(int(path.stem))
+    return {
+        "contact_angle": float(np.mean(caps)),
+        "spherical_cap": {"mean": float(np.mean(caps)), "std": float(np.std(caps))},
+        "height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))},
+        "frames": used,
+    }

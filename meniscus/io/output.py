@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import tomli_w
@@ -64,3 +66,19 @@ class RunOutput:
             summary["message"] = message
         _write_text(self.folder / "summary.json", json.dumps(summary, indent=2))
         return summary
+
+
+def run_to_folder(sim: Simulation, folder: str | Path, frames: int,
+                  on_frame: Callable[[Simulation, float], None] | None = None) -> dict:
+    """Advance `sim` by `frames`, writing every frame into `folder`; returns the summary."""
+    output = RunOutput(folder, sim)
+    output.start()
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        sim.advance(1)
+        output.write_frame()
+        seconds = time.perf_counter() - t0
+        output.seconds_per_frame.append(seconds)
+        if on_frame is not None:
+            on_frame(sim, seconds)
+    return output.finish()

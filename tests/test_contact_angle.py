@@ -1,0 +1,30 @@
+"""Contact-angle measurement on synthetic drops of known angle (lattice-filled spherical caps)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from meniscus.analysis.contact_angle import drop_angle
+
+
+def lattice_cap(theta_deg: float, volume_particles: int = 2200, d0: float = 0.005) -> np.ndarray:
+    """Lattice points (spacing d0, first layer d0/2 above z = 0) inside a cap of contact angle theta."""
+    t = math.radians(theta_deg)
+    # cap volume = pi R^3 (2 + cos t)(1 - cos t)^2 / 3 for a sphere of radius R cut at R cos(pi - t)
+    shape = math.pi * (2 + math.cos(t)) * (1 - math.cos(t)) ** 2 / 3
+    radius = (volume_particles * d0**3 / shape) ** (1 / 3)
+    zc = -radius * math.cos(t)
+    n = int(radius / d0) + 2
+    k = np.arange(-n, n + 1) * d0
+    g = np.array(np.meshgrid(k, k, np.arange(0, 2 * n + 2) * d0 + d0 / 2, indexing="ij")).reshape(3, -1).T
+    inside = np.linalg.norm(g - np.array([0.0, 0.0, zc]), axis=1) <= radius
+    return g[inside]
+
+
+@pytest.mark.parametrize("theta", [40.0, 90.0, 140.0])
+def test_both_estimates_recover_the_cap_angle(theta):
+    x = lattice_cap(theta)
+    est = drop_angle(x, 0.0, 0.005, 0.012)
+    assert est.cap_degrees == pytest.approx(theta, abs=6.0)
+    assert est.height_degrees == pytest.approx(theta, abs=8.0)
