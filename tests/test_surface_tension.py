@@ -1,0 +1,70 @@
+"""Surface tension and wetting as behaviour: a cube rounds, shells hold drops on both sides,
+and a closed mesh's triangle orientation does not matter."""
+
+import numpy as np
+import trimesh
+
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+SMALL_DROP = {"shape": "sphere", "particles": 250, "center": [0.0, 0.0, 0.0]}
+
+
+def test_cube_rounds_without_shedding_particles():
+    scene = Scene.from_dict({
+        "simulation": {"gravity": [0.0, 0.0, 0.0]},
+        "surface_tension": {"cohesion": 0.05},
+        "fluid": [{"shape": "box", "size": [0.03, 0.03, 0.03]}],
+    })
+    sim = Simulation(scene)
+
+    def corner_to_face() -> float:
+        x = sim.positions() - sim.positions().mean(axis=0)
+        return np.linalg.norm(x, axis=1).max() / np.abs(x).max()
+
+    start = corner_to_face()  # sqrt(3) for a cube
+    sim.advance(8)
+    x = sim.positions()
+    assert corner_to_face() < start - 0.3
+    assert np.linalg.norm(x - x.mean(axis=0), axis=1).max() < 0.03  # nobody left the drop
+    assert np.linalg.norm(sim.velocities(), axis=1).max() < 0.5
+
+
+def hanging_drop(side: float, adhesion: float) -> float:
+    """A drop touching a 2-triangle shell, with gravity pulling it away; returns its final gap."""
+    scene = Scene.from_dict({
+        "simulation": {"gravity": [0.0, 0.0, -2.0 * side]},
+        "surface_tension": {"cohesion": 0.05},
+        "fluid": [{**SMALL_DROP, "center": [0.0, 0.0, -side * 0.0225]}],
+        "solid": [{"shape": "plane", "size": [0.1, 0.1], "adhesion": adhesion}],
+    })
+    sim = Simulation(scene)
+    sim.advance(12)
+    return float(np.abs(sim.positions()[:, 2]).min())
+
+
+def test_open_shell_holds_a_drop_on_either_side():
+    for side in (1.0, -1.0):  # 1: hanging below the shell; -1: resting "above" with gravity up
+        held = hanging_drop(side, adhesion=0.1)
+        free = hanging_drop(side, adhesion=0.0)
+        assert held < 0.005, (side, held)
+        assert free > held + 0.01, (side, free, held)
+
+
+def test_closed_mesh_orientation_does_not_matter(tmp_path):
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.02))
+    box.export(tmp_path / "out.stl")
+    box.invert()
+    box.export(tmp_path / "in.stl")
+    results = []
+    for name in ("out.stl", "in.stl"):
+        scene = Scene.from_dict({
+            "simulation": {"gravity": [0.0, 0.0, -1.0]},
+            "surface_tension": {"cohesion": 0.05},
+            "fluid": [{**SMALL_DROP, "center": [0.0, 0.0, 0.0325]}],
+            "solid": [{"mesh": name, "adhesion": 0.05}],
+        }, base_dir=tmp_path)
+        sim = Simulation(scene)
+        sim.advance(4)
+        results.append(sim.positions())
+    assert np.array_equal(results[0], results[1])
