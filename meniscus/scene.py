@@ -94,7 +94,8 @@ class Solid(_Strict):
     height: Positive | None = None
     segments: Annotated[int, Field(ge=1, le=2000)] = 1  # plane/box: grid cells per side; sphere: subdivisions
     container: bool = False  # a closed mesh whose inside holds the fluid (the solid is outside)
-    adhesion: NonNegative = 0.0  # kappa_s of this solid (same units as cohesion)
+    adhesion: NonNegative | None = None  # kappa_s of this solid (same units as cohesion); default 0
+    contact_angle: Annotated[float, Field(gt=0.0, lt=180.0)] | None = None  # degrees, instead of adhesion
     translation: FiniteVec3 = (0.0, 0.0, 0.0)
     rotation: FiniteVec3 = (0.0, 0.0, 0.0)
     scale: Positive | tuple[Positive, Positive, Positive] = 1.0
@@ -103,6 +104,8 @@ class Solid(_Strict):
     def _source(self) -> "Solid":
         if (self.shape is None) == (self.mesh is None):
             raise ValueError("give exactly one of 'shape' or 'mesh'")
+        if self.adhesion is not None and self.contact_angle is not None:
+            raise ValueError("give 'adhesion' or 'contact_angle', not both")
         sizes = {"plane": 2, "box": 3}
         if self.shape in sizes and self.size is not None and len(self.size) != sizes[self.shape]:
             raise ValueError(f"'size' of a {self.shape} has {sizes[self.shape]} numbers")
@@ -253,7 +256,27 @@ class Scene:
             raise SceneError(format_validation_error(source, err)) from None
         scene = cls(model, Path(base_dir), source)
         scene._check_paths()
+        scene._check_contact_angles()
         return scene
+
+    def _check_contact_angles(self) -> None:
+        for i in range(len(self.model.solid)):
+            self.solid_adhesion(i)
+
+    def solid_adhesion(self, index: int) -> float:
+        """kappa_s of solid `index`: its `adhesion`, or the one its `contact_angle` calls for."""
+        from meniscus.calibration import adhesion_for_angle
+
+        spec = self.model.solid[index]
+        if spec.contact_angle is None:
+            return spec.adhesion or 0.0
+        cohesion = self.model.surface_tension.cohesion
+        if cohesion <= 0.0:
+            raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
+        try:
+            return adhesion_for_angle(spec.contact_angle, cohesion)
+        except ValueError as exc:
+            raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
 
     def _check_paths(self) -> None:
         for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):

@@ -135,7 +135,7 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     elif spec.container:
         raise SceneError(f"{where}: container = true needs a closed (watertight) mesh")
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{scene.resolve(spec.mesh).stem}{index}")
-    adhesion = spec.adhesion * scene.surface_unit
+    adhesion = scene.solid_adhesion(index) * scene.surface_unit
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion)
 
 

@@ -1,0 +1,35 @@
+"""Contact angle in degrees -> adhesion kappa_s, from the measured droplet sweep.
+
+The table (meniscus/data/contact_angle_calibration.json) holds the static contact angle of the
+2196-particle droplet against kappa_s / kappa_f at kappa_f = 0.05 and d0 = 0.005 m; regenerate it
+with `validation/fig2_sweep.py`. The angle falls monotonically with the ratio, so it is inverted
+by linear interpolation. At other cohesions and spacings the ratio is kept (both terms scale
+alike), which is an approximation that VALIDATION.md quantifies where measured.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+TABLE = Path(__file__).parent / "data" / "contact_angle_calibration.json"
+
+
+@lru_cache(maxsize=1)
+def calibration() -> tuple[np.ndarray, np.ndarray]:
+    data = json.loads(TABLE.read_text())
+    ratio, angle = np.asarray(data["ratio"], float), np.asarray(data["angle_degrees"], float)
+    keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
+    return ratio[keep], angle[keep]
+
+
+def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
+    """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range."""
+    ratio, angle = calibration()
+    lo, hi = float(angle.min()), float(angle.max())
+    if not lo <= angle_degrees <= hi:
+        raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")
+    return float(np.interp(angle_degrees, angle[::-1], ratio[::-1])) * cohesion
