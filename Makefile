@@ -18,7 +18,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet --frames 10
+	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet --frames 40
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet docs/images/droplet.png
 
 validate: $(STAMP)
