@@ -120,8 +120,9 @@ def contact_angle(
     (run_dir / "contact_angle.json").write_text(json.dumps(result, indent=2))
     cap, hb = result["spherical_cap"], result["height_base"]
     typer.echo(f"{result['contact_angle']:.1f}")
-    typer.echo(f"spherical cap {cap['mean']:.1f} +- {cap['std']:.1f} deg, 2 atan(height/base) {hb['mean']:.1f} "
-               f"+- {hb['std']:.1f} deg over {len(result['frames'])} frames", err=True)
+    cap_text = f"spherical cap {cap['mean']:.1f} +- {cap['std']:.1f} deg" if cap else "too flat for a spherical cap"
+    typer.echo(f"{cap_text}, 2 atan(height/base) {hb['mean']:.1f} +- {hb['std']:.1f} deg "
+               f"over {len(result['frames'])} frames", err=True)
 
 
 def main() -> None:

@@ -67,7 +67,8 @@ def run_one(scene_path: str, overrides: list[str], folder: str, frames: int | No
     if scene.model.solid:
         try:
             angle = measure_run(folder)
-            row.update(contact_angle=angle["spherical_cap"]["mean"], contact_angle_std=angle["spherical_cap"]["std"],
+            spread = (angle["spherical_cap"] or angle["height_base"])["std"]
+            row.update(contact_angle=angle["contact_angle"], contact_angle_std=spread,
                        contact_angle_height_base=angle["height_base"]["mean"])
             Path(folder, "contact_angle.json").write_text(json.dumps(angle, indent=2))
         except ValueError:

@@ -28,3 +28,9 @@ def test_both_estimates_recover_the_cap_angle(theta):
     est = drop_angle(x, 0.0, 0.005, 0.012)
     assert est.cap_degrees == pytest.approx(theta, abs=6.0)
     assert est.height_degrees == pytest.approx(theta, abs=8.0)
+
+
+def test_a_film_has_no_cap_but_a_height_angle():
+    x = lattice_cap(12.0)
+    est = drop_angle(x, 0.0, 0.005, 0.012)
+    assert est.cap_degrees is None and est.height_degrees < 25.0

@@ -41,13 +41,13 @@ def main(reuse: bool) -> None:
         ratio = float(row["solid[0].adhesion"]) / COHESION
         table.append((ratio, row["contact_angle"], row["contact_angle_std"], row["contact_angle_height_base"]))
     table.sort()
-    lines = ["| kappa_s/kappa_f | spherical cap (deg) | std over frames | 2 atan(h/r) (deg) |", "|---|---|---|---|"]
+    lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) |", "|---|---|---|---|"]
     lines += [f"| {r:.2f} | {a:.1f} | {s:.1f} | {b:.1f} |" for r, a, s, b in table]
     (OUT / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
-    ax.plot(ratios, angles, "o-", label="spherical cap")
+    ax.plot(ratios, angles, "o-", label="spherical cap (2 atan(h/r) where too flat)")
     ax.plot(ratios, [t[3] for t in table], "s--", label="2 atan(height/base)")
     ax.set_xlabel("kappa_s / kappa_f")
     ax.set_ylabel("contact angle [deg]")

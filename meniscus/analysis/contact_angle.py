@@ -23,7 +23,7 @@ from meniscus.io.ply import read_particles
 
 @dataclass
 class AngleEstimate:
-    cap_degrees: float
+    cap_degrees: float | None  # None when the drop is too flat for a cap above the excluded band
     height_degrees: float
     height: float
     base_radius: float
@@ -48,16 +48,16 @@ def fit_sphere(p: np.ndarray) -> tuple[np.ndarray, float]:
 def drop_angle(x: np.ndarray, z_wall: float, spacing: float, h: float, exclude: float | None = None) -> AngleEstimate:
     exclude = 1.5 * h if exclude is None else exclude
     surface = free_surface(x, h) & (x[:, 2] > z_wall + exclude)
-    if surface.sum() < 10:
-        raise ValueError("too few free-surface particles above the excluded band to fit a cap")
-    centre, radius = fit_sphere(x[surface])
-    cos_cap = np.clip((z_wall - centre[2]) / radius, -1.0, 1.0)
+    cap, radius = None, float("nan")
+    if surface.sum() >= 10:
+        centre, radius = fit_sphere(x[surface])
+        cap = math.degrees(math.acos(float(np.clip((z_wall - centre[2]) / radius, -1.0, 1.0))))
     axis = np.median(x[:, :2], axis=0)
     height = x[:, 2].max() - z_wall + 0.5 * spacing
     contact = x[:, 2] < z_wall + spacing
     base = (np.linalg.norm(x[contact, :2] - axis, axis=1).max() + 0.5 * spacing) if contact.any() else 0.0
     height_angle = math.degrees(2 * math.atan2(height, base)) if base > 0 else 180.0
-    return AngleEstimate(math.degrees(math.acos(cos_cap)), height_angle, height, base, radius)
+    return AngleEstimate(cap, height_angle, height, base, radius)
 
 
 def wall_height(run_dir: Path, x: np.ndarray, spacing: float) -> float:
@@ -94,12 +94,15 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
         p = read_particles(path)
         x = np.column_stack([p["x"], p["y"], p["z"]]).astype(np.float64)
         est = drop_angle(x, wall_height(run_dir, x, spacing), spacing, h)
-        caps.append(est.cap_degrees)
+        if est.cap_degrees is not None:
+            caps.append(est.cap_degrees)
         heights.append(est.height_degrees)
         used.append(int(path.stem))
-    return {
-        "contact_angle": float(np.mean(caps)),
-        "spherical_cap": {"mean": float(np.mean(caps)), "std": float(np.std(caps))},
-        "height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))},
-        "frames": used,
-    }
+    result = {"height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))}, "frames": used}
+    if len(caps) == len(heights):
+        result["spherical_cap"] = {"mean": float(np.mean(caps)), "std": float(np.std(caps))}
+        result["contact_angle"] = result["spherical_cap"]["mean"]
+    else:  # too flat for a cap in some frames: the height/base estimate is the measurement
+        result["spherical_cap"] = None
+        result["contact_angle"] = result["height_base"]["mean"]
+    return result
