@@ -67,7 +67,7 @@ BAD_SCENES = {
     "broken toml": (SMALL.replace("frames = 2", "frames = = 2"), "not valid TOML", "line"),
     "missing mesh file": (SMALL.replace('shape = "plane"', 'mesh = "nothere.obj"'), "solid[0].mesh", "not found"),
     "contact angle without cohesion": (SMALL + "contact_angle = 90.0\n", "solid[0].contact_angle", "cohesion"),
-    "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL + "contact_angle = 179.0\n",
+    "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL + "contact_angle = 1.0\n",
                                    "solid[0].contact_angle", "calibrated range"),
     "adhesion and contact angle": (SMALL + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
 }
