@@ -20,13 +20,24 @@ SIZE = 0.04
 DEPTH = 0.06
 
 
-def run(segments: int, seconds: float) -> dict:
-    scene = Scene.from_dict({
+def column_scene(segments: int) -> Scene:
+    return Scene.from_dict({
         "simulation": {"device": "cpu"},
         "fluid": [{"shape": "box", "center": [0.0, 0.0, DEPTH / 2], "size": [SIZE, SIZE, DEPTH]}],
         "solid": [{"shape": "box", "size": [SIZE, SIZE, 0.2], "translation": [0.0, 0.0, 0.1], "container": True,
                    "segments": segments}],
     })
+
+
+def static_comparison() -> dict:
+    """Densities of the same initial lattice in the 12- and the 20,172-triangle box, particle by particle."""
+    rho = [Simulation(column_scene(s)).densities() / 1000.0 - 1.0 for s in (1, 41)]
+    return {"max_abs_difference": float(np.abs(rho[0] - rho[1]).max()),
+            "mean_density_error_12": float(rho[0].mean()), "mean_density_error_20172": float(rho[1].mean())}
+
+
+def run(segments: int, seconds: float) -> dict:
+    scene = column_scene(segments)
     sim = Simulation(scene)
     frames = int(round(seconds * scene.model.simulation.frame_rate))
     t0 = time.perf_counter()
@@ -56,5 +67,6 @@ def run(segments: int, seconds: float) -> dict:
 if __name__ == "__main__":
     # usage: resting_column.py [seconds] [segments ...]; segments 1 = 12 triangles, 41 = 20,172
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
+    print(json.dumps(static_comparison()), flush=True)
     for segments in [int(a) for a in sys.argv[2:]] or [1, 41]:
         print(json.dumps(run(segments, seconds)), flush=True)
