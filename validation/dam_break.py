@@ -38,8 +38,17 @@ def run(scene_path: str = "scenes/dam_break.toml", overrides: list[str] | None =
     for t_ref, z_ref in MARTIN_MOYCE:
         z = float(np.interp(t_ref, times, fronts))
         rows.append({"T": t_ref, "Z_martin_moyce": z_ref, "Z_meniscus": round(z, 3), "error": round(z / z_ref - 1, 4)})
+    # Early-time lag of the experiment (its gate): the time shift that best aligns the curves.
+    ref_t, ref_z = np.array(MARTIN_MOYCE).T
+    shifts = np.linspace(0.0, 0.5, 101)
+    worst = [np.max(np.abs(np.interp(ref_t - s, times, fronts) / ref_z - 1)[ref_t - s > 0.3]) for s in shifts]
+    best = int(np.argmin(worst))
     return {"particles": sim.count, "spacing": scene.spacing, "a": a, "rows": rows,
-            "max_abs_error": max(abs(r["error"]) for r in rows)}
+            "max_abs_error": max(abs(r["error"]) for r in rows),
+            "front_speed_dZdT_T1.19_to_2.51": {"meniscus": float((np.interp(2.51, times, fronts)
+                                                                   - np.interp(1.19, times, fronts)) / 1.32),
+                                                 "martin_moyce": (3.00 - 1.44) / 1.32},
+            "best_time_shift": float(shifts[best]), "max_abs_error_after_shift": float(worst[best])}
 
 
 if __name__ == "__main__":
