@@ -1,8 +1,9 @@
 """Cube to sphere in zero gravity: the radial spread of the surface particles, and the objective.
 
 Run: .venv/bin/python validation/cube_to_sphere.py [frames]
-Prints, every 10 frames, std/mean of the free-surface particles' distances from the centre of
-mass, and whether the objective decreased monotonically within every step's descent.
+Prints, every 10 frames, the radial spread (std/mean of the surface radius, taken as the outermost
+particle in each of 48 equal solid-angle bins), and the largest increase of the objective within
+any step's descent (0 means it never increased).
 """
 
 from __future__ import annotations
@@ -17,9 +18,21 @@ from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 
-def spread(x: np.ndarray, h: float) -> float:
-    r = np.linalg.norm(x - x.mean(axis=0), axis=1)[free_surface(x, h)]
-    return float(r.std() / r.mean())
+def fibonacci_directions(n: int) -> np.ndarray:
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = np.pi * (1 + 5**0.5) * k
+    return np.column_stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z])
+
+
+def spread(x: np.ndarray, h: float, bins: int = 48) -> float:
+    """std/mean of the surface radius: the outermost free-surface particle in each of `bins` solid-angle bins."""
+    d = x - x.mean(axis=0)
+    d = d[free_surface(x, h)]
+    r = np.linalg.norm(d, axis=1)
+    which = np.argmax((d / r[:, None]) @ fibonacci_directions(bins).T, axis=1)
+    outer = np.array([r[which == b].max() for b in range(bins) if np.any(which == b)])
+    return float(outer.std() / outer.mean())
 
 
 def main(frames: int = 60) -> dict:
