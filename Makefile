@@ -22,7 +22,12 @@ demo: $(STAMP)
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet docs/images/droplet.png
 
 validate: $(STAMP)
-	$(BIN)/python validation/run_all.py
+	$(BIN)/python validation/resting_column.py 2.0
+	$(BIN)/python validation/dam_break.py
+	$(BIN)/python validation/fig2_sweep.py
+	$(BIN)/python validation/surface_energy.py
+	$(BIN)/python validation/cube_to_sphere.py 60
+	$(BIN)/python -m validation.rayleigh 60
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_droplet.py
