@@ -6,7 +6,9 @@ Its integral over space is 1. The surface integrals of `meniscus.boundary` need,
     g(q)   = G(r)  = -int_r^h W(s) s^2 ds             (so G' = W r^2, G(h) = 0, 4 pi g(0) = -1)
     pf(q)  = q * int g(q)/q^2 dq                       (the radial integral behind Phi, times q)
     eta(q) = int (8/pi) w(q) q dq                      (the radial integral behind int W dA)
-    wt(q)  = W~(r) = -int_r^h s^3 dW/ds ds             (paper Eq. 6, W~' = r^3 dW/dr, W~(h) = 0)
+    wt(q)  = W~(r) = -int_r^h s^3 dW/ds ds             (paper Eq. 6, W~' = r^3 dW/dr, W~(h) = 0;
+             the denominator of the paper's CSPM adhesion, kept for comparisons: docs/method.md
+             explains why our adhesion needs no normaliser)
 Every closed form here is checked against numerical quadrature in tests/test_kernels.py.
 """
 
@@ -44,16 +46,6 @@ def dw_of_q(q: float) -> float:
 
 
 @wp.func
-def d2w_of_q(q: float) -> float:
-    """d2w/dq2 of the cubic spline (continuous: the kernel is C2)."""
-    if q <= 0.5:
-        return 36.0 * q - 12.0
-    if q < 1.0:
-        return 12.0 * (1.0 - q)
-    return 0.0
-
-
-@wp.func
 def kernel_w(r: float, h: float) -> float:
     """W(r) with support h; integrates to 1 over space."""
     return (8.0 / (wp.pi * h * h * h)) * w_of_q(r / h)
@@ -72,21 +64,6 @@ def kernel_grad(d: wp.vec3, h: float) -> wp.vec3:
     if r < 1.0e-12 * h or r >= h:
         return wp.vec3(0.0, 0.0, 0.0)
     return d * (kernel_dw(r, h) / r)
-
-
-@wp.func
-def kernel_hessian_times(d: wp.vec3, v: wp.vec3, h: float) -> wp.vec3:
-    """(Hessian of W(|d|)) v = W'' (r_hat.v) r_hat + W'/r (v - (r_hat.v) r_hat), d = x_i - x_j."""
-    r = wp.length(d)
-    if r >= h:
-        return wp.vec3(0.0, 0.0, 0.0)
-    c = 8.0 / (wp.pi * h * h * h * h * h)
-    q = r / h
-    if r < 1.0e-9 * h:  # at the centre W'/r -> W''(0)
-        return c * d2w_of_q(0.0) * v
-    e = d / r
-    along = wp.dot(e, v) * e
-    return c * (d2w_of_q(q) * along + (dw_of_q(q) / q) * (v - along))
 
 
 @wp.func

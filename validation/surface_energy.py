@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
