@@ -13,7 +13,16 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from meniscus.calibration import adhesion_for_angle
 
 Vec3 = tuple[float, float, float]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -265,8 +274,6 @@ class Scene:
 
     def solid_adhesion(self, index: int) -> float:
         """kappa_s of solid `index`: its `adhesion`, or the one its `contact_angle` calls for."""
-        from meniscus.calibration import adhesion_for_angle
-
         spec = self.model.solid[index]
         if spec.contact_angle is None:
             return spec.adhesion or 0.0
