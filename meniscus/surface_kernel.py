@@ -16,11 +16,17 @@ import warp as wp
 
 from meniscus.surface_tables import COLUMNS, DPSI, ETA_PSI, PF_PSI, PSI
 
-_Table = wp.types.matrix(shape=(4, COLUMNS), dtype=wp.float32)
+HALF = (COLUMNS + 1) // 2  # coefficients per even/odd chain
+_Table = wp.types.matrix(shape=(4, 2 * HALF), dtype=wp.float32)
 
 
 def _table(rows: tuple) -> _Table:
-    return wp.constant(_Table(*[v for row in rows for v in row]))
+    """Rows padded to an even width, stored as [even coefficients..., odd coefficients...]."""
+    flat = []
+    for row in rows:
+        padded = list(row) + [0.0] * (2 * HALF - len(row))
+        flat += padded[0::2] + padded[1::2]
+    return wp.constant(_Table(*flat))
 
 
 PSI_T = _table(PSI)
@@ -31,14 +37,18 @@ ETA_PSI_T = _table(ETA_PSI)
 
 @wp.func
 def piecewise(table: _Table, q: float) -> float:
-    """Horner evaluation of the piece holding q (q in [0, 1])."""
+    """Evaluate the piece holding q (q in [0, 1]) as E(t^2) + t O(t^2): two independent Horner
+    chains of half the length, which the CPU overlaps (about twice as fast as one long chain)."""
     x = wp.clamp(q, 0.0, 1.0) * 4.0
     k = wp.min(int(x), 3)
     t = x - float(k)
-    acc = float(0.0)
-    for m in range(COLUMNS):
-        acc = acc * t + table[k, COLUMNS - 1 - m]
-    return acc
+    t2 = t * t
+    even = float(0.0)
+    odd = float(0.0)
+    for m in range(HALF):
+        even = even * t2 + table[k, HALF - 1 - m]
+        odd = odd * t2 + table[k, 2 * HALF - 1 - m]
+    return even + t * odd
 
 
 @wp.func
