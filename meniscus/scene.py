@@ -23,15 +23,13 @@ from pydantic import (
 )
 
 from meniscus.calibration import adhesion_for_angle
+from meniscus.surface_units import REFERENCE_STEP, sigma_per_kappa
 
 Vec3 = tuple[float, float, float]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 FiniteVec3 = tuple[Finite, Finite, Finite]
-
-
-REFERENCE_STEP = 1.0e-3  # s
 
 
 class SceneError(ValueError):
@@ -70,9 +68,17 @@ class SolverSettings(_Strict):
 
 
 class SurfaceTension(_Strict):
-    """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md)."""
+    """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md),
+    or sigma in N/m, turned into kappa_f by the flat-surface energy at the scene's resolution."""
 
-    cohesion: NonNegative = 0.0
+    cohesion: NonNegative | None = None
+    sigma: NonNegative | None = None
+
+    @model_validator(mode="after")
+    def _one_of(self) -> "SurfaceTension":
+        if self.cohesion is not None and self.sigma is not None:
+            raise ValueError("give 'cohesion' or 'sigma', not both")
+        return self
 
 
 class FluidBlock(_Strict):
@@ -277,7 +283,7 @@ class Scene:
         spec = self.model.solid[index]
         if spec.contact_angle is None:
             return spec.adhesion or 0.0
-        cohesion = self.model.surface_tension.cohesion
+        cohesion = self.cohesion
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
         try:
@@ -303,6 +309,14 @@ class Scene:
     @property
     def support(self) -> float:
         return self.model.simulation.smoothing_ratio * self.spacing
+
+    @property
+    def cohesion(self) -> float:
+        """kappa_f: as given, or from sigma (N/m) through meniscus.surface_units."""
+        st, sim = self.model.surface_tension, self.model.simulation
+        if st.sigma is not None:
+            return st.sigma / sigma_per_kappa(self.spacing, sim.smoothing_ratio, sim.rest_density)
+        return st.cohesion or 0.0
 
     @property
     def surface_unit(self) -> float:

@@ -124,7 +124,7 @@ class Simulation:
         p.stiffness = sc.model.solver.bulk_stiffness
         p.inertia_weight = mass / self.dt**2
         p.count = self.count
-        cohesion = sc.model.surface_tension.cohesion * sc.surface_unit
+        cohesion = sc.cohesion * sc.surface_unit
         p.cohesion_weight = 0.5 * cohesion * d0**6
         p.surface = int(cohesion > 0.0 or self.solids.has_adhesion)
         self.particle_mass = mass

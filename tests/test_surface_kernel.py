@@ -78,3 +78,32 @@ def test_gradient_of_adhesion_integral_is_minus_n_psi():
         e[k] = eps
         fd = (integrals(ss, base + e)[1][:, 3] - integrals(ss, base - e)[1][:, 3]) / (2 * eps)
         assert np.allclose(-psi_terms[:, k], fd, atol=2e-3 * np.abs(psi_terms[:, :3]).max(), rtol=2e-2)
+
+
+def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma():
+    """The half-space sum of meniscus.surface_units against a brute-force lattice slab energy."""
+    from scipy.spatial import cKDTree
+
+    from meniscus.scene import Scene
+    from meniscus.surface_units import psi_numpy, sigma_per_kappa
+
+    d0, h = 0.005, 0.012
+    per_kappa = sigma_per_kappa(d0, 2.4, 1000.0)
+    weight = 0.5 * 1000.0 * d0**4 / 1e-6 * d0**6
+
+    def slab(n: int, layers: int) -> tuple[float, int]:
+        g = np.array(np.meshgrid(np.arange(n), np.arange(n), np.arange(layers), indexing="ij")).reshape(3, -1).T * d0
+        pairs = cKDTree(g).query_pairs(h, output_type="ndarray")
+        r = np.linalg.norm(g[pairs[:, 0]] - g[pairs[:, 1]], axis=1)
+        return 2 * weight * (psi_numpy(r / h) / h**5).sum(), len(g)
+
+    rows, rhs = [], []
+    for n in (14, 24):
+        for layers in (6, 10):
+            e, count = slab(n, layers)
+            a, c = n * d0, layers * d0
+            rows.append([count, 2 * a * a + 4 * a * c, 8 * a + 4 * c, 1.0])
+            rhs.append(e)
+    assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(per_kappa, rel=1e-3)
+    scene = Scene.from_dict({"surface_tension": {"sigma": 0.5}, "fluid": [{"shape": "sphere", "radius": 0.01}]})
+    assert scene.cohesion == pytest.approx(0.5 / per_kappa)

@@ -1,7 +1,9 @@
 """Effective surface tension sigma(kappa_f) and adhesion energy W_adh(kappa_s) from lattice slabs.
 
-sigma: the cohesion energy of a lattice slab, minus its bulk share, per area of its surface
-(two slabs of different thickness give the bulk energy per particle). W_adh: minus the adhesion
+sigma: the cohesion energy of lattice slabs, split by a fit E = e_bulk N + sigma A + lambda L + c
+over four slabs (two widths, two thicknesses; A the surface area, L the total edge length), so
+that the edges' and corners' energy does not leak into sigma; compared with the exact half-space
+value of meniscus.surface_units (what `sigma = ...` in a scene uses). W_adh: minus the adhesion
 energy per contact area of a slab resting on a plane of 2 triangles. Young-Dupre then predicts
 cos(theta) = W_adh / sigma - 1 (with this energy the solid-air term is 0 and the liquid-solid
 interface keeps its cohesive surface energy, so W_adh is the adhesion energy alone).
@@ -13,6 +15,8 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
+
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
@@ -21,8 +25,9 @@ D0 = 0.005
 SIDE = 24  # particles along x and y
 
 
-def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool) -> tuple[float, int]:
-    size = [SIDE * D0, SIDE * D0, n_layers * D0]
+def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool,
+                   side: int = SIDE) -> tuple[float, int]:
+    size = [side * D0, side * D0, n_layers * D0]
     data = {
         "simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
         "surface_tension": {"cohesion": cohesion},
@@ -47,12 +52,14 @@ def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: 
 
 
 def sigma(cohesion: float) -> float:
-    e1, n1 = surface_energy(6, cohesion, 0.0, False)
-    e2, n2 = surface_energy(10, cohesion, 0.0, False)
-    per_particle = (e2 - e1) / (n2 - n1)
-    a, c = SIDE * D0, 6 * D0
-    area = 2 * a * a + 4 * a * c
-    return (e1 - n1 * per_particle) / area
+    rows, rhs = [], []
+    for side in (16, 28):
+        for layers in (6, 10):
+            e, n = surface_energy(layers, cohesion, 0.0, False, side)
+            a, c = side * D0, layers * D0
+            rows.append([n, 2 * a * a + 4 * a * c, 8 * a + 4 * c, 1.0])
+            rhs.append(e)
+    return float(np.linalg.solve(np.array(rows), np.array(rhs))[1])
 
 
 def adhesion_energy(adhesion: float) -> float:
@@ -61,11 +68,15 @@ def adhesion_energy(adhesion: float) -> float:
 
 
 if __name__ == "__main__":
+    from meniscus.surface_units import sigma_per_kappa
+
     cohesion = 0.05
     s = sigma(cohesion)
+    exact = cohesion * sigma_per_kappa(D0, 2.4, 1000.0)
     rows = []
     for ratio in (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0):
         w = adhesion_energy(ratio * cohesion)
         c = w / s - 1.0
         rows.append({"ratio": ratio, "W_adh": w, "predicted_angle": math.degrees(math.acos(max(-1.0, min(1.0, c))))})
-    print(json.dumps({"cohesion": cohesion, "sigma": s, "sigma_per_kappa": s / cohesion, "rows": rows}, indent=2))
+    print(json.dumps({"cohesion": cohesion, "sigma": s, "sigma_half_space": exact, "sigma_per_kappa": s / cohesion,
+                      "rows": rows}, indent=2))
