@@ -24,18 +24,22 @@ from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
 
 COHESION = 0.05
-RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0]
+RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0]
 OUT = Path("validation/out/fig2")
+EXTRA = Path("validation/out/fig2_extra")  # --reuse also reads a second sweep here, if present
 SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0,-0.3]",
             'simulation.device="cpu"']
 
 
 def main(reuse: bool) -> None:
     if reuse:
-        rows = json.loads((OUT / "sweep.json").read_text())
+        rows = [{**r, "folder": str(OUT / r["run"])} for r in json.loads((OUT / "sweep.json").read_text())]
+        if (EXTRA / "sweep.json").is_file():
+            rows += [{**r, "folder": str(EXTRA / r["run"])} for r in json.loads((EXTRA / "sweep.json").read_text())]
     else:
         values = ",".join(str(r * COHESION) for r in RATIOS)
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], OUT, frames=60, overrides=SETTINGS)
+        rows = [{**r, "folder": str(OUT / r["run"])} for r in rows]
     table = []
     for row in rows:
         ratio = float(row["solid[0].adhesion"]) / COHESION
@@ -69,7 +73,7 @@ def side_by_side(rows: list[dict]) -> None:
     rows = sorted(rows, key=lambda r: float(r["solid[0].adhesion"]))
     fig, axes = plt.subplots(1, len(rows), figsize=(2.1 * len(rows), 2.4), dpi=130, sharey=True)
     for ax, row in zip(axes, rows):
-        last = sorted((OUT / row["run"] / "particles").glob("*.ply"))[-1]
+        last = sorted((Path(row["folder"]) / "particles").glob("*.ply"))[-1]
         p = read_particles(last)
         front = np.abs(p["y"] - np.median(p["y"])) < 0.006  # a slice through the middle
         ax.scatter(p["x"][front], p["z"][front], s=4, c="tab:blue")
