@@ -266,6 +266,8 @@ class Simulation:
         rho0 = self.params.rho0
         out = {"max_density_error": float(np.max(rho / rho0 - 1.0)), "mean_density": float(rho.mean())}
         out["min_distance_to_solids"] = self.min_distance_to_solids()
+        # pairs beyond MAX_NEIGHBORS dropped from a list since the start (0 unless badly compressed)
+        out["neighbor_overflow"] = int(self.neighbors.overflow.numpy()[0])
         return out
 
     def min_distance_to_solids(self) -> float | None:

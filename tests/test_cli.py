@@ -48,7 +48,7 @@ def test_run_writes_the_contracted_outputs(scene: Path, tmp_path: Path):
     assert len(data["x"]) == 64 and np.all(np.isfinite(data["density"]))
     summary = json.loads((out / "summary.json").read_text())
     for key in ("particles", "frames", "frame_dt", "steps", "device", "version", "seconds_per_frame",
-                "max_density_error", "min_distance_to_solids"):
+                "max_density_error", "min_distance_to_solids", "neighbor_overflow"):
         assert key in summary
     assert summary["frames"] == 3 and len(summary["seconds_per_frame"]) == 3 and summary["device"] == "cpu"
     floor = trimesh.load(out / "solids" / "floor.ply")
