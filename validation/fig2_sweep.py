@@ -83,7 +83,7 @@ def side_by_side(rows: list[dict]) -> None:
         ax.set_ylim(-0.005, 0.1)
         ax.set_xticks([])
         ratio = float(row["solid[0].adhesion"]) / COHESION
-        ax.set_title(f"{ratio:.2g}: {row['contact_angle']:.0f} deg", fontsize=8)
+        ax.set_title(f"{ratio:.3g}: {row['contact_angle']:.0f} deg", fontsize=8)
     axes[0].set_ylabel("z [m]")
     fig.suptitle("kappa_s/kappa_f: contact angle (slice through the drop)", fontsize=9)
     fig.tight_layout()
