@@ -26,10 +26,18 @@ def calibration() -> tuple[np.ndarray, np.ndarray]:
     return ratio[keep], angle[keep]
 
 
+GAP_DEGREES = 30.0  # neighbouring table points further apart than this bracket a wetting transition
+
+
 def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
-    """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range."""
+    """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range
+    or inside a jump of the table (a wetting transition: no drop of that angle is stable)."""
     ratio, angle = calibration()
     lo, hi = float(angle.min()), float(angle.max())
     if not lo <= angle_degrees <= hi:
         raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")
+    for a, b in zip(angle[:-1], angle[1:]):
+        if a - b > GAP_DEGREES and b < angle_degrees < a:
+            raise ValueError(f"no stable drop between {b:.0f} and {a:.0f} degrees (a wetting transition); "
+                             "choose an angle outside it or set 'adhesion' directly")
     return float(np.interp(angle_degrees, angle[::-1], ratio[::-1])) * cohesion
