@@ -15,35 +15,31 @@ wp.config.quiet = True
 
 
 @wp.kernel
-def _psi(q: wp.array(dtype=float), out: wp.array(dtype=float)):
+def _evaluate(which: int, q: wp.array(dtype=float), out: wp.array(dtype=float)):
+    """100 evaluations per thread of psi (which = 0) or w (which = 1)."""
     i = wp.tid()
     acc = float(0.0)
     for k in range(100):
-        acc += psi_of_q(q[i] + 0.001 * float(k))
+        x = q[i] + 0.001 * float(k)
+        if which == 0:
+            acc += psi_of_q(x)
+        else:
+            acc += w_of_q(x)
     out[i] = acc
 
 
-@wp.kernel
-def _w(q: wp.array(dtype=float), out: wp.array(dtype=float)):
-    i = wp.tid()
-    acc = float(0.0)
-    for k in range(100):
-        acc += w_of_q(q[i] + 0.001 * float(k))
-    out[i] = acc
-
-
-def per_eval_ns(kernel, n: int = 20000, repeats: int = 5) -> float:
+def per_eval_ns(which: int, n: int = 20000, repeats: int = 5) -> float:
     q = wp.array(np.random.default_rng(0).random(n).astype(np.float32) * 0.9)
     out = wp.zeros(n)
-    wp.launch(kernel, n, [q, out])
+    wp.launch(_evaluate, n, [which, q, out])
     wp.synchronize()
     t0 = time.perf_counter()
     for _ in range(repeats):
-        wp.launch(kernel, n, [q, out])
+        wp.launch(_evaluate, n, [which, q, out])
     wp.synchronize()
     return (time.perf_counter() - t0) / repeats / (100 * n) * 1e9
 
 
 if __name__ == "__main__":
-    psi, w = per_eval_ns(_psi), per_eval_ns(_w)
+    psi, w = per_eval_ns(0), per_eval_ns(1)
     print(f"psi {psi:.1f} ns, w {w:.1f} ns, ratio {psi / w:.1f}")
