@@ -151,8 +151,6 @@ class Simulation:
         self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), dev)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
-        self.neighbors.build(self.x, n)
-        self._density(self.x, self.fields, self.energy, self.x)
 
     # --- the step -----------------------------------------------------------------------
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
@@ -252,12 +250,19 @@ class Simulation:
     def velocities(self) -> np.ndarray:
         return self.v.numpy().copy()
 
+    def objective(self) -> float:
+        """The objective E at the current positions, against the current x*; refreshes the fields.
+
+        Outside a step only (it rebuilds the neighbour lists at the current positions)."""
+        self.done.zero_()
+        self.energy.zero_()
+        self.neighbors.build(self.x, self.count)
+        self._density(self.x, self.fields, self.energy, self.x_pred)
+        return float(self.energy.numpy()[0])
+
     def densities(self) -> np.ndarray:
         """Densities at the current positions (fluid sum plus the solid's rho0 Phi)."""
-        self.done.zero_()
-        tmp = wp.zeros(1, dtype=wp.float64, device=self.device)
-        self.neighbors.build(self.x, self.count)
-        self._density(self.x, self.fields, tmp, self.x)
+        self.objective()
         return self.fields.rho.numpy().copy()
 
     def health(self) -> dict:

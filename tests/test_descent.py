@@ -21,11 +21,7 @@ def make_sim(solids=(TANK,), cohesion: float = 0.0, **solver) -> Simulation:
 
 def energy_at(sim: Simulation, x: np.ndarray) -> float:
     sim.x.assign(x.astype(np.float32))
-    sim.neighbors.build(sim.x, sim.count)
-    sim.energy.zero_()
-    sim.done.zero_()
-    sim._density(sim.x, sim.fields, sim.energy, sim.x_pred)
-    return float(sim.energy.numpy()[0])
+    return sim.objective()
 
 
 def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:

@@ -37,11 +37,7 @@ def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: 
 
     def energy(sim: Simulation) -> float:
         sim.x_pred.assign(sim.x)
-        sim.neighbors.build(sim.x, sim.count)
-        sim.energy.zero_()
-        sim.done.zero_()
-        sim._density(sim.x, sim.fields, sim.energy, sim.x_pred)
-        return float(sim.energy.numpy()[0])
+        return sim.objective()
 
     on = Simulation(Scene.from_dict(data))
     data["surface_tension"]["cohesion"] = 0.0
