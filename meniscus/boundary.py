@@ -79,9 +79,8 @@ def far_integrands(zeta: float) -> wp.vec4:
 
 
 @wp.func
-def edge_chord(a: wp.vec3, e: wp.vec3, x: wp.vec3, r2: float) -> wp.vec2:
-    """Parameters [t1, t2] of the segment a + t e, t in [0, 1], that lie within distance sqrt(r2) of x."""
-    u = a - x
+def edge_chord(u: wp.vec3, e: wp.vec3, r2: float) -> wp.vec2:
+    """Parameters [t1, t2] of the segment u + t e, t in [0, 1], within distance sqrt(r2) of the origin."""
     a2 = wp.dot(e, e)
     b = wp.dot(u, e)
     disc = b * b - a2 * (wp.dot(u, u) - r2)
@@ -121,7 +120,7 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far:
     if wp.abs(c0) <= 1.0e-7 * wp.length(u) * wp.length(v):
         return wp.vec4(0.0, 0.0, 0.0, 0.0)
     zeta = wp.abs(z) / h
-    t = edge_chord(u, e, wp.vec3(0.0, 0.0, 0.0), h * h - z * z)
+    t = edge_chord(u, e, h * h - z * z)
     if t[1] <= t[0]:
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
     th1 = signed_angle(u, u + t[0] * e, n)

@@ -2,7 +2,7 @@
 
 All solids of a scene are merged into one `wp.Mesh` so that one BVH query per particle finds
 every nearby triangle. Per triangle we keep whether it belongs to an open shell (two-sided, see
-`meniscus.boundary`) and which solid it belongs to.
+`meniscus.boundary`), its solid's adhesion, and which of its edges cancel with a coplanar neighbour.
 """
 
 from __future__ import annotations
@@ -186,21 +186,18 @@ class SolidSet:
             verts = np.concatenate([s.vertices for s in solids]).astype(np.float32)
             faces = np.concatenate([s.faces + o for s, o in zip(solids, offsets[:-1])]).astype(np.int32)
             two_sided = np.concatenate([np.full(len(s.faces), 0 if s.closed else 1, np.int32) for s in solids])
-            solid_of = np.concatenate([np.full(len(s.faces), k, np.int32) for k, s in enumerate(solids)])
             skip = np.concatenate([coplanar_interior_edges(s.vertices, s.faces) for s in solids])
             adhesion = np.concatenate([np.full(len(s.faces), s.adhesion, np.float32) for s in solids])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
             faces = np.array([[0, 1, 2]], np.int32)
             two_sided = np.ones(1, np.int32)
-            solid_of = np.full(1, -1, np.int32)
             skip = np.zeros(1, np.int32)
             adhesion = np.zeros(1, np.float32)
         self.triangle_count = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
         self.indices = wp.array(faces.ravel(), dtype=wp.int32, device=device)
         self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)
-        self.solid_of = wp.array(solid_of, dtype=wp.int32, device=device)
         self.skip_edges = wp.array(skip, dtype=wp.int32, device=device)
         self.adhesion = wp.array(adhesion, dtype=float, device=device)
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
