@@ -1,4 +1,5 @@
-"""Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`."""
+"""Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`,
+`meniscus run --resume DIR`, `meniscus sweep`, `meniscus contact-angle`."""
 
 from __future__ import annotations
 
@@ -48,33 +49,55 @@ class Progress:
 
 @app.command()
 def run(
-    scene: Path = typer.Argument(..., help="Scene file (TOML)."),
-    out: Path = typer.Option(..., "--out", help="Output folder (created; its old frames are replaced)."),
+    scene: Optional[Path] = typer.Argument(None, help="Scene file (TOML); omitted with --resume."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Output folder (created; its old frames are replaced)."),
     frames: Optional[int] = typer.Option(None, "--frames", help="Number of frames (default: the scene's)."),
     device: Optional[str] = typer.Option(None, "--device", help="cpu, cuda or auto (default: the scene's)."),
     overrides: list[str] = typer.Option([], "--set", help="Override a scene key: key.path=value (repeatable)."),
+    resume: Optional[Path] = typer.Option(None, "--resume", help="Continue the run in this folder from its newest checkpoint."),
 ) -> None:
-    """Simulate SCENE and write frames, solids and a summary to OUT."""
-    from meniscus.io.output import run_to_folder
+    """Simulate SCENE and write frames, solids, checkpoints and a summary to OUT.
+
+    Exit codes: 0 done, 2 bad input, 3 the simulation went unstable (frames before it are intact),
+    130 interrupted (resume with --resume OUT)."""
+    from meniscus.io.output import resume_in_folder, run_to_folder
     from meniscus.simulation import Simulation
 
     if frames is not None and frames < 0:
         fail(f"--frames: expected a number >= 0, got {frames}")
-    if device is not None:
-        overrides = [*overrides, f'simulation.device="{device}"']
-    try:
-        sc = Scene.load(scene, overrides)
-        sim = Simulation(sc)  # everything is checked before the output folder is touched
-    except SceneError as exc:
-        fail(str(exc))
-    if out.exists() and not out.is_dir():
-        fail(f"--out {out}: exists and is not a folder")
-    total = sc.model.simulation.frames if frames is None else frames
-    progress = Progress(total, sys.stderr.isatty())
-    summary = run_to_folder(sim, out, total, lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count))
+    report = lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count)  # noqa: E731
+    if resume is not None:
+        if scene is not None or out is not None or overrides:
+            fail("--resume DIR takes no SCENE, --out or --set: the run continues with the scene in DIR/scene.toml")
+        if not (resume / "scene.toml").is_file():
+            fail(f"--resume {resume}: not a run folder (no scene.toml)")
+        progress = Progress(frames or 0, sys.stderr.isatty())
+        try:
+            summary = resume_in_folder(resume, frames, device, report)
+        except SceneError as exc:
+            fail(str(exc))
+        folder = resume
+    else:
+        if scene is None or out is None:
+            fail("give a SCENE and --out DIR, or --resume DIR")
+        overrides = [*overrides, *([f"simulation.frames={frames}"] if frames is not None else []),
+                     *([f'simulation.device="{device}"'] if device is not None else [])]
+        try:
+            sim = Simulation(Scene.load(scene, overrides))  # everything is checked before the folder is touched
+        except SceneError as exc:
+            fail(str(exc))
+        if out.exists() and not out.is_dir():
+            fail(f"--out {out}: exists and is not a folder")
+        progress = Progress(sim.scene.model.simulation.frames, sys.stderr.isatty())
+        summary = run_to_folder(sim, out, sim.scene.model.simulation.frames, report)
+        folder = out
     progress.close()
+    if summary["status"] == "unstable":
+        fail(f"{summary['message']}; frames 0-{summary['frames']} in {folder} are intact", 3)
+    if summary["status"] == "interrupted":
+        fail(f"{summary['message']}; continue with: meniscus run --resume {folder}", 130)
     typer.echo(
-        f"wrote {summary['frames']} frames of {summary['particles']} particles to {out} "
+        f"wrote {summary['frames']} frames of {summary['particles']} particles to {folder} "
         f"(max density error {summary['max_density_error']:.4f})"
     )
 

@@ -67,6 +67,17 @@ class SolverSettings(_Strict):
     viscosity: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
 
 
+class HealthSettings(_Strict):
+    """When a run counts as unstable and stops (meniscus.health)."""
+
+    max_motion_per_step: Positive = 1.0  # largest |v| dt, in kernel supports h
+    max_compression: Positive = 1.0  # largest rho / rho0 - 1 (a block thrown at a wall at 7 m/s reaches 0.51)
+
+
+class OutputSettings(_Strict):
+    checkpoint_every: Annotated[int, Field(ge=0)] = 10  # frames between checkpoints; 0: none
+
+
 class SurfaceTension(_Strict):
     """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md),
     or sigma in N/m, turned into kappa_f by the flat-surface energy at the scene's resolution."""
@@ -131,6 +142,8 @@ class SceneModel(_Strict):
     simulation: SimulationSettings = SimulationSettings()
     solver: SolverSettings = SolverSettings()
     surface_tension: SurfaceTension = SurfaceTension()
+    health: HealthSettings = HealthSettings()
+    output: OutputSettings = OutputSettings()
     fluid: list[FluidBlock] = Field(default_factory=list)
     solid: list[Solid] = Field(default_factory=list)
 

@@ -16,6 +16,7 @@ import numpy as np
 import warp as wp
 
 from meniscus import solver as K
+from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.neighbors import NeighborLists
 from meniscus.scene import Scene, SceneError
@@ -32,7 +33,8 @@ def init_warp() -> None:
     The warning is printed by the native library on machines without a GPU; errors must stay
     one line, so stderr is silenced at the file-descriptor level for the duration of init only.
     """
-    wp.config.quiet = True
+    wp.config.quiet = True  # Warp before 1.10
+    wp.config.log_level = 30  # Warp 1.10 and later: warnings and errors only (no banner, no module loads)
     if getattr(init_warp, "done", False):
         return
     saved = os.dup(2)
@@ -143,14 +145,19 @@ class Simulation:
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
         self.energy, self.energy_trial, self.zg_old = f64(), f64(), f64()
-        self.sums = wp.zeros(4, dtype=wp.float64, device=dev)
+        self.sums = wp.zeros(K.SUM_SLOTS, dtype=wp.float64, device=dev)
+        self.residual = wp.zeros(3, dtype=wp.float64, device=dev)
         self.alpha = wp.ones(1, dtype=float, device=dev)
         self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
+        self.gradient_current = i32()
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
         self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), dev)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
+        hs = self.scene.model.health
+        self.health_monitor = HealthMonitor(dev, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
+                                            hs.max_compression)
 
     # --- the step -----------------------------------------------------------------------
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
@@ -168,6 +175,7 @@ class Simulation:
         self.done.zero_()
         self.status.zero_()
         self.iterations.zero_()
+        self.residual.zero_()
         self.energy.zero_()
         self.zg_old.zero_()
         self.alpha.fill_(1.0)
@@ -198,7 +206,7 @@ class Simulation:
                 K.line_search_decide,
                 1,
                 [self.energy, self.energy_trial, self.sums, n, tol, cfg.max_iterations,
-                 self.alpha, self.accept, self.done, self.status, self.iterations],
+                 self.alpha, self.accept, self.done, self.status, self.iterations, self.residual],
                 device=dev,
             )
             wp.launch(
@@ -211,6 +219,22 @@ class Simulation:
                 self.energy_trace.append(float(self.energy.numpy()[0]))
             if self.device == "cpu" and self.done.numpy()[0]:
                 break
+        self._final_residual()
+
+    def _final_residual(self) -> None:
+        """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
+        descent last evaluated its gradient before its last accepted move, so it is evaluated again."""
+        dev, n = self.device, self.count
+        wp.launch(K.gradient_is_current, 1, [self.status, self.gradient_current], device=dev)
+        self.sums.zero_()
+        wp.launch(
+            K.energy_gradient,
+            n,
+            [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, self.params, self.gradient_current,
+             *self.fields.arrays()[1:], self.grad, self.diag, self.grad_prev, self.sums],
+            device=dev,
+        )
+        wp.launch(K.take_residual, 1, [self.gradient_current, self.sums, self.residual], device=dev)
 
     def step(self) -> None:
         """One time step of length dt."""
@@ -220,6 +244,8 @@ class Simulation:
         self.neighbors.build(self.x_pred, n)
         self._descend()
         wp.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], device=dev)
+        wp.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)],
+                  device=dev)
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
@@ -228,13 +254,16 @@ class Simulation:
                       device=dev)
             self.v, self.v_smooth = self.v_smooth, self.v
         wp.launch(K.accumulate_stats, 1, [self.iterations, self.status, self.stats], device=dev)
+        self.health_monitor.check(self.x, self.v, self.fields.rho, self.stats)
         self.time += self.dt
 
     def advance(self, frames: int = 1) -> None:
-        """Advance by whole frames (1 / frame_rate each)."""
+        """Advance by whole frames (1 / frame_rate each); raises SimulationUnstable (meniscus.health)."""
         for _ in range(frames):
-            for _ in range(self.steps_per_frame):
+            for k in range(self.steps_per_frame):
                 self.step()
+                if self.device == "cpu" or k == self.steps_per_frame - 1:
+                    self.health_monitor.raise_if_unstable(self.frame + 1, self.x, self.v, self.fields.rho)
             self.frame += 1
 
     def descent_report(self) -> dict:
@@ -242,6 +271,26 @@ class Simulation:
         st = dict(zip(STAT_KEYS, (int(v) for v in self.stats.numpy())))
         st["mean_iterations"] = st["iterations"] / max(st["steps"], 1)
         return st
+
+    # --- state for checkpoints -------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """Everything a later step depends on (the rest is rebuilt from the scene or within a step)."""
+        return {
+            "x": self.x.numpy().copy(), "v": self.v.numpy().copy(),
+            "time": np.float64(self.time), "frame": np.int64(self.frame),
+            "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().copy(),
+        }
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from `state()` of a simulation of the same scene: the steps that follow are bit-identical."""
+        if state["x"].shape != (self.count, 3):
+            raise ValueError(f"the checkpoint holds {len(state['x'])} particles, the scene makes {self.count}")
+        self.x.assign(state["x"])
+        self.v.assign(state["v"])
+        self.stats.assign(state["stats"])
+        self.neighbors.overflow.assign(state["overflow"])
+        self.time = float(state["time"])
+        self.frame = int(state["frame"])
 
     # --- views ---------------------------------------------------------------------------
     def positions(self) -> np.ndarray:

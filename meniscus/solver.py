@@ -33,6 +33,8 @@ SUM_STEP_SQ = wp.constant(0)
 SUM_ZG = wp.constant(1)
 SUM_ZG_PREV = wp.constant(2)
 SUM_DECREASE = wp.constant(3)
+SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
+SUM_SLOTS = 7
 
 
 @wp.struct
@@ -151,7 +153,8 @@ def energy_gradient(
     """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i] + surface, and D_i.
 
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
-    sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient)."""
+    sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
+    the net force the descent has not yet balanced (zero at the minimum)."""
     i = wp.tid()
     if done[0] != 0:
         return
@@ -183,6 +186,8 @@ def energy_gradient(
     wp.atomic_add(sums, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
     wp.atomic_add(sums, SUM_ZG, wp.float64(wp.dot(z, g)))
     wp.atomic_add(sums, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
+    for c in range(3):
+        wp.atomic_add(sums, SUM_FORCE + c, wp.float64(g[c]))
     grad_prev[i] = g
 
 
@@ -253,11 +258,16 @@ def line_search_decide(
     done: wp.array(dtype=wp.int32),
     status: wp.array(dtype=wp.int32),
     iterations: wp.array(dtype=wp.int32),
+    residual: wp.array(dtype=wp.float64),
 ):
-    """Armijo accept/reject and the stopping rule. status: 1 converged, 2 stalled, 3 capped."""
+    """Armijo accept/reject and the stopping rule. status: 1 converged, 2 stalled, 3 capped.
+
+    residual keeps the net unbalanced force of the latest gradient (see remove_momentum_residual)."""
     if done[0] != 0:
         accept[0] = 0
         return
+    for c in range(3):
+        residual[c] = sums[SUM_FORCE + c]
     it = iterations[0] + 1
     iterations[0] = it
     rms = wp.sqrt(sums[SUM_STEP_SQ] / wp.float64(count))
@@ -351,6 +361,34 @@ def update_velocity(
 ):
     i = wp.tid()
     v[i] = (x[i] - x_start[i]) * inv_dt
+
+
+@wp.kernel
+def gradient_is_current(status: wp.array(dtype=wp.int32), current: wp.array(dtype=wp.int32)):
+    """current = 1 when the descent converged (its last gradient is at the final x), else 0."""
+    current[0] = wp.where(status[0] == 1, 1, 0)
+
+
+@wp.kernel
+def take_residual(current: wp.array(dtype=wp.int32), sums: wp.array(dtype=wp.float64),
+                  residual: wp.array(dtype=wp.float64)):
+    """After a stalled or capped descent: the net force of the gradient just evaluated at the final x."""
+    if current[0] != 0:
+        return
+    for c in range(3):
+        residual[c] = sums[SUM_FORCE + c]
+
+
+@wp.kernel
+def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtype=wp.float64), scale: float):
+    """v_i -= dt sum_j g_j / (N m): the momentum a descent stopped short of its minimum would create.
+
+    E is translation invariant inside the fluid, so sum_j g_j is the unbalanced force (zero at the
+    minimum); without this, the stopping tolerance makes a drop at rest random-walk (measured: 0.5 mm/s
+    after 700 steps for 600 particles). scale = dt / (N m). Exact in the total, not per separate body."""
+    i = wp.tid()
+    f = wp.vec3(float(residual[0]), float(residual[1]), float(residual[2]))
+    v[i] = v[i] - scale * f
 
 
 @wp.kernel

@@ -57,9 +57,9 @@ def run_one(scene_path: str, overrides: list[str], folder: str, frames: int | No
     from meniscus.simulation import Simulation
 
     try:
-        scene = Scene.load(scene_path, overrides)
+        scene = Scene.load(scene_path, [*overrides, *([f"simulation.frames={frames}"] if frames is not None else [])])
         sim = Simulation(scene)
-        summary = run_to_folder(sim, folder, scene.model.simulation.frames if frames is None else frames)
+        summary = run_to_folder(sim, folder, scene.model.simulation.frames)
     except SceneError as exc:
         return {"status": "error", "message": str(exc)}
     row = {"status": summary["status"], "particles": summary["particles"],

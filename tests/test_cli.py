@@ -41,6 +41,7 @@ def test_run_writes_the_contracted_outputs(scene: Path, tmp_path: Path):
     out = tmp_path / "out"
     res = meniscus("run", str(scene), "--out", str(out), "--set", "simulation.frames=3", "--set", "solver.viscosity=0.05")
     assert res.returncode == 0, res.stderr
+    assert "Warp" not in res.stdout + res.stderr  # no library banner or module-load lines
     frames = sorted((out / "particles").glob("*.ply"))
     assert [f.name for f in frames] == ["00000.ply", "00001.ply", "00002.ply", "00003.ply"]
     data = read_particles(frames[-1])

@@ -108,3 +108,19 @@ def test_stopping_rule_is_reported():
     assert rep["max_iterations_used"] <= 2
     assert rep["stopped_at_cap"] + rep["stopped_stalled"] + rep["stopped_converged"] == rep["steps"]
     assert rep["stopped_at_cap"] >= 1  # the first steps cannot reach 1e-9 d0 in two iterations
+
+
+def test_a_drop_in_zero_gravity_keeps_its_momentum():
+    """Inside the fluid E is translation invariant: the descent's unbalanced residual must not push the drop.
+
+    Without the residual correction this drop gained 0.5 mm/s in 700 steps (600 particles)."""
+    scene = Scene.from_dict({
+        "simulation": {"device": "cpu", "gravity": [0.0, 0.0, 0.0]},
+        "surface_tension": {"cohesion": 0.05},
+        "fluid": [{"shape": "sphere", "particles": 150, "center": [0.0, 0.0, 0.0]}],
+    })
+    sim = Simulation(scene)
+    for _ in range(120):
+        sim.step()
+    assert np.linalg.norm(sim.velocities().mean(axis=0)) < 2.0e-6  # m/s; float rounding is ~1e-7
+    assert sim.descent_report()["stopped_converged"] < 120  # some steps stopped short of convergence

@@ -1,84 +1,162 @@
-"""A run's output folder: resolved scene, one particle frame per frame, solids, summary."""
+"""A run's output folder: resolved scene, one particle frame per frame, solids, checkpoints, summary.
+
+Every file is written atomically (meniscus.io.files), so a run killed at any moment leaves only
+whole frames; `resume_in_folder` continues such a run from its newest checkpoint.
+"""
 
 from __future__ import annotations
 
 import json
-import os
+import math
 import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
 from meniscus import __version__
+from meniscus.health import SimulationUnstable
+from meniscus.io.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, scene_digest
+from meniscus.io.files import write_atomically
 from meniscus.io.ply import write_mesh, write_particles
+from meniscus.scene import Scene, SceneError
 from meniscus.simulation import Simulation
 
+FrameCallback = Callable[[Simulation, float], None]
 
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+
+def _finite_or_none(value: Any) -> Any:
+    """JSON has no NaN or Infinity: such values (from an unstable state) are written as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value
 
 
 class RunOutput:
-    """Writes DIR/scene.toml, DIR/solids/NAME.ply, DIR/particles/NNNNN.ply and DIR/summary.json."""
+    """Writes DIR/scene.toml, DIR/solids/NAME.ply, DIR/particles/NNNNN.ply, DIR/checkpoints/, DIR/summary.json."""
 
     def __init__(self, folder: str | Path, sim: Simulation) -> None:
         self.folder = Path(folder)
         self.sim = sim
+        self.scene_text = tomli_w.dumps(sim.scene.resolved_dict())
+        self.digest = scene_digest(self.scene_text)
         self.seconds_per_frame: list[float] = []
+        self.resumed_from: int | None = None
+
+    @property
+    def checkpoints(self) -> Path:
+        return self.folder / "checkpoints"
+
+    def _frame_path(self, frame: int) -> Path:
+        return self.folder / "particles" / f"{frame:05d}.ply"
 
     def start(self) -> None:
+        """A fresh run: replace whatever an older run left, write the set-up and frame 0."""
         (self.folder / "particles").mkdir(parents=True, exist_ok=True)
         (self.folder / "solids").mkdir(exist_ok=True)
-        for old in (self.folder / "particles").glob("*.ply"):  # a new run replaces an old one's frames
+        for old in [*(self.folder / "particles").glob("*.ply*"), *self.checkpoints.glob("*.npz*")]:
             old.unlink()
-        _write_text(self.folder / "scene.toml", tomli_w.dumps(self.sim.scene.resolved_dict()))
+        write_atomically(self.folder / "scene.toml", self.scene_text)
+        self._write_solids()
+        self.write_frame()
+        self.checkpoint()
+
+    def resume(self) -> None:
+        """Load the newest checkpoint into the simulation; drop later frames and partial files."""
+        path = latest_checkpoint(self.checkpoints)
+        if path is None:
+            raise SceneError(f"{self.folder}: no checkpoint to resume from (checkpoints/ is empty)")
+        try:
+            state, self.seconds_per_frame = load_checkpoint(path, self.digest)
+            self.sim.restore(state)
+        except ValueError as exc:
+            raise SceneError(f"{self.folder}: {exc}") from None
+        self.resumed_from = self.sim.frame
+        for stale in [*self.folder.rglob("*.tmp"), *(self.folder / "particles").glob("*.ply")]:
+            if stale.suffix == ".tmp" or int(stale.stem) > self.sim.frame:
+                stale.unlink()
+        self._write_solids()
+
+    def _write_solids(self) -> None:
         for solid in self.sim.solids.solids:
             write_mesh(self.folder / "solids" / f"{solid.name}.ply", solid.vertices, solid.faces)
-        self.write_frame()
 
     def write_frame(self) -> None:
         sim = self.sim
-        rho = sim.densities()
-        write_particles(self.folder / "particles" / f"{sim.frame:05d}.ply", sim.positions(), sim.velocities(), rho)
+        write_particles(self._frame_path(sim.frame), sim.positions(), sim.velocities(), sim.densities())
 
-    def finish(self, status: str = "completed", message: str | None = None) -> dict:
+    def checkpoint(self) -> None:
+        save_checkpoint(self.checkpoints, self.sim.state(), self.seconds_per_frame, self.digest)
+
+    def run(self, frames: int, on_frame: FrameCallback | None = None) -> dict:
+        """Advance until frame `frames`, writing each one; stops cleanly when the run goes unstable."""
+        every = self.sim.scene.model.output.checkpoint_every
+        try:
+            while self.sim.frame < frames:
+                t0 = time.perf_counter()
+                self.sim.advance(1)
+                self.write_frame()
+                seconds = time.perf_counter() - t0
+                self.seconds_per_frame.append(seconds)
+                if every and self.sim.frame % every == 0:
+                    self.checkpoint()
+                if on_frame is not None:
+                    on_frame(self.sim, seconds)
+        except SimulationUnstable as exc:
+            return self.finish("unstable", exc.report)
+        except KeyboardInterrupt:
+            return self.finish("interrupted", {"message": f"interrupted while computing frame {self.sim.frame + 1}"})
+        return self.finish()
+
+    def finish(self, status: str = "completed", problem: dict | None = None) -> dict:
         sim = self.sim
-        summary = {
+        descent = sim.descent_report()
+        summary: dict[str, Any] = {
             "status": status,
             "particles": sim.count,
             "frames": sim.frame,
             "frame_dt": sim.scene.frame_dt,
             "time_step": sim.dt,
-            "steps": sim.descent_report()["steps"],
+            "steps": descent["steps"],
             "device": sim.device,
             "version": __version__,
             "machine": platform.machine(),
             "triangles": sim.solids.triangle_count,
             "seconds_per_frame": self.seconds_per_frame,
-            "descent": sim.descent_report(),
+            "descent": descent,
             **sim.health(),
         }
-        if message:
-            summary["message"] = message
-        _write_text(self.folder / "summary.json", json.dumps(summary, indent=2))
+        if self.resumed_from is not None:
+            summary["resumed_from_frame"] = self.resumed_from
+        if problem is not None:
+            summary["message"] = problem["message"]
+            summary["problem"] = problem
+        write_atomically(self.folder / "summary.json", json.dumps(_finite_or_none(summary), indent=2))
         return summary
 
 
-def run_to_folder(sim: Simulation, folder: str | Path, frames: int,
-                  on_frame: Callable[[Simulation, float], None] | None = None) -> dict:
-    """Advance `sim` by `frames`, writing every frame into `folder`; returns the summary."""
+def run_to_folder(sim: Simulation, folder: str | Path, frames: int, on_frame: FrameCallback | None = None) -> dict:
+    """Advance `sim` to frame `frames`, writing every frame into `folder`; returns the summary.
+
+    summary["status"] is "completed", "unstable" (summary["message"] says why; every frame before
+    the failing one is intact) or "interrupted"."""
     output = RunOutput(folder, sim)
     output.start()
-    for _ in range(frames):
-        t0 = time.perf_counter()
-        sim.advance(1)
-        output.write_frame()
-        seconds = time.perf_counter() - t0
-        output.seconds_per_frame.append(seconds)
-        if on_frame is not None:
-            on_frame(sim, seconds)
-    return output.finish()
+    return output.run(frames, on_frame)
+
+
+def resume_in_folder(folder: str | Path, frames: int | None = None, device: str | None = None,
+                     on_frame: FrameCallback | None = None) -> dict:
+    """Continue the run in `folder` from its newest checkpoint up to frame `frames` (default: the scene's)."""
+    folder = Path(folder)
+    scene = Scene.load(folder / "scene.toml")
+    sim = Simulation(scene, device)
+    output = RunOutput(folder, sim)
+    output.resume()
+    return output.run(scene.model.simulation.frames if frames is None else frames, on_frame)

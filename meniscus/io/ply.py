@@ -2,20 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from meniscus.io.files import write_atomically
+
 PARTICLE_FIELDS = ("x", "y", "z", "vx", "vy", "vz", "density")
-
-
-def _atomic_write(path: Path, payload: bytes) -> None:
-    """Write to a temporary file beside `path`, then rename: a reader never sees half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(payload)
-    os.replace(tmp, path)
 
 
 def particles_bytes(positions: np.ndarray, velocities: np.ndarray, density: np.ndarray) -> bytes:
@@ -31,7 +24,7 @@ def particles_bytes(positions: np.ndarray, velocities: np.ndarray, density: np.n
 
 
 def write_particles(path: str | Path, positions: np.ndarray, velocities: np.ndarray, density: np.ndarray) -> None:
-    _atomic_write(Path(path), particles_bytes(positions, velocities, density))
+    write_atomically(path, particles_bytes(positions, velocities, density))
 
 
 def write_mesh(path: str | Path, vertices: np.ndarray, faces: np.ndarray) -> None:
@@ -44,7 +37,7 @@ def write_mesh(path: str | Path, vertices: np.ndarray, faces: np.ndarray) -> Non
     face_rec["n"] = 3
     face_rec["i"] = faces
     payload = header.encode("ascii") + np.asarray(vertices, dtype="<f4").tobytes() + face_rec.tobytes()
-    _atomic_write(Path(path), payload)
+    write_atomically(path, payload)
 
 
 def read_particles(path: str | Path) -> dict[str, np.ndarray]:

@@ -1,0 +1,99 @@
+"""Run health: a step's result is checked on the device; a bad one stops the run with a clear message.
+
+Three problems are watched, each by the first step that shows it (kept on the device; the host
+reads the flags after every step on the CPU, where that is free, and once per frame on a GPU):
+  - a position, velocity or density that is NaN or infinite;
+  - a particle moving more than `max_motion_per_step` kernel supports in one step (|v| dt / h): the
+    time step no longer resolves the motion;
+  - a density more than `max_compression` above rest (rho / rho0 - 1): the descent has lost hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+NONE = 2**31 - 1  # "not seen yet" for the atomic minima
+PROBLEMS = ("non-finite", "too fast", "compressed")
+_NONFINITE = wp.constant(0)
+_FAST = wp.constant(1)
+_COMPRESSED = wp.constant(2)
+
+
+class SimulationUnstable(RuntimeError):
+    """The run went unstable; `report` says at which step, why, and an example particle."""
+
+    def __init__(self, report: dict) -> None:
+        super().__init__(report["message"])
+        self.report = report
+
+
+@wp.kernel
+def check_health(
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    rho0: float,
+    max_speed: float,
+    max_compression: float,
+    stats: wp.array(dtype=wp.int32),
+    first: wp.array(dtype=wp.int32),
+):
+    """first[k]: the first step showing problem k; first[3 + k]: the lowest particle index showing it."""
+    i = wp.tid()
+    step = stats[0]
+    if not (wp.isfinite(x[i]) and wp.isfinite(v[i]) and wp.isfinite(rho[i])):
+        wp.atomic_min(first, _NONFINITE, step)
+        wp.atomic_min(first, 3 + _NONFINITE, i)
+        return
+    if wp.length(v[i]) > max_speed:
+        wp.atomic_min(first, _FAST, step)
+        wp.atomic_min(first, 3 + _FAST, i)
+    if rho[i] > rho0 * (1.0 + max_compression):
+        wp.atomic_min(first, _COMPRESSED, step)
+        wp.atomic_min(first, 3 + _COMPRESSED, i)
+
+
+class HealthMonitor:
+    """Device flags of `check_health` and their translation into a `SimulationUnstable`."""
+
+    def __init__(self, device: str, h: float, dt: float, rho0: float, max_motion: float, max_compression: float) -> None:
+        self.device = device
+        self.dt = dt
+        self.h = h
+        self.rho0 = rho0
+        self.max_motion = max_motion
+        self.max_compression = max_compression
+        self.first = wp.full(2 * len(PROBLEMS), NONE, dtype=wp.int32, device=device)
+
+    def check(self, x: wp.array, v: wp.array, rho: wp.array, stats: wp.array) -> None:
+        """Launch the check for the step just taken (no host synchronisation)."""
+        wp.launch(check_health, len(x), [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
+                                         self.max_compression, stats, self.first], device=self.device)
+
+    def raise_if_unstable(self, frame: int, x_dev: wp.array, v_dev: wp.array, rho_dev: wp.array) -> None:
+        """Read the flags; raise SimulationUnstable for the earliest problem seen (values as they are now)."""
+        first = self.first.numpy()
+        steps = first[: len(PROBLEMS)]
+        if steps.min() == NONE:
+            return
+        kind = int(np.argmin(steps))
+        step, particle = int(steps[kind]), int(first[len(PROBLEMS) + kind])
+        x, v, rho = x_dev.numpy(), v_dev.numpy(), rho_dev.numpy()
+        detail = {
+            0: lambda: f"position {x[particle]}, velocity {v[particle]}, density {rho[particle]:g}",
+            1: lambda: (f"it moves {np.linalg.norm(v[particle]) * self.dt / self.h:.2f} h per step, more than "
+                        f"health.max_motion_per_step = {self.max_motion:g}: lower simulation.time_step"),
+            2: lambda: (f"its density is {rho[particle] / self.rho0 - 1.0:+.0%} from rest, beyond "
+                        f"health.max_compression = {self.max_compression:g}: lower simulation.time_step or raise solver.bulk_stiffness"),
+        }[kind]()
+        report = {
+            "problem": PROBLEMS[kind],
+            "step": step,
+            "time": step * self.dt,
+            "frame": frame,
+            "particle": particle,
+            "message": f"unstable at step {step} (t = {step * self.dt:.4f} s, while computing frame {frame}): "
+                       f"particle {particle} is {PROBLEMS[kind]}: {detail}",
+        }
+        raise SimulationUnstable(report)

@@ -1,0 +1,133 @@
+"""Runs that go wrong: unstable states stop with exit 3; killed runs resume bit-for-bit; runs repeat exactly."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from meniscus.health import SimulationUnstable
+from meniscus.io.ply import read_particles
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+# a small drop with cohesion on a plate with adhesion: every term of the objective is exercised
+DROP = """
+[simulation]
+frames = 8
+device = "cpu"
+[surface_tension]
+cohesion = 0.05
+[output]
+checkpoint_every = 2
+[[fluid]]
+shape = "sphere"
+particles = 150
+center = [0.0, 0.0, 0.02]
+[[solid]]
+name = "plate"
+shape = "plane"
+size = [0.1, 0.1]
+adhesion = 0.05
+"""
+
+
+def meniscus(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=600,
+                          **kw)
+
+
+@pytest.fixture()
+def drop(tmp_path: Path) -> Path:
+    path = tmp_path / "drop.toml"
+    path.write_text(DROP)
+    return path
+
+
+def frame_bytes(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((folder / "particles").glob("*"))}
+
+
+def test_a_free_fall_too_fast_for_the_step_stops_with_exit_3_and_keeps_its_frames(drop: Path, tmp_path: Path):
+    out = tmp_path / "fast"
+    # v dt > h after 0.04 s at 300 m/s^2: frames 1 and 2 finish, frame 3 fails
+    res = meniscus("run", str(drop), "--out", str(out), "--set", "simulation.gravity=[0.0, 0.0, -300.0]",
+                   "--set", "solid=[]", "--frames", "6")
+    assert res.returncode == 3, res.stderr
+    assert res.stderr.count("\n") == 1 and "too fast" in res.stderr and "time_step" in res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "unstable" and summary["problem"]["problem"] == "too fast"
+    assert summary["frames"] == 2 and summary["problem"]["frame"] == 3
+    dt = summary["time_step"]
+    first_too_fast = int(np.floor(0.012 / (300.0 * dt * dt))) + 1  # v = g k dt: first k with v dt > h
+    assert abs(summary["problem"]["step"] - first_too_fast) <= 1
+    assert sorted(frame_bytes(out)) == ["00000.ply", "00001.ply", "00002.ply"]
+    for name in frame_bytes(out):
+        assert np.isfinite(read_particles(out / "particles" / name)["z"]).all()
+
+
+def test_non_finite_and_compressed_states_are_caught_within_one_step(drop: Path):
+    sim = Simulation(Scene.load(drop))
+    x = sim.positions()
+    x[7] = np.nan
+    sim.x.assign(x)
+    with pytest.raises(SimulationUnstable) as err:
+        sim.step()
+        sim.advance(1)
+    assert err.value.report["problem"] == "non-finite" and err.value.report["step"] == 1
+
+    sim = Simulation(Scene.load(drop))
+    centre = sim.positions().mean(axis=0)
+    sim.x.assign(centre + 0.5 * (sim.positions() - centre))  # eight times the rest density
+    with pytest.raises(SimulationUnstable) as err:
+        sim.advance(1)
+    assert err.value.report["problem"] == "compressed" and err.value.report["step"] == 1
+
+
+def test_runs_repeat_bit_for_bit_on_the_cpu(drop: Path, tmp_path: Path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out in (a, b):
+        assert meniscus("run", str(drop), "--out", str(out), "--frames", "3").returncode == 0
+    assert frame_bytes(a) == frame_bytes(b) and len(frame_bytes(a)) == 4
+
+
+def test_a_run_killed_mid_way_resumes_to_the_same_frames(drop: Path, tmp_path: Path):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    assert meniscus("run", str(drop), "--out", str(whole)).returncode == 0
+    proc = subprocess.Popen([sys.executable, "-m", "meniscus.cli", "run", str(drop), "--out", str(killed)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while not (killed / "particles" / "00005.ply").exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    written = frame_bytes(killed)
+    assert "00008.ply" not in written, "the run ended before it could be killed"
+    for name, data in written.items():  # whatever was left is whole: the same bytes as the finished run
+        assert name.endswith(".ply") and data == frame_bytes(whole)[name]
+    res = meniscus("run", "--resume", str(killed))
+    assert res.returncode == 0, res.stderr
+    assert frame_bytes(killed) == frame_bytes(whole)
+    assert not list(killed.rglob("*.tmp"))
+    summary = json.loads((killed / "summary.json").read_text())
+    assert summary["resumed_from_frame"] % 2 == 0 and summary["frames"] == 8
+    assert summary["steps"] == json.loads((whole / "summary.json").read_text())["steps"]
+
+
+def test_resume_refuses_a_folder_without_a_run(tmp_path: Path):
+    res = meniscus("run", "--resume", str(tmp_path))
+    assert res.returncode == 2 and res.stderr.startswith("error: ") and res.stderr.count("\n") == 1
+
+
+def test_resolving_a_resolved_scene_changes_nothing(drop: Path):
+    import tomli_w
+
+    first = Scene.load(drop, ["surface_tension.cohesion=0.07"]).resolved_dict()
+    path = drop.with_name("resolved.toml")
+    path.write_text(tomli_w.dumps(first))
+    assert Scene.load(path).resolved_dict() == first
