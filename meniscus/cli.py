@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -14,9 +15,14 @@ from meniscus.scene import Scene, SceneError
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Liquids with surface tension on triangle-mesh solids.")
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    typer.echo(f"warning: {message}", err=True)
+
+
 @app.callback()
 def _root() -> None:
     """meniscus: simulate liquids with surface tension and wetting on triangle-mesh solids."""
+    warnings.showwarning = _one_line_warning
 
 
 def fail(message: str, code: int = 2) -> None:

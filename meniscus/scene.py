@@ -36,6 +36,10 @@ class SceneError(ValueError):
     """A problem with a scene or its inputs, phrased as one line for the user."""
 
 
+class SceneWarning(UserWarning):
+    """Something in a scene's inputs was repaired or is worth knowing; the run goes on."""
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False, validate_default=True)
 

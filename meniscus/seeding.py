@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-import trimesh
 import warp as wp
 
 from meniscus.scene import FluidBlock, Scene, SceneError
+from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.solids import SolidSet, load_mesh_file
 from meniscus.solver import SolidParams, solid_integrals
 
@@ -19,8 +19,26 @@ def lattice_in_box(lower: np.ndarray, upper: np.ndarray, spacing: float) -> np.n
     return np.column_stack([a.ravel() for a in g])
 
 
+MAX_PARTICLES = 10_000_000  # about 1 kB of device memory each (neighbour lists included)
+
+
+def refuse_oversized(block: FluidBlock, scene: Scene, index: int) -> None:
+    """Refuse a block whose lattice would not fit in memory, before a single array is made."""
+    d0 = scene.spacing
+    if block.shape == "sphere":
+        estimate = block.particles if block.particles is not None else 4.19 * (block.radius / d0) ** 3
+    elif block.shape == "box":
+        estimate = float(np.prod(np.asarray(block.size) / d0))
+    else:
+        return  # a mesh is refused by its bounding box in sample_block
+    if estimate > MAX_PARTICLES:
+        raise SceneError(f"{scene.source}: fluid[{index}]: would hold about {estimate:.3g} particles, more than "
+                         f"{MAX_PARTICLES:.0e}; make it smaller or raise simulation.particle_spacing")
+
+
 def sample_block(block: FluidBlock, scene: Scene, index: int) -> np.ndarray:
     d0 = scene.spacing
+    refuse_oversized(block, scene, index)
     c = np.asarray(block.center, dtype=np.float64)
     if block.shape == "box":
         half = np.asarray(block.size) / 2
@@ -37,12 +55,35 @@ def sample_block(block: FluidBlock, scene: Scene, index: int) -> np.ndarray:
         if block.particles is not None:
             return pts[np.argsort(dist, kind="stable")[: block.particles]] + c
         return pts[dist <= block.radius + 1e-9] + c
-    mesh = load_mesh_file(str(scene.resolve(block.mesh)), f"{scene.source}: fluid[{index}]")
+    where = f"{scene.source}: fluid[{index}]"
+    loaded = load_mesh_file(str(scene.resolve(block.mesh)), where)
+    mesh = repair(np.asarray(loaded.vertices, np.float64) + c, np.asarray(loaded.faces, np.int64), where, d0)
     if not mesh.is_watertight:
-        raise SceneError(f"{scene.source}: fluid[{index}].mesh: a fluid mesh must be closed (watertight)")
-    mesh = trimesh.Trimesh(np.asarray(mesh.vertices) + c, mesh.faces)
+        raise SceneError(f"{where}.mesh: a fluid mesh must be closed; this one has {why_not_closed(mesh)}")
+    if np.prod(mesh.extents / d0) > MAX_PARTICLES:
+        raise SceneError(f"{where}.mesh: its bounding box holds more than {MAX_PARTICLES:.0e} particles; "
+                         "scale it down or raise simulation.particle_spacing")
     pts = lattice_in_box(mesh.bounds[0], mesh.bounds[1], d0)
-    return pts[mesh.contains(pts)]
+    return pts[inside_closed_mesh(mesh.vertices, mesh.faces, pts)]
+
+
+@wp.kernel
+def _winding_inside(mesh: wp.uint64, x: wp.array(dtype=wp.vec3), far: float, out: wp.array(dtype=wp.int32)):
+    q = wp.mesh_query_point_sign_winding_number(mesh, x[wp.tid()], far, 2.0, 0.5)
+    out[wp.tid()] = wp.where(q.result and q.sign < 0.0, 1, 0)
+
+
+def inside_closed_mesh(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Which points lie inside a closed mesh (generalised winding number, robust to small defects)."""
+    origin = vertices.mean(axis=0)  # float32 resolves best near 0
+    pts = wp.array((vertices - origin).astype(np.float32), dtype=wp.vec3, device="cpu")
+    idx = wp.array(faces.astype(np.int32).ravel(), dtype=wp.int32, device="cpu")
+    mesh = wp.Mesh(points=pts, indices=idx, support_winding_number=True)
+    x = wp.array((points - origin).astype(np.float32), dtype=wp.vec3, device="cpu")
+    out = wp.zeros(len(points), dtype=wp.int32, device="cpu")
+    far = 2.0 * float(np.linalg.norm(np.ptp(vertices, axis=0))) + 1.0
+    wp.launch(_winding_inside, len(points), [mesh.id, x, far, out], device="cpu")
+    return out.numpy().astype(bool)
 
 
 @wp.kernel

@@ -11,6 +11,7 @@ Every device array is allocated once here; a step only launches kernels.
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 import warp as wp
@@ -19,7 +20,7 @@ from meniscus import solver as K
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.neighbors import NeighborLists
-from meniscus.scene import Scene, SceneError
+from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
 
@@ -87,9 +88,14 @@ class Simulation:
         self.scene = scene
         sim = scene.model.simulation
         self.device = resolve_device(device or sim.device)
-        self.solids = SolidSet.from_scene(scene, self.device)
-        self.solid_params = self._solid_params()
-        x, v = seed_particles(scene, self.solids, self.solid_params)
+        with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
+            warnings.simplefilter("always")
+            self.solids = SolidSet.from_scene(scene, self.device)
+            self.solid_params = self._solid_params()
+            x, v = seed_particles(scene, self.solids, self.solid_params)
+        self.warnings = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         self.count = len(x)
         self.frame = 0
         self.time = 0.0

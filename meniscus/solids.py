@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
+from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
 
 
@@ -97,22 +98,6 @@ def load_mesh_file(path: str, where: str) -> trimesh.Trimesh:
     return loaded
 
 
-def check_mesh(vertices: np.ndarray, faces: np.ndarray, where: str) -> None:
-    """Refuse meshes the integrals cannot use: NaN/Inf vertices, bad indices, zero-area triangles."""
-    if not np.all(np.isfinite(vertices)):
-        raise SceneError(f"{where}: mesh has NaN or infinite vertex coordinates")
-    if faces.size == 0:
-        raise SceneError(f"{where}: mesh has no triangles")
-    if faces.min() < 0 or faces.max() >= len(vertices):
-        raise SceneError(f"{where}: mesh has triangle indices outside its vertex list")
-    tri = vertices[faces]
-    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    scale = max(np.ptp(vertices, axis=0).max(), 1e-30)
-    bad = np.flatnonzero(area2 <= 1e-12 * scale * scale)
-    if bad.size:
-        raise SceneError(f"{where}: mesh has {bad.size} zero-area triangle(s), first is triangle {bad[0]}")
-
-
 def build_solid(scene: Scene, index: int) -> SolidMesh:
     """Load or generate solid `index` of the scene, place it, check it and orient it."""
     spec = scene.model.solid[index]
@@ -121,19 +106,13 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     scale = np.broadcast_to(np.asarray(spec.scale, dtype=np.float64), (3,))
     verts = (np.asarray(mesh.vertices, dtype=np.float64) * scale) @ rotation_matrix(spec.rotation).T
     verts = verts + np.asarray(spec.translation)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    check_mesh(verts, faces, where)
-    placed = trimesh.Trimesh(verts, faces, process=False)
-    placed.merge_vertices()  # files such as STL store each triangle's corners separately
+    placed = repair(verts, np.asarray(mesh.faces, dtype=np.int64), where, scene.spacing)
     closed = bool(placed.is_watertight)
     if closed:
-        if not placed.is_winding_consistent:
-            trimesh.repair.fix_winding(placed)
-        outward = placed.volume > 0.0
-        if outward == spec.container:  # a container's solid is outside: its normals point in
+        if (placed.volume > 0.0) == spec.container:  # a container's solid is outside: its normals point in
             placed.invert()
     elif spec.container:
-        raise SceneError(f"{where}: container = true needs a closed (watertight) mesh")
+        raise SceneError(f"{where}: container = true needs a closed mesh; this one has {why_not_closed(placed)}")
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{scene.resolve(spec.mesh).stem}{index}")
     adhesion = scene.solid_adhesion(index) * scene.surface_unit
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion)

@@ -99,13 +99,13 @@ def _write_obj(path: Path, vertices, faces) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-@pytest.mark.parametrize("case", ["nan vertex", "zero-area triangle", "garbage file"])
+@pytest.mark.parametrize("case", ["nan vertex", "huge coordinates", "garbage file"])
 def test_bad_mesh_is_refused(case: str, scene: Path, tmp_path: Path):
     mesh = tmp_path / "bad.obj"
     if case == "nan vertex":
         _write_obj(mesh, [(0, 0, 0), (1, 0, 0), ("nan", 1, 0)], [(0, 1, 2)])
-    elif case == "zero-area triangle":
-        _write_obj(mesh, [(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0)], [(0, 1, 2), (0, 1, 3)])
+    elif case == "huge coordinates":
+        _write_obj(mesh, [(0, 0, 0), (1e6, 0, 0), (0, 1, 0)], [(0, 1, 2)])
     else:
         mesh = tmp_path / "bad.stl"
         mesh.write_bytes(b"\x00\x01garbage" * 3)
@@ -114,6 +114,20 @@ def test_bad_mesh_is_refused(case: str, scene: Path, tmp_path: Path):
     assert res.returncode == 2, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "solid[0]" in res.stderr, res.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_repaired_mesh_warns_in_one_line_and_runs(scene: Path, tmp_path: Path):
+    mesh = tmp_path / "plate.obj"  # a plate of two triangles, one of them given twice, plus a zero-area one
+    _write_obj(mesh, [(-0.1, -0.1, 0), (0.1, -0.1, 0), (0.1, 0.1, 0), (-0.1, 0.1, 0), (0.0, -0.1, 0)],
+               [(0, 1, 2), (0, 2, 3), (2, 0, 1), (0, 4, 1)])
+    scene.write_text(SMALL.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "o"), "--frames", "1")
+    assert res.returncode == 0, res.stderr
+    warnings = [line for line in res.stderr.splitlines() if line.startswith("warning: ")]
+    assert len(warnings) == 2 and "zero-area" in warnings[0] and "duplicate" in warnings[1]
+    assert "Traceback" not in res.stderr and "mesh_repair.py" not in res.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["warnings"] == [w[len("warning: "):] for w in warnings] and summary["triangles"] == 2
 
 
 def test_unknown_device_option(scene: Path, tmp_path: Path):

@@ -131,6 +131,7 @@ class RunOutput:
             "seconds_per_frame": self.seconds_per_frame,
             "descent": descent,
             **sim.health(),
+            "warnings": sim.warnings,
         }
         if self.resumed_from is not None:
             summary["resumed_from_frame"] = self.resumed_from
