@@ -17,6 +17,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    Strict,
     ValidationError,
     field_validator,
     model_validator,
@@ -26,9 +27,10 @@ from meniscus.calibration import adhesion_for_angle
 from meniscus.surface_units import REFERENCE_STEP, sigma_per_kappa
 
 Vec3 = tuple[float, float, float]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+# TOML has types: a number is never read from a string or a boolean (Strict), an int is accepted as a float
+Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
+Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 FiniteVec3 = tuple[Finite, Finite, Finite]
 
 
@@ -40,17 +42,17 @@ class SceneWarning(UserWarning):
     """Something in a scene's inputs was repaired or is worth knowing; the run goes on."""
 
 
-class _Strict(BaseModel):
+class _Table(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False, validate_default=True)
 
 
-class SimulationSettings(_Strict):
+class SimulationSettings(_Table):
     particle_spacing: Positive = 0.005
-    smoothing_ratio: Annotated[float, Field(ge=1.5, le=4.0)] = 2.4
+    smoothing_ratio: Annotated[float, Strict(), Field(ge=1.5, le=4.0)] = 2.4
     rest_density: Positive = 1000.0
     gravity: FiniteVec3 = (0.0, 0.0, -9.81)
     frame_rate: Positive = 60.0
-    frames: Annotated[int, Field(ge=0)] = 120
+    frames: Annotated[int, Strict(), Field(ge=0)] = 120
     time_step: Positive = 0.001
     device: str = "auto"
 
@@ -62,27 +64,27 @@ class SimulationSettings(_Strict):
         return v
 
 
-class SolverSettings(_Strict):
+class SolverSettings(_Table):
     """The descent on positions and the velocity update (METHOD.md sections 1-2)."""
 
-    max_iterations: Annotated[int, Field(ge=1, le=1000)] = 40
+    max_iterations: Annotated[int, Strict(), Field(ge=1, le=1000)] = 40
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
     bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
-    viscosity: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
+    viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
 
 
-class HealthSettings(_Strict):
+class HealthSettings(_Table):
     """When a run counts as unstable and stops (meniscus.health)."""
 
     max_motion_per_step: Positive = 1.0  # largest |v| dt, in kernel supports h
     max_compression: Positive = 1.0  # largest rho / rho0 - 1 (a block thrown at a wall at 7 m/s reaches 0.51)
 
 
-class OutputSettings(_Strict):
-    checkpoint_every: Annotated[int, Field(ge=0)] = 10  # frames between checkpoints; 0: none
+class OutputSettings(_Table):
+    checkpoint_every: Annotated[int, Strict(), Field(ge=0)] = 10  # frames between checkpoints; 0: none
 
 
-class SurfaceTension(_Strict):
+class SurfaceTension(_Table):
     """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md),
     or sigma in N/m, turned into kappa_f by the flat-surface energy at the scene's resolution."""
 
@@ -96,13 +98,13 @@ class SurfaceTension(_Strict):
         return self
 
 
-class FluidBlock(_Strict):
+class FluidBlock(_Table):
     shape: Literal["sphere", "box", "mesh"]
     center: FiniteVec3 = (0.0, 0.0, 0.0)
     radius: Positive | None = None
     size: tuple[Positive, Positive, Positive] | None = None
     mesh: str | None = None
-    particles: Annotated[int, Field(ge=1)] | None = None  # sphere: exactly this many, nearest the centre
+    particles: Annotated[int, Strict(), Field(ge=1)] | None = None  # sphere: exactly this many, nearest the centre
     velocity: FiniteVec3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
@@ -111,21 +113,21 @@ class FluidBlock(_Strict):
         if self.shape == "sphere" and self.particles is not None:
             return self
         if getattr(self, need) is None:
-            raise ValueError(f"shape {self.shape!r} needs the key '{need}'")
+            raise ValueError(f"{need}: missing; shape {self.shape!r} needs the key '{need}'")
         return self
 
 
-class Solid(_Strict):
-    name: str | None = None
+class Solid(_Table):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100)] | None = None  # file name
     shape: Literal["plane", "box", "sphere", "cylinder"] | None = None
     mesh: str | None = None
     size: tuple[Positive, ...] | None = None  # plane [x, y]; box [x, y, z]
     radius: Positive | None = None
     height: Positive | None = None
-    segments: Annotated[int, Field(ge=1, le=2000)] = 1  # plane/box: grid cells per side; sphere: subdivisions
-    container: bool = False  # a closed mesh whose inside holds the fluid (the solid is outside)
+    segments: Annotated[int, Strict(), Field(ge=1, le=2000)] = 1  # plane/box: grid cells per side; sphere: subdivisions
+    container: Annotated[bool, Strict()] = False  # a closed mesh whose inside holds the fluid (the solid is outside)
     adhesion: NonNegative | None = None  # kappa_s of this solid (same units as cohesion); default 0
-    contact_angle: Annotated[float, Field(gt=0.0, lt=180.0)] | None = None  # degrees, instead of adhesion
+    contact_angle: Annotated[float, Strict(), Field(gt=0.0, lt=180.0)] | None = None  # degrees, instead of adhesion
     translation: FiniteVec3 = (0.0, 0.0, 0.0)
     rotation: FiniteVec3 = (0.0, 0.0, 0.0)
     scale: Positive | tuple[Positive, Positive, Positive] = 1.0
@@ -138,11 +140,11 @@ class Solid(_Strict):
             raise ValueError("give 'adhesion' or 'contact_angle', not both")
         sizes = {"plane": 2, "box": 3}
         if self.shape in sizes and self.size is not None and len(self.size) != sizes[self.shape]:
-            raise ValueError(f"'size' of a {self.shape} has {sizes[self.shape]} numbers")
+            raise ValueError(f"size: a {self.shape}'s 'size' has {sizes[self.shape]} numbers")
         return self
 
 
-class SceneModel(_Strict):
+class SceneModel(_Table):
     simulation: SimulationSettings = SimulationSettings()
     solver: SolverSettings = SolverSettings()
     surface_tension: SurfaceTension = SurfaceTension()
@@ -155,6 +157,9 @@ class SceneModel(_Strict):
     def _has_fluid(self) -> "SceneModel":
         if not self.fluid:
             raise ValueError("a scene needs at least one [[fluid]] block")
+        names = [s.name for s in self.solid if s.name is not None]
+        if len(set(names)) != len(names):
+            raise ValueError(f"solid names must differ (each is a file name in solids/): {names}")
         return self
 
 
@@ -202,6 +207,11 @@ def format_validation_error(source: str, err: ValidationError) -> str:
     msg = first["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
+        # a check across keys names the key it is about as "key: ..." (see FluidBlock, Solid)
+        key, _, rest = msg.partition(": ")
+        model = _model_at(loc)
+        if rest and model is not None and key in model.model_fields:
+            where, msg = f"{where}.{key}" if loc else key, rest
     got = first.get("input")
     got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
     return f"{source}: {where}: {msg}{got_txt}"
