@@ -16,6 +16,7 @@ import warnings
 import numpy as np
 import warp as wp
 
+from meniscus import health, neighbors, solver
 from meniscus import solver as K
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
@@ -34,8 +35,7 @@ def init_warp() -> None:
     The warning is printed by the native library on machines without a GPU; errors must stay
     one line, so stderr is silenced at the file-descriptor level for the duration of init only.
     """
-    wp.config.quiet = True  # Warp before 1.10
-    wp.config.log_level = 30  # Warp 1.10 and later: warnings and errors only (no banner, no module loads)
+    wp.config.log_level = 30  # warnings and errors only: no banner, no module-load lines
     if getattr(init_warp, "done", False):
         return
     saved = os.dup(2)
@@ -47,6 +47,17 @@ def init_warp() -> None:
         os.dup2(saved, 2)
         os.close(saved)
     init_warp.done = True  # type: ignore[attr-defined]
+
+
+def set_atomic_order(device: str, deterministic: bool) -> None:
+    """On CUDA, floating-point atomic sums (the objective, the net residual) add up in any order, so
+    two runs can part after a line-search decision flips; Warp's deterministic mode fixes the order.
+    CPU kernels run serially and are always repeatable, so the CPU build is left as it is."""
+    if not device.startswith("cuda"):
+        return
+    mode = wp.DeterministicMode.RUN_TO_RUN if deterministic else wp.DeterministicMode.NOT_GUARANTEED
+    for module in (solver, health, neighbors):
+        wp.set_module_options({"deterministic": mode}, module=module)
 
 
 def resolve_device(requested: str) -> str:
@@ -88,6 +99,7 @@ class Simulation:
         self.scene = scene
         sim = scene.model.simulation
         self.device = resolve_device(device or sim.device)
+        set_atomic_order(self.device, sim.deterministic)
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
             self.solids = SolidSet.from_scene(scene, self.device)

@@ -21,7 +21,8 @@ from meniscus.cli import app
 
 BASE = {
     "simulation": {"particle_spacing": 0.005, "smoothing_ratio": 2.4, "rest_density": 1000.0,
-                   "gravity": [0.0, 0.0, -9.81], "frame_rate": 60.0, "frames": 1, "time_step": 0.001, "device": "cpu"},
+                   "gravity": [0.0, 0.0, -9.81], "frame_rate": 60.0, "frames": 1, "time_step": 0.001, "device": "cpu",
+                   "deterministic": True},
     "solver": {"max_iterations": 40, "tolerance": 1e-4, "bulk_stiffness": 2e5, "viscosity": 0.02},
     "surface_tension": {"cohesion": 0.05},
     "health": {"max_motion_per_step": 1.0, "max_compression": 1.0},
@@ -36,6 +37,7 @@ LEAVES = {
     ("simulation", "particle_spacing"): "positive", ("simulation", "smoothing_ratio"): ("range", 1.5, 4.0),
     ("simulation", "rest_density"): "positive", ("simulation", "gravity"): "vec3", ("simulation", "frame_rate"): "positive",
     ("simulation", "frames"): ("int", 0, None), ("simulation", "time_step"): "positive", ("simulation", "device"): "device",
+    ("simulation", "deterministic"): "bool",
     ("solver", "max_iterations"): ("int", 1, 1000), ("solver", "tolerance"): "positive",
     ("solver", "bulk_stiffness"): "positive", ("solver", "viscosity"): ("range", 0.0, 1.0),
     ("surface_tension", "cohesion"): ("range", 0.0, None),
