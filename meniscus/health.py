@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from meniscus.parallel import Launcher
+
 NONE = 2**31 - 1  # "not seen yet" for the atomic minima
 PROBLEMS = ("non-finite", "too fast", "compressed")
 _NONFINITE = wp.constant(0)
@@ -37,48 +39,52 @@ def check_health(
     max_speed: float,
     max_compression: float,
     stats: wp.array(dtype=wp.int32),
-    first: wp.array(dtype=wp.int32),
+    first: wp.array2d(dtype=wp.int32),
+    offset: int,
+    chunk: int,
 ):
-    """first[k]: the first step showing problem k; first[3 + k]: the lowest particle index showing it."""
-    i = wp.tid()
+    """first[c, k]: the first step showing problem k in chunk c; first[c, 3 + k]: the lowest particle showing it."""
+    i = wp.tid() + offset
     step = stats[0]
     if not (wp.isfinite(x[i]) and wp.isfinite(v[i]) and wp.isfinite(rho[i])):
-        wp.atomic_min(first, _NONFINITE, step)
-        wp.atomic_min(first, 3 + _NONFINITE, i)
+        wp.atomic_min(first, chunk, _NONFINITE, step)
+        wp.atomic_min(first, chunk, 3 + _NONFINITE, i)
         return
     if wp.length(v[i]) > max_speed:
-        wp.atomic_min(first, _FAST, step)
-        wp.atomic_min(first, 3 + _FAST, i)
+        wp.atomic_min(first, chunk, _FAST, step)
+        wp.atomic_min(first, chunk, 3 + _FAST, i)
     if rho[i] > rho0 * (1.0 + max_compression):
-        wp.atomic_min(first, _COMPRESSED, step)
-        wp.atomic_min(first, 3 + _COMPRESSED, i)
+        wp.atomic_min(first, chunk, _COMPRESSED, step)
+        wp.atomic_min(first, chunk, 3 + _COMPRESSED, i)
 
 
 class HealthMonitor:
     """Device flags of `check_health` and their translation into a `SimulationUnstable`."""
 
-    def __init__(self, device: str, h: float, dt: float, rho0: float, max_motion: float, max_compression: float) -> None:
-        self.device = device
+    def __init__(self, launch: Launcher, h: float, dt: float, rho0: float, max_motion: float,
+                 max_compression: float) -> None:
+        self.launch = launch
         self.dt = dt
         self.h = h
         self.rho0 = rho0
         self.max_motion = max_motion
         self.max_compression = max_compression
-        self.first = wp.full(2 * len(PROBLEMS), NONE, dtype=wp.int32, device=device)
+        self.first = wp.full((launch.rows, 2 * len(PROBLEMS)), NONE, dtype=wp.int32, device=launch.device)
 
     def check(self, x: wp.array, v: wp.array, rho: wp.array, stats: wp.array) -> None:
         """Launch the check for the step just taken (no host synchronisation)."""
-        wp.launch(check_health, len(x), [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
-                                         self.max_compression, stats, self.first], device=self.device)
+        self.launch(check_health, len(x), [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
+                                           self.max_compression, stats, self.first])
 
     def raise_if_unstable(self, frame: int, x_dev: wp.array, v_dev: wp.array, rho_dev: wp.array) -> None:
         """Read the flags; raise SimulationUnstable for the earliest problem seen (values as they are now)."""
         first = self.first.numpy()
-        steps = first[: len(PROBLEMS)]
+        steps = first[:, : len(PROBLEMS)].min(axis=0)
         if steps.min() == NONE:
             return
         kind = int(np.argmin(steps))
-        step, particle = int(steps[kind]), int(first[len(PROBLEMS) + kind])
+        rows = first[:, kind] == steps[kind]  # the chunks that saw it at that step: their lowest particle
+        step, particle = int(steps[kind]), int(first[rows, len(PROBLEMS) + kind].min())
         x, v, rho = x_dev.numpy(), v_dev.numpy(), rho_dev.numpy()
         detail = {
             0: lambda: f"position {x[particle]}, velocity {v[particle]}, density {rho[particle]:g}",

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from meniscus.parallel import Launcher
+
 MAX_NEIGHBORS = 192
 
 
@@ -23,8 +25,10 @@ def build_lists(
     counts: wp.array(dtype=wp.int32),
     indices: wp.array(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
+    offset: int,
+    chunk: int,
 ):
-    i = wp.tid()
+    i = wp.tid() + offset
     xi = x[i]
     r2 = radius * radius
     n = int(0)
@@ -38,27 +42,24 @@ def build_lists(
                     indices[i * max_neighbors + n] = j
                     n += 1
                 else:
-                    wp.atomic_add(overflow, 0, 1)
+                    wp.atomic_add(overflow, chunk, 1)
     counts[i] = n
 
 
 class NeighborLists:
     """Per-particle lists of every other particle within `radius` (self excluded)."""
 
-    def __init__(self, capacity: int, radius: float, device: str, max_neighbors: int = MAX_NEIGHBORS) -> None:
+    def __init__(self, capacity: int, radius: float, launch: Launcher, max_neighbors: int = MAX_NEIGHBORS) -> None:
+        device = launch.device
         self.radius = radius
-        self.device = device
+        self.launch = launch
         self.max_neighbors = max_neighbors
         self.grid = wp.HashGrid(64, 64, 64, device=device)
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
-        self.overflow = wp.zeros(1, dtype=wp.int32, device=device)
+        self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
 
     def build(self, x: wp.array, count: int) -> None:
         self.grid.build(x, self.radius)
-        wp.launch(
-            build_lists,
-            count,
-            [self.grid.id, x, self.radius, count, self.max_neighbors, self.counts, self.indices, self.overflow],
-            device=self.device,
-        )
+        self.launch(build_lists, count,
+                    [self.grid.id, x, self.radius, count, self.max_neighbors, self.counts, self.indices, self.overflow])

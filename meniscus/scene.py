@@ -55,6 +55,7 @@ class SimulationSettings(_Table):
     frames: Annotated[int, Strict(), Field(ge=0)] = 120
     time_step: Positive = 0.001
     device: str = "auto"
+    threads: Annotated[int, Strict(), Field(ge=0, le=1024)] = 0  # CPU threads; 0: one per core
     deterministic: Annotated[bool, Strict()] = True  # CUDA: bit-identical repeated runs (the CPU always is)
 
     @field_validator("device")

@@ -21,6 +21,7 @@ from meniscus import solver as K
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.neighbors import NeighborLists
+from meniscus.parallel import Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
@@ -95,11 +96,15 @@ STAT_KEYS = ("steps", "iterations", "stopped_converged", "stopped_stalled", "sto
 
 
 class Simulation:
-    def __init__(self, scene: Scene, device: str | None = None) -> None:
+    def __init__(self, scene: Scene, device: str | None = None, threads: int | None = None) -> None:
+        """`threads` (CPU only) overrides the scene's; results repeat exactly for the same count."""
         self.scene = scene
         sim = scene.model.simulation
         self.device = resolve_device(device or sim.device)
         set_atomic_order(self.device, sim.deterministic)
+        self.launch = Launcher(self.device, threads or sim.threads or default_threads())
+        for module in (solver, health, neighbors):  # compiled here, never by two launching threads at once
+            wp.load_module(module, device=self.device)
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
             self.solids = SolidSet.from_scene(scene, self.device)
@@ -162,30 +167,29 @@ class Simulation:
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
-        self.energy, self.energy_trial, self.zg_old = f64(), f64(), f64()
-        self.sums = wp.zeros(K.SUM_SLOTS, dtype=wp.float64, device=dev)
+        rows = self.launch.rows  # sums kept per chunk (meniscus.parallel)
+        self.energy = wp.zeros(rows, dtype=wp.float64, device=dev)
+        self.energy_trial = wp.zeros(rows, dtype=wp.float64, device=dev)
+        self.zg_old = f64()
+        self.sums = wp.zeros((rows, K.SUM_SLOTS), dtype=wp.float64, device=dev)
         self.residual = wp.zeros(3, dtype=wp.float64, device=dev)
         self.alpha = wp.ones(1, dtype=float, device=dev)
         self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.gradient_current = i32()
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
-        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), dev)
+        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.launch)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
-        self.health_monitor = HealthMonitor(dev, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
+        self.health_monitor = HealthMonitor(self.launch, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
                                             hs.max_compression)
 
     # --- the step -----------------------------------------------------------------------
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
         nb = self.neighbors
-        wp.launch(
-            K.density_energy,
-            self.count,
-            [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy],
-            device=self.device,
-        )
+        self.launch(K.density_energy, self.count,
+                    [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy])
 
     def _descend(self) -> None:
         cfg = self.scene.model.solver
@@ -199,26 +203,16 @@ class Simulation:
         self.alpha.fill_(1.0)
         self._density(self.x, self.fields, self.energy, self.x_pred)
         if self.energy_trace is not None:
-            self.energy_trace.append(float(self.energy.numpy()[0]))
+            self.energy_trace.append(float(self.energy.numpy().sum()))
         tol = cfg.tolerance * self.scene.spacing
         for _ in range(cfg.max_iterations):
             self.sums.zero_()
             self.energy_trial.zero_()
-            wp.launch(
-                K.energy_gradient,
-                n,
-                [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, P, self.done,
-                 *self.fields.arrays()[1:], self.grad, self.diag, self.grad_prev, self.sums],
-                device=dev,
-            )
+            self._gradient(self.done)
             wp.launch(K.conjugate_beta, 1, [self.sums, self.zg_old, self.done, self.beta], device=dev)
-            wp.launch(
-                K.trial_positions,
-                n,
-                [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P, self.solid_params,
-                 self.gap, self.done, self.x_trial, self.sums],
-                device=dev,
-            )
+            self.launch(K.trial_positions, n,
+                        [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
+                         self.solid_params, self.gap, self.done, self.x_trial, self.sums])
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             wp.launch(
                 K.line_search_decide,
@@ -227,49 +221,43 @@ class Simulation:
                  self.alpha, self.accept, self.done, self.status, self.iterations, self.residual],
                 device=dev,
             )
-            wp.launch(
-                K.commit_trial,
-                n,
-                [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
-                device=dev,
-            )
+            self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()])
             if self.energy_trace is not None and self.accept.numpy()[0]:
-                self.energy_trace.append(float(self.energy.numpy()[0]))
+                self.energy_trace.append(float(self.energy.numpy().sum()))
             if self.device == "cpu" and self.done.numpy()[0]:
                 break
         self._final_residual()
 
+    def _gradient(self, skip: wp.array) -> None:
+        """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""
+        nb = self.neighbors
+        self.launch(K.energy_gradient, self.count,
+                    [nb.counts, nb.indices, self.x, self.x_pred, self.params, skip, *self.fields.arrays()[1:],
+                     self.grad, self.diag, self.grad_prev, self.sums])
+
     def _final_residual(self) -> None:
         """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
         descent last evaluated its gradient before its last accepted move, so it is evaluated again."""
-        dev, n = self.device, self.count
+        dev = self.device
         wp.launch(K.gradient_is_current, 1, [self.status, self.gradient_current], device=dev)
         self.sums.zero_()
-        wp.launch(
-            K.energy_gradient,
-            n,
-            [self.neighbors.counts, self.neighbors.indices, self.x, self.x_pred, self.params, self.gradient_current,
-             *self.fields.arrays()[1:], self.grad, self.diag, self.grad_prev, self.sums],
-            device=dev,
-        )
+        self._gradient(self.gradient_current)
         wp.launch(K.take_residual, 1, [self.gradient_current, self.sums, self.residual], device=dev)
 
     def step(self) -> None:
         """One time step of length dt."""
         dev, n = self.device, self.count
-        wp.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                 self.gap], device=dev)
+        self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
+                                   self.gap])
         self.neighbors.build(self.x_pred, n)
         self._descend()
-        wp.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], device=dev)
-        wp.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)],
-                  device=dev)
+        self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v])
+        self.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)])
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            wp.launch(K.xsph_viscosity, n, [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc,
-                                            self.v_smooth],
-                      device=dev)
+            self.launch(K.xsph_viscosity, n,
+                        [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc, self.v_smooth])
             self.v, self.v_smooth = self.v_smooth, self.v
         wp.launch(K.accumulate_stats, 1, [self.iterations, self.status, self.stats], device=dev)
         self.health_monitor.check(self.x, self.v, self.fields.rho, self.stats)
@@ -296,7 +284,8 @@ class Simulation:
         return {
             "x": self.x.numpy().copy(), "v": self.v.numpy().copy(),
             "time": np.float64(self.time), "frame": np.int64(self.frame),
-            "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().copy(),
+            "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
+            "threads": np.int64(self.launch.threads),
         }
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
@@ -306,7 +295,8 @@ class Simulation:
         self.x.assign(state["x"])
         self.v.assign(state["v"])
         self.stats.assign(state["stats"])
-        self.neighbors.overflow.assign(state["overflow"])
+        self.neighbors.overflow.zero_()
+        self.neighbors.overflow[:1].assign(state["overflow"])
         self.time = float(state["time"])
         self.frame = int(state["frame"])
 
@@ -325,7 +315,7 @@ class Simulation:
         self.energy.zero_()
         self.neighbors.build(self.x, self.count)
         self._density(self.x, self.fields, self.energy, self.x_pred)
-        return float(self.energy.numpy()[0])
+        return float(self.energy.numpy().sum())
 
     def densities(self) -> np.ndarray:
         """Densities at the current positions (fluid sum plus the solid's rho0 Phi)."""
@@ -339,7 +329,7 @@ class Simulation:
         out = {"max_density_error": float(np.max(rho / rho0 - 1.0)), "mean_density": float(rho.mean())}
         out["min_distance_to_solids"] = self.min_distance_to_solids()
         # pairs beyond MAX_NEIGHBORS dropped from a list since the start (0 unless badly compressed)
-        out["neighbor_overflow"] = int(self.neighbors.overflow.numpy()[0])
+        out["neighbor_overflow"] = int(self.neighbors.overflow.numpy().sum())
         return out
 
     def min_distance_to_solids(self) -> float | None:

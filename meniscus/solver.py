@@ -80,9 +80,12 @@ def predict(
     dt: float,
     S: SolidParams,
     gap: float,
+
+    offset: int,
+    chunk: int,
 ):
     """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact)."""
-    i = wp.tid()
+    i = wp.tid() + offset
     vi = v[i] + dt * gravity
     v[i] = vi
     x_start[i] = x[i]
@@ -106,9 +109,12 @@ def density_energy(
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=wp.float64),
+
+    offset: int,
+    chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f', f'', the adhesion gradient, and the energy sum."""
-    i = wp.tid()
+    i = wp.tid() + offset
     if done[0] != 0:
         return
     xi = x[i]
@@ -130,7 +136,7 @@ def density_energy(
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
         e += e_coh + P.volume * b.adhesion
-    wp.atomic_add(energy, 0, wp.float64(e))
+    wp.atomic_add(energy, chunk, wp.float64(e))
 
 
 @wp.kernel
@@ -148,14 +154,17 @@ def energy_gradient(
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
     grad_prev: wp.array(dtype=wp.vec3),
-    sums: wp.array(dtype=wp.float64),
+    sums: wp.array2d(dtype=wp.float64),
+
+    offset: int,
+    chunk: int,
 ):
     """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i] + surface, and D_i.
 
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
     the net force the descent has not yet balanced (zero at the minimum)."""
-    i = wp.tid()
+    i = wp.tid() + offset
     if done[0] != 0:
         return
     xi = x[i]
@@ -183,16 +192,33 @@ def energy_gradient(
     grad[i] = g
     diag[i] = dii
     z = g / dii
-    wp.atomic_add(sums, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
-    wp.atomic_add(sums, SUM_ZG, wp.float64(wp.dot(z, g)))
-    wp.atomic_add(sums, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
+    wp.atomic_add(sums, chunk, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
+    wp.atomic_add(sums, chunk, SUM_ZG, wp.float64(wp.dot(z, g)))
+    wp.atomic_add(sums, chunk, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
     for c in range(3):
-        wp.atomic_add(sums, SUM_FORCE + c, wp.float64(g[c]))
+        wp.atomic_add(sums, chunk, SUM_FORCE + c, wp.float64(g[c]))
     grad_prev[i] = g
 
 
+@wp.func
+def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
+    """A sum kept per chunk (meniscus.parallel), added up in a fixed order."""
+    t = wp.float64(0.0)
+    for r in range(sums.shape[0]):
+        t += sums[r, slot]
+    return t
+
+
+@wp.func
+def chunk_total(a: wp.array(dtype=wp.float64)) -> wp.float64:
+    t = wp.float64(0.0)
+    for r in range(a.shape[0]):
+        t += a[r]
+    return t
+
+
 @wp.kernel
-def conjugate_beta(sums: wp.array(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
+def conjugate_beta(sums: wp.array2d(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
                    beta: wp.array(dtype=float)):
     """Polak-Ribiere+ with the diagonal preconditioner: beta = max(0, z.(g - g_prev) / z_prev.g_prev).
 
@@ -200,11 +226,12 @@ def conjugate_beta(sums: wp.array(dtype=wp.float64), zg_old: wp.array(dtype=wp.f
     the descent restarts from the preconditioned gradient."""
     if done[0] != 0:
         return
+    zg = slot_total(sums, SUM_ZG)
     b = wp.float64(0.0)
     if zg_old[0] > wp.float64(0.0):
-        b = wp.max((sums[SUM_ZG] - sums[SUM_ZG_PREV]) / zg_old[0], wp.float64(0.0))
+        b = wp.max((zg - slot_total(sums, SUM_ZG_PREV)) / zg_old[0], wp.float64(0.0))
     beta[0] = float(b)
-    zg_old[0] = sums[SUM_ZG]
+    zg_old[0] = zg
 
 
 @wp.kernel
@@ -221,13 +248,16 @@ def trial_positions(
     gap: float,
     done: wp.array(dtype=wp.int32),
     x_trial: wp.array(dtype=wp.vec3),
-    sums: wp.array(dtype=wp.float64),
+    sums: wp.array2d(dtype=wp.float64),
+
+    offset: int,
+    chunk: int,
 ):
     """x_t = x + alpha p, p = -g / D + beta p_prev, within the trust region around x*, out of the solids.
 
     The limits are projections; Armijo checks that the step still descends.
     """
-    i = wp.tid()
+    i = wp.tid() + offset
     if done[0] != 0:
         return
     g = grad[i]
@@ -242,14 +272,14 @@ def trial_positions(
     if wp.length(xt - x_pred[i]) > P.trust:  # a slide left the region: keep this particle still
         xt = x[i]
     x_trial[i] = xt
-    wp.atomic_add(sums, SUM_DECREASE, wp.float64(-wp.dot(g, xt - x[i])))
+    wp.atomic_add(sums, chunk, SUM_DECREASE, wp.float64(-wp.dot(g, xt - x[i])))
 
 
 @wp.kernel
 def line_search_decide(
     energy: wp.array(dtype=wp.float64),
     energy_trial: wp.array(dtype=wp.float64),
-    sums: wp.array(dtype=wp.float64),
+    sums: wp.array2d(dtype=wp.float64),
     count: int,
     tolerance: float,
     max_iterations: int,
@@ -267,20 +297,23 @@ def line_search_decide(
         accept[0] = 0
         return
     for c in range(3):
-        residual[c] = sums[SUM_FORCE + c]
+        residual[c] = slot_total(sums, SUM_FORCE + c)
     it = iterations[0] + 1
     iterations[0] = it
-    rms = wp.sqrt(sums[SUM_STEP_SQ] / wp.float64(count))
-    decrease = sums[SUM_DECREASE]
+    rms = wp.sqrt(slot_total(sums, SUM_STEP_SQ) / wp.float64(count))
+    decrease = slot_total(sums, SUM_DECREASE)
     if rms < wp.float64(tolerance):
         accept[0] = 0
         done[0] = 1
         status[0] = 1
         return
-    e0 = energy[0]
-    if energy_trial[0] <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
+    e0 = chunk_total(energy)
+    e_trial = chunk_total(energy_trial)
+    if e_trial <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
         accept[0] = 1
-        energy[0] = energy_trial[0]
+        for r in range(energy.shape[0]):
+            energy[r] = wp.float64(0.0)
+        energy[0] = e_trial
         alpha[0] = wp.min(1.0, 2.0 * alpha[0])
     else:
         accept[0] = 0
@@ -308,9 +341,12 @@ def commit_trial(
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adh: wp.array(dtype=wp.vec3),
+
+    offset: int,
+    chunk: int,
 ):
     """Copy the accepted trial's fields into the current iterate (nothing when rejected)."""
-    i = wp.tid()
+    i = wp.tid() + offset
     if accept[0] == 0:
         return
     x[i] = x_trial[i]
@@ -357,9 +393,10 @@ def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp
 
 @wp.kernel
 def update_velocity(
-    x_start: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3), inv_dt: float, v: wp.array(dtype=wp.vec3)
+    x_start: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3), inv_dt: float, v: wp.array(dtype=wp.vec3),
+    offset: int, chunk: int,
 ):
-    i = wp.tid()
+    i = wp.tid() + offset
     v[i] = (x[i] - x_start[i]) * inv_dt
 
 
@@ -370,23 +407,24 @@ def gradient_is_current(status: wp.array(dtype=wp.int32), current: wp.array(dtyp
 
 
 @wp.kernel
-def take_residual(current: wp.array(dtype=wp.int32), sums: wp.array(dtype=wp.float64),
+def take_residual(current: wp.array(dtype=wp.int32), sums: wp.array2d(dtype=wp.float64),
                   residual: wp.array(dtype=wp.float64)):
     """After a stalled or capped descent: the net force of the gradient just evaluated at the final x."""
     if current[0] != 0:
         return
     for c in range(3):
-        residual[c] = sums[SUM_FORCE + c]
+        residual[c] = slot_total(sums, SUM_FORCE + c)
 
 
 @wp.kernel
-def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtype=wp.float64), scale: float):
+def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtype=wp.float64), scale: float,
+                             offset: int, chunk: int):
     """v_i -= dt sum_j g_j / (N m): the momentum a descent stopped short of its minimum would create.
 
     E is translation invariant inside the fluid, so sum_j g_j is the unbalanced force (zero at the
     minimum); without this, the stopping tolerance makes a drop at rest random-walk (measured: 0.5 mm/s
     after 700 steps for 600 particles). scale = dt / (N m). Exact in the total, not per separate body."""
-    i = wp.tid()
+    i = wp.tid() + offset
     f = wp.vec3(float(residual[0]), float(residual[1]), float(residual[2]))
     v[i] = v[i] - scale * f
 
@@ -401,9 +439,12 @@ def xsph_viscosity(
     P: FluidParams,
     factor: float,
     v_out: wp.array(dtype=wp.vec3),
+
+    offset: int,
+    chunk: int,
 ):
     """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
-    i = wp.tid()
+    i = wp.tid() + offset
     xi = x[i]
     vi = v[i]
     acc = wp.vec3(0.0, 0.0, 0.0)

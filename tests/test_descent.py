@@ -2,9 +2,7 @@
 
 import numpy as np
 import pytest
-import warp as wp
 
-from meniscus import solver as K
 from meniscus.kernels import lattice_correction
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
@@ -26,8 +24,7 @@ def energy_at(sim: Simulation, x: np.ndarray) -> float:
 
 def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
     energy_at(sim, x)
-    wp.launch(K.energy_gradient, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.x_pred, sim.params,
-                                             sim.done, *sim.fields.arrays()[1:], sim.grad, sim.diag, sim.grad_prev, sim.sums])
+    sim._gradient(sim.done)
     return sim.grad.numpy().astype(np.float64)
 
 

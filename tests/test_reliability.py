@@ -131,3 +131,22 @@ def test_resolving_a_resolved_scene_changes_nothing(drop: Path):
     path = drop.with_name("resolved.toml")
     path.write_text(tomli_w.dumps(first))
     assert Scene.load(path).resolved_dict() == first
+
+
+def test_threads_split_the_work_and_repeat_exactly():
+    """On the CPU, particles are split over threads (meniscus.parallel): the same thread count repeats
+    bit for bit, and a different one agrees to rounding (its sums are added in other groups)."""
+    scene = Scene.from_dict({
+        "simulation": {"device": "cpu"}, "surface_tension": {"cohesion": 0.05},
+        "fluid": [{"shape": "sphere", "particles": 600, "center": [0.0, 0.0, 0.02]}],
+        "solid": [{"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.05}],
+    })
+    runs = {}
+    for key, threads in (("one", 1), ("two", 2), ("two again", 2)):
+        sim = Simulation(scene, threads=threads)
+        assert sim.launch.chunks(sim.count) == threads
+        for _ in range(12):
+            sim.step()
+        runs[key] = sim.positions()
+    assert np.array_equal(runs["two"], runs["two again"])
+    assert np.abs(runs["one"] - runs["two"]).max() < 1e-3 * 0.005

@@ -39,6 +39,15 @@ def latest_checkpoint(folder: Path) -> Path | None:
     return found[-1] if found else None
 
 
+def checkpoint_threads(path: Path) -> int | None:
+    """The CPU thread count the checkpointed run used (its sums were added in that many chunks)."""
+    try:
+        with np.load(path) as data:
+            return int(data["threads"]) if "threads" in data.files else None
+    except (OSError, ValueError, EOFError):
+        return None  # load_checkpoint reports the unreadable file
+
+
 def load_checkpoint(path: Path, digest: str) -> tuple[dict[str, np.ndarray], list[float]]:
     """The state and the earlier frames' timings; ValueError if the file is unreadable or foreign."""
     try:

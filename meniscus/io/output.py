@@ -18,7 +18,13 @@ import tomli_w
 
 from meniscus import __version__
 from meniscus.health import SimulationUnstable
-from meniscus.io.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, scene_digest
+from meniscus.io.checkpoint import (
+    checkpoint_threads,
+    latest_checkpoint,
+    load_checkpoint,
+    save_checkpoint,
+    scene_digest,
+)
 from meniscus.io.files import write_atomically
 from meniscus.io.ply import write_mesh, write_particles
 from meniscus.scene import Scene, SceneError
@@ -125,6 +131,7 @@ class RunOutput:
             "time_step": sim.dt,
             "steps": descent["steps"],
             "device": sim.device,
+            "threads": sim.launch.threads,
             "version": __version__,
             "machine": platform.machine(),
             "triangles": sim.solids.triangle_count,
@@ -157,7 +164,9 @@ def resume_in_folder(folder: str | Path, frames: int | None = None, device: str 
     """Continue the run in `folder` from its newest checkpoint up to frame `frames` (default: the scene's)."""
     folder = Path(folder)
     scene = Scene.load(folder / "scene.toml")
-    sim = Simulation(scene, device)
+    newest = latest_checkpoint(folder / "checkpoints")
+    threads = checkpoint_threads(newest) if newest is not None else None
+    sim = Simulation(scene, device, threads)  # the same chunks as before: the same sums, bit for bit
     output = RunOutput(folder, sim)
     output.resume()
     return output.run(scene.model.simulation.frames if frames is None else frames, on_frame)
