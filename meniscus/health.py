@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from meniscus.parallel import Launcher
+from meniscus.parallel import Launcher, chunk_item
 
 NONE = 2**31 - 1  # "not seen yet" for the atomic minima
 PROBLEMS = ("non-finite", "too fast", "compressed")
@@ -40,11 +40,11 @@ def check_health(
     max_compression: float,
     stats: wp.array(dtype=wp.int32),
     first: wp.array2d(dtype=wp.int32),
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """first[c, k]: the first step showing problem k in chunk c; first[c, 3 + k]: the lowest particle showing it."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     step = stats[0]
     if not (wp.isfinite(x[i]) and wp.isfinite(v[i]) and wp.isfinite(rho[i])):
         wp.atomic_min(first, chunk, _NONFINITE, step)
@@ -74,7 +74,7 @@ class HealthMonitor:
     def check(self, x: wp.array, v: wp.array, rho: wp.array, stats: wp.array) -> None:
         """Launch the check for the step just taken (no host synchronisation)."""
         self.launch(check_health, len(x), [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
-                                           self.max_compression, stats, self.first])
+                                           self.max_compression, stats, self.first], light=True)
 
     def raise_if_unstable(self, frame: int, x_dev: wp.array, v_dev: wp.array, rho_dev: wp.array) -> None:
         """Read the flags; raise SimulationUnstable for the earliest problem seen (values as they are now)."""

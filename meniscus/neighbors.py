@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from meniscus.parallel import Launcher
+from meniscus.parallel import Launcher, chunk_item
 
 MAX_NEIGHBORS = 192
 
@@ -25,10 +25,10 @@ def build_lists(
     counts: wp.array(dtype=wp.int32),
     indices: wp.array(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     xi = x[i]
     r2 = radius * radius
     n = int(0)

@@ -1,12 +1,15 @@
 """Per-particle kernels on every CPU core, from the same kernels that run on CUDA.
 
-Warp runs a CPU launch on one thread, but releases Python's lock while it runs, so contiguous
-ranges of particles launched from a pool of Python threads run at once (measured: 1.6x on 2 cores
-for a compute-bound kernel). Every per-particle kernel therefore takes two last parameters:
-`offset` (its first particle) and `chunk` (its range's index). Sums that many particles add to
-are kept per chunk (one row each, `rows` in all) and added up, in a fixed order, by the
-single-thread kernel that reads them: no two threads ever write the same value, and the result
-depends only on the number of chunks, never on thread timing. On CUDA there is one chunk.
+Warp runs a CPU launch on one thread, but releases Python's lock while it runs, so launches
+from a pool of Python threads run at once (measured: 1.6x on 2 cores for a compute-bound kernel).
+The particles are dealt to `chunks` launches in blocks of BLOCK, round-robin, so that each chunk
+gets a share of every region of the fluid (particles are seeded in order, e.g. a sphere from its
+centre outwards, and cost differs between the inside, the surface and the walls). Every
+per-particle kernel takes two last parameters, `chunks` and `chunk`, and finds its particle with
+`chunk_item`. Sums that many particles add to are kept per chunk (one row each, `rows` in all)
+and added up, in a fixed order, by the single-thread kernel that reads them: no two threads write
+the same value, and the result depends only on the number of chunks, never on thread timing.
+On CUDA there is one chunk.
 """
 
 from __future__ import annotations
@@ -17,6 +20,21 @@ from concurrent.futures import ThreadPoolExecutor
 import warp as wp
 
 MIN_PARTICLES_PER_CHUNK = 256  # below this a thread costs more than it saves
+BLOCK = 64  # particles dealt at a time (whole cache lines per thread: no false sharing)
+ROW_WIDTH = 16  # float64 slots per row of a per-chunk sum: two cache lines, never shared by two threads
+
+
+@wp.func
+def chunk_item(tid: int, chunk: int, chunks: int) -> int:
+    """The particle that launch thread `tid` of chunk `chunk` handles."""
+    return ((tid // BLOCK) * chunks + chunk) * BLOCK + tid % BLOCK
+
+
+def chunk_size(n: int, chunk: int, chunks: int) -> int:
+    """How many of n particles chunk_item gives to `chunk` (the inverse count of chunk_item)."""
+    blocks, rest = divmod(n, BLOCK)
+    full = blocks // chunks + (1 if chunk < blocks % chunks else 0)
+    return full * BLOCK + (rest if rest and blocks % chunks == chunk else 0)
 
 
 def default_threads() -> int:
@@ -27,28 +45,30 @@ def default_threads() -> int:
 
 
 class Launcher:
-    """Launches per-particle kernels over [0, n) as `chunks(n)` contiguous ranges."""
+    """Launches per-particle kernels over [0, n) as `chunks(n)` interleaved shares."""
 
     def __init__(self, device: str, threads: int) -> None:
         self.device = device
         self.threads = threads if device == "cpu" else 1
         self.rows = self.threads  # rows of every per-chunk sum
-        self.pool = ThreadPoolExecutor(self.threads, thread_name_prefix="meniscus") if self.threads > 1 else None
+        self.pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="meniscus") if self.threads > 1 else None
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: fixed for a run, so results repeat exactly."""
         return max(1, min(self.threads, n // MIN_PARTICLES_PER_CHUNK))
 
-    def __call__(self, kernel: wp.Kernel, n: int, args: list) -> None:
-        parts = self.chunks(n)
+    def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False) -> None:
+        """Launch over n particles; `light` kernels (a few ns per particle) run as one chunk, as a
+        thread hand-off costs more than they do (the same kernel is always launched the same way)."""
+        parts = 1 if light else self.chunks(n)
         if parts == 1:
-            wp.launch(kernel, n, [*args, 0, 0], device=self.device)
+            wp.launch(kernel, n, [*args, 1, 0], device=self.device)
             return
-        bounds = [n * c // parts for c in range(parts + 1)]
         futures = [
-            self.pool.submit(wp.launch, kernel, bounds[c + 1] - bounds[c], [*args, bounds[c], c], device=self.device)
-            for c in range(parts)
+            self.pool.submit(wp.launch, kernel, chunk_size(n, c, parts), [*args, parts, c], device=self.device)
+            for c in range(1, parts)
         ]
+        wp.launch(kernel, chunk_size(n, 0, parts), [*args, parts, 0], device=self.device)  # chunk 0 here
         for f in futures:
             f.result()  # re-raises a launch error in the caller
 

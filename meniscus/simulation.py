@@ -21,7 +21,7 @@ from meniscus import solver as K
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.neighbors import NeighborLists
-from meniscus.parallel import Launcher, default_threads
+from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
@@ -167,11 +167,11 @@ class Simulation:
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
-        rows = self.launch.rows  # sums kept per chunk (meniscus.parallel)
-        self.energy = wp.zeros(rows, dtype=wp.float64, device=dev)
-        self.energy_trial = wp.zeros(rows, dtype=wp.float64, device=dev)
+        per_chunk = (self.launch.rows, ROW_WIDTH)  # sums kept per chunk (meniscus.parallel)
+        self.energy = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
+        self.energy_trial = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.zg_old = f64()
-        self.sums = wp.zeros((rows, K.SUM_SLOTS), dtype=wp.float64, device=dev)
+        self.sums = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.residual = wp.zeros(3, dtype=wp.float64, device=dev)
         self.alpha = wp.ones(1, dtype=float, device=dev)
         self.beta = wp.zeros(1, dtype=float, device=dev)
@@ -212,7 +212,7 @@ class Simulation:
             wp.launch(K.conjugate_beta, 1, [self.sums, self.zg_old, self.done, self.beta], device=dev)
             self.launch(K.trial_positions, n,
                         [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
-                         self.solid_params, self.gap, self.done, self.x_trial, self.sums])
+                         self.solid_params, self.gap, self.done, self.x_trial, self.sums], light=True)
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             wp.launch(
                 K.line_search_decide,
@@ -221,7 +221,8 @@ class Simulation:
                  self.alpha, self.accept, self.done, self.status, self.iterations, self.residual],
                 device=dev,
             )
-            self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()])
+            self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
+                        light=True)
             if self.energy_trace is not None and self.accept.numpy()[0]:
                 self.energy_trace.append(float(self.energy.numpy().sum()))
             if self.device == "cpu" and self.done.numpy()[0]:
@@ -248,11 +249,12 @@ class Simulation:
         """One time step of length dt."""
         dev, n = self.device, self.count
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                   self.gap])
+                                   self.gap], light=True)
         self.neighbors.build(self.x_pred, n)
         self._descend()
-        self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v])
-        self.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)])
+        self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], light=True)
+        self.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)],
+                    light=True)
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors

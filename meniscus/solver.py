@@ -25,6 +25,7 @@ from meniscus.energies.bulk import bulk_curvature, bulk_derivative, bulk_energy
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
 from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
 from meniscus.kernels import kernel_grad, kernel_w
+from meniscus.parallel import chunk_item
 
 ARMIJO_C = 1.0e-4
 ALPHA_MIN = 1.0 / 1024.0
@@ -34,7 +35,6 @@ SUM_ZG = wp.constant(1)
 SUM_ZG_PREV = wp.constant(2)
 SUM_DECREASE = wp.constant(3)
 SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
-SUM_SLOTS = 7
 
 
 @wp.struct
@@ -81,11 +81,11 @@ def predict(
     S: SolidParams,
     gap: float,
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact)."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
     x_start[i] = x[i]
@@ -108,13 +108,13 @@ def density_energy(
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
-    energy: wp.array(dtype=wp.float64),
+    energy: wp.array2d(dtype=wp.float64),
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f', f'', the adhesion gradient, and the energy sum."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     xi = x[i]
@@ -136,7 +136,7 @@ def density_energy(
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
         e += e_coh + P.volume * b.adhesion
-    wp.atomic_add(energy, chunk, wp.float64(e))
+    wp.atomic_add(energy, chunk, 0, wp.float64(e))
 
 
 @wp.kernel
@@ -156,7 +156,7 @@ def energy_gradient(
     grad_prev: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i] + surface, and D_i.
@@ -164,7 +164,7 @@ def energy_gradient(
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
     the net force the descent has not yet balanced (zero at the minimum)."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     xi = x[i]
@@ -209,14 +209,6 @@ def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
     return t
 
 
-@wp.func
-def chunk_total(a: wp.array(dtype=wp.float64)) -> wp.float64:
-    t = wp.float64(0.0)
-    for r in range(a.shape[0]):
-        t += a[r]
-    return t
-
-
 @wp.kernel
 def conjugate_beta(sums: wp.array2d(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
                    beta: wp.array(dtype=float)):
@@ -250,14 +242,14 @@ def trial_positions(
     x_trial: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """x_t = x + alpha p, p = -g / D + beta p_prev, within the trust region around x*, out of the solids.
 
     The limits are projections; Armijo checks that the step still descends.
     """
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     g = grad[i]
@@ -277,8 +269,8 @@ def trial_positions(
 
 @wp.kernel
 def line_search_decide(
-    energy: wp.array(dtype=wp.float64),
-    energy_trial: wp.array(dtype=wp.float64),
+    energy: wp.array2d(dtype=wp.float64),
+    energy_trial: wp.array2d(dtype=wp.float64),
     sums: wp.array2d(dtype=wp.float64),
     count: int,
     tolerance: float,
@@ -307,13 +299,13 @@ def line_search_decide(
         done[0] = 1
         status[0] = 1
         return
-    e0 = chunk_total(energy)
-    e_trial = chunk_total(energy_trial)
+    e0 = slot_total(energy, 0)
+    e_trial = slot_total(energy_trial, 0)
     if e_trial <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
         accept[0] = 1
         for r in range(energy.shape[0]):
-            energy[r] = wp.float64(0.0)
-        energy[0] = e_trial
+            energy[r, 0] = wp.float64(0.0)
+        energy[0, 0] = e_trial
         alpha[0] = wp.min(1.0, 2.0 * alpha[0])
     else:
         accept[0] = 0
@@ -342,11 +334,11 @@ def commit_trial(
     fpp: wp.array(dtype=float),
     adh: wp.array(dtype=wp.vec3),
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """Copy the accepted trial's fields into the current iterate (nothing when rejected)."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     if accept[0] == 0:
         return
     x[i] = x_trial[i]
@@ -394,9 +386,9 @@ def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp
 @wp.kernel
 def update_velocity(
     x_start: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3), inv_dt: float, v: wp.array(dtype=wp.vec3),
-    offset: int, chunk: int,
+    chunks: int, chunk: int,
 ):
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     v[i] = (x[i] - x_start[i]) * inv_dt
 
 
@@ -418,13 +410,13 @@ def take_residual(current: wp.array(dtype=wp.int32), sums: wp.array2d(dtype=wp.f
 
 @wp.kernel
 def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtype=wp.float64), scale: float,
-                             offset: int, chunk: int):
+                             chunks: int, chunk: int):
     """v_i -= dt sum_j g_j / (N m): the momentum a descent stopped short of its minimum would create.
 
     E is translation invariant inside the fluid, so sum_j g_j is the unbalanced force (zero at the
     minimum); without this, the stopping tolerance makes a drop at rest random-walk (measured: 0.5 mm/s
     after 700 steps for 600 particles). scale = dt / (N m). Exact in the total, not per separate body."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     f = wp.vec3(float(residual[0]), float(residual[1]), float(residual[2]))
     v[i] = v[i] - scale * f
 
@@ -440,11 +432,11 @@ def xsph_viscosity(
     factor: float,
     v_out: wp.array(dtype=wp.vec3),
 
-    offset: int,
+    chunks: int,
     chunk: int,
 ):
     """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
-    i = wp.tid() + offset
+    i = chunk_item(wp.tid(), chunk, chunks)
     xi = x[i]
     vi = v[i]
     acc = wp.vec3(0.0, 0.0, 0.0)

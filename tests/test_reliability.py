@@ -150,3 +150,12 @@ def test_threads_split_the_work_and_repeat_exactly():
         runs[key] = sim.positions()
     assert np.array_equal(runs["two"], runs["two again"])
     assert np.abs(runs["one"] - runs["two"]).max() < 1e-3 * 0.005
+
+
+def test_chunks_cover_every_particle_once():
+    from meniscus.parallel import BLOCK, chunk_size
+
+    for n in (1, BLOCK - 1, BLOCK, 3 * BLOCK + 5, 1000, 4097):
+        for chunks in (1, 2, 3, 8):
+            seen = [((t // BLOCK) * chunks + c) * BLOCK + t % BLOCK for c in range(chunks) for t in range(chunk_size(n, c, chunks))]
+            assert sorted(seen) == list(range(n)), (n, chunks)

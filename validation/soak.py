@@ -4,6 +4,11 @@ Checks what a long run must not do: drift (centre of mass, after the drop has se
 particles (non-finite, under the plate or flung away), gain energy (kinetic + gravitational), or
 grow in memory. One JSON line per sample on stdout, the verdict last.
 Run: .venv/bin/python validation/soak.py [steps] [settle_steps]   (defaults 20000 and 2040)
+     .venv/bin/python validation/soak.py --log FILE [settle_steps]  (the verdict of a saved run's lines)
+
+Energy: the drop trades surface energy for potential energy as its shape relaxes, so kinetic +
+gravitational energy is not conserved; what must not happen is motion being fed: the kinetic
+energy and the largest speed must not grow from the first to the last quarter after settling.
 """
 
 from __future__ import annotations
@@ -49,19 +54,21 @@ def sample(sim: Simulation, step: int) -> dict:
 
 def verdict(samples: list[dict], settle_step: int, d0: float) -> dict:
     rest = [s for s in samples if s["step"] >= settle_step]
+    quarter = max(len(rest) // 4, 1)
+    first, last = rest[:quarter], rest[-quarter:]
     com = np.array([s["com"] for s in rest])
-    energy = np.array([s["kinetic"] + s["potential"] for s in rest])
     rss = np.array([s["rss_mib"] for s in rest])
     drift = float(np.linalg.norm(com - com[0], axis=1).max() / d0)
-    rise = float(energy.max() - energy[0])
+    kinetic = [float(np.mean([s["kinetic"] for s in part])) for part in (first, last)]
+    speed = [max(s["max_speed"] for s in part) for part in (first, last)]
     return {
         "com_drift_d0": drift,
         "com_drift_ok": drift < 1.0,
+        "com_height_change_d0": float((com[:, 2].max() - com[:, 2].min()) / d0),
         "particles_lost": max(s["lost"] for s in samples),
-        "mechanical_energy_rise_J": rise,
-        "kinetic_at_settle_J": rest[0]["kinetic"],
-        "max_speed_after_settle": max(s["max_speed"] for s in rest),
-        "energy_ok": rise <= max(rest[0]["kinetic"], 1e-12),
+        "kinetic_mean_first_last_quarter_J": kinetic,
+        "max_speed_first_last_quarter": speed,
+        "energy_ok": kinetic[1] <= kinetic[0] and speed[1] <= speed[0],
         "rss_growth_mib": float(rss[-1] - rss[0]),
         "memory_ok": float(rss[-1] - rss[0]) < 20.0,
     }
@@ -84,4 +91,9 @@ def main(steps: int = 20000, settle_step: int = 2040) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3]))
+    if sys.argv[1:2] == ["--log"]:
+        lines = [json.loads(line) for line in Path(sys.argv[2]).read_text().splitlines() if line.startswith('{"step"')]
+        d0 = Scene.load(SCENE).spacing
+        print(json.dumps(verdict(lines, int(sys.argv[3]) if len(sys.argv) > 3 else 2040, d0)))
+    else:
+        main(*(int(a) for a in sys.argv[1:3]))
