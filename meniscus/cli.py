@@ -154,6 +154,39 @@ def contact_angle(
                f"over {len(result['frames'])} frames", err=True)
 
 
+@app.command()
+def bench(
+    device: str = typer.Option("cpu", "--device", help="cpu, cuda or auto."),
+    max_particles: int = typer.Option(100_000, "--max-particles", help="Largest case of the particle scaling (up to 1e6)."),
+    max_triangles: int = typer.Option(1_000_000, "--max-triangles", help="Largest case of the triangle scaling."),
+    steps: int = typer.Option(5, "--steps", help="Timed steps per case (after warm-up steps)."),
+    only: Optional[str] = typer.Option(None, "--only", help="Run only the cases whose name starts with this "
+                                                          "('droplet', 'particles', 'triangles')."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Also write the results to this JSON file."),
+) -> None:
+    """Time a step: the droplet, and the cost against particle count and against triangle count."""
+    import json
+
+    from meniscus.bench import run as run_bench
+    from meniscus.simulation import resolve_device
+
+    if steps < 1:
+        fail(f"--steps: expected a number >= 1, got {steps}")
+    try:
+        resolved = resolve_device(device)
+    except SceneError as exc:
+        fail(str(exc))
+
+    def report(row: dict) -> None:
+        typer.echo(f"{row['case']:<28} {row['particles']:>8} particles {row['triangles']:>8} triangles "
+                   f"{row['ms_per_step']:>9.2f} ms/step {row['ms_per_frame']:>9.1f} ms/frame "
+                   f"{row['particle_steps_per_second']:>10} particle-steps/s  {row['peak_rss_mib']:.0f} MiB")
+
+    rows = run_bench(resolved, max_particles, max_triangles, steps, only, report)
+    if out is not None:
+        out.write_text(json.dumps(rows, indent=2))
+
+
 def main() -> None:
     app()
 

@@ -138,3 +138,14 @@ def test_unknown_device_option(scene: Path, tmp_path: Path):
 def test_help_lists_commands():
     res = meniscus("--help")
     assert res.returncode == 0 and "run" in res.stdout
+
+
+def test_bench_reports_each_case(tmp_path: Path):
+    out = tmp_path / "bench.json"
+    res = meniscus("bench", "--only", "particles", "--max-particles", "1000", "--steps", "1", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(out.read_text())
+    assert [r["case"] for r in rows] == ["particles 1000"] and "ms/step" in res.stdout
+    for key in ("ms_per_step", "ms_per_frame", "particle_steps_per_second", "peak_rss_mib", "iterations_per_step"):
+        assert rows[0][key] > 0
+    assert rows[0]["particles"] == 1000 and rows[0]["triangles"] == 12

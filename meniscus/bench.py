@@ -1,0 +1,109 @@
+"""`meniscus bench`: how fast a step is, and how its cost grows with particles and with triangles.
+
+Three groups of cases, each timed over a few steps after warm-up steps (kernel loading and the
+first neighbour lists excluded):
+  - droplet: scenes/droplet.toml as shipped (2196 particles, a 2-triangle plane);
+  - particles: a block of water resting in a 12-triangle tank, 1k to 1M particles;
+  - triangles: the droplet's 2196 particles over a plane of 1k to 1M triangles, flat (edges between
+    coplanar triangles cancel and are skipped) and jittered by 1e-4 d0 out of plane (nothing
+    cancels: the cost of a curved mesh of that size).
+Each case reports ms per step and per 1/60 s frame, particle-steps per second, descent iterations
+and the process's peak resident memory so far (cases run from small to large, so it is the
+largest case's). The paper's claim is the triangles group: a boundary integral over the mesh, not
+particles sampled on it, so the cost barely grows with the triangle count.
+"""
+
+from __future__ import annotations
+
+import resource
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+from meniscus.solids import grid_plane
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+PARTICLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
+TRIANGLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
+
+
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
+
+
+def time_steps(sim: Simulation, steps: int, warmup: int) -> dict:
+    for _ in range(warmup):
+        sim.step()
+    before = sim.descent_report()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    sim.x.numpy()  # waits for a GPU to finish
+    seconds = (time.perf_counter() - t0) / steps
+    after = sim.descent_report()
+    return {
+        "particles": sim.count, "triangles": sim.solids.triangle_count, "device": sim.device,
+        "threads": sim.launch.threads, "steps": steps,
+        "ms_per_step": round(seconds * 1e3, 2), "ms_per_frame": round(seconds * 1e3 * sim.steps_per_frame, 1),
+        "particle_steps_per_second": round(sim.count / seconds),
+        "iterations_per_step": round((after["iterations"] - before["iterations"]) / steps, 2),
+        "peak_rss_mib": round(peak_rss_mib(), 1),
+    }
+
+
+def resting_block(particles: int, device: str) -> Scene:
+    """About `particles` particles as a cube of water at rest in a closed tank of 12 triangles."""
+    d0 = 0.005
+    side = round(particles ** (1.0 / 3.0)) * d0
+    return Scene.from_dict({
+        "simulation": {"device": device, "gravity": [0.0, 0.0, -9.81]},
+        "fluid": [{"shape": "box", "center": [0.0, 0.0, side / 2], "size": [side, side, side]}],
+        "solid": [{"shape": "box", "size": [side + 2 * d0, side + 2 * d0, 2 * side], "translation": [0.0, 0.0, side],
+                   "container": True}],
+    })
+
+
+def droplet_over_plane(triangles: int, jitter: bool, device: str, folder: Path) -> Scene:
+    """The droplet scene over a plane of about `triangles` triangles (a mesh file in `folder`)."""
+    segments = max(1, round((triangles / 2) ** 0.5))
+    plane = grid_plane(0.3, 0.3, segments)
+    if jitter:
+        rng = np.random.default_rng(0)
+        plane.vertices[:, 2] += rng.uniform(-5e-7, 5e-7, len(plane.vertices))  # 1e-4 d0: no two triangles coplanar
+    path = folder / f"plane_{segments}_{int(jitter)}.ply"
+    trimesh.Trimesh(plane.vertices, plane.faces, process=False).export(path)
+    scene = Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])
+    data = scene.resolved_dict()
+    data["solid"] = [{"name": "plane", "mesh": str(path), "adhesion": 0.05}]
+    return Scene.from_dict(data, base_dir=folder)
+
+
+def cases(device: str, max_particles: int, max_triangles: int, steps: int) -> Iterator[tuple[str, Callable[[], dict]]]:
+    yield "droplet", lambda: time_steps(Simulation(Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])),
+                                        steps, warmup=17)
+    for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
+        yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, device)), steps, warmup=2)
+    folder = Path(tempfile.mkdtemp(prefix="meniscus-bench-"))
+    for jitter in (False, True):
+        for t in (c for c in TRIANGLE_COUNTS if c <= max_triangles):
+            name = f"triangles {t} {'jittered' if jitter else 'flat'}"
+            yield name, lambda t=t, j=jitter: time_steps(Simulation(droplet_over_plane(t, j, device, folder)), steps,
+                                                         warmup=17)
+
+
+def run(device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000, steps: int = 5,
+        only: str | None = None, report: Callable[[dict], None] = print) -> list[dict]:
+    rows = []
+    for name, measure in cases(device, max_particles, max_triangles, steps):
+        if only is not None and not name.startswith(only):
+            continue
+        row = {"case": name, **measure()}
+        report(row)
+        rows.append(row)
+    return rows
