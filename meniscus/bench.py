@@ -48,7 +48,8 @@ def time_steps(sim: Simulation, steps: int, warmup: int) -> dict:
     seconds = (time.perf_counter() - t0) / steps
     after = sim.descent_report()
     return {
-        "particles": sim.count, "triangles": sim.solids.triangle_count, "device": sim.device,
+        "particles": sim.count, "triangles": sim.solids.triangle_count,
+        "device_triangles": sim.solids.device_triangles, "device": sim.device,
         "threads": sim.launch.threads, "steps": steps,
         "ms_per_step": round(seconds * 1e3, 2), "ms_per_frame": round(seconds * 1e3 * sim.steps_per_frame, 1),
         "particle_steps_per_second": round(sim.count / seconds),

@@ -132,7 +132,7 @@ class Simulation:
         s.two_sided = self.solids.two_sided
         s.skip_edges = self.solids.skip_edges
         s.adhesion = self.solids.adhesion
-        s.triangles = self.solids.triangle_count
+        s.triangles = self.solids.device_triangles
         return s
 
     def _fluid_params(self) -> K.FluidParams:

@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
+from meniscus.flat_patches import merge_flat_patches
 from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
 
@@ -118,14 +119,9 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion)
 
 
-def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Per triangle, a 3-bit mask of edges shared with a coplanar, consistently oriented neighbour.
-
-    Over such an edge the two triangles' edge integrals are equal and opposite (same plane, same
-    foot point, reversed direction), so both may be skipped: a finely meshed flat face then costs
-    no more than its outline (the effect of grouping coplanar triangles, without polygons).
-    Bit k stands for edge (k, k+1 mod 3).
-    """
+def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, ...]:
+    """Pairs of triangles (f, g) sharing an edge, in one plane and consistently oriented, with the
+    edge's slot k in each (edge k runs from corner k to corner k+1 mod 3)."""
     tri = vertices[faces]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
@@ -147,33 +143,54 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray, tol: float 
     ok = (flat[i, 0] == flat[j, 1]) & (f != g)
     ok &= np.einsum("ij,ij->i", normals[f], normals[g]) > 1.0 - tol
     ok &= np.abs(offsets[f] - offsets[g]) < tol * scale
+    return f[ok], g[ok], slot[i[ok]], slot[j[ok]]
+
+
+def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Per triangle, a 3-bit mask of edges shared with a coplanar, consistently oriented neighbour.
+
+    Over such an edge the two triangles' edge integrals are equal and opposite (same plane, same
+    foot point, reversed direction), so both may be skipped: a finely meshed flat face then costs
+    no more than its outline, apart from visiting its triangles (meniscus.flat_patches removes
+    those too). Bit k stands for edge (k, k+1 mod 3).
+    """
+    f, g, slot_f, slot_g = coplanar_neighbours(vertices, faces)
     mask = np.zeros(len(faces), dtype=np.int32)
-    np.bitwise_or.at(mask, f[ok], (1 << slot[i[ok]]).astype(np.int32))
-    np.bitwise_or.at(mask, g[ok], (1 << slot[j[ok]]).astype(np.int32))
+    np.bitwise_or.at(mask, f, (1 << slot_f).astype(np.int32))
+    np.bitwise_or.at(mask, g, (1 << slot_g).astype(np.int32))
     return mask
+
+
+def simulated_faces(solid: SolidMesh) -> np.ndarray:
+    """The triangles the device integrates: the solid's, with flat regions merged (same surface)."""
+    f, g, _, _ = coplanar_neighbours(solid.vertices, solid.faces)
+    return merge_flat_patches(solid.vertices, solid.faces, (f, g))
 
 
 class SolidSet:
     """Every solid of a scene merged into one device mesh with its BVH."""
 
-    def __init__(self, solids: list[SolidMesh], device: str) -> None:
+    def __init__(self, solids: list[SolidMesh], device: str, merge_flat: bool = True) -> None:
+        """merge_flat=False integrates the solids' triangles as given (tests, benchmarks)."""
         self.has_adhesion = any(s.adhesion > 0.0 for s in solids)
         self.solids = solids
         self.device = device
         if solids:
+            simulated = [simulated_faces(s) if merge_flat else s.faces for s in solids]
             offsets = np.cumsum([0] + [len(s.vertices) for s in solids])
             verts = np.concatenate([s.vertices for s in solids]).astype(np.float32)
-            faces = np.concatenate([s.faces + o for s, o in zip(solids, offsets[:-1])]).astype(np.int32)
-            two_sided = np.concatenate([np.full(len(s.faces), 0 if s.closed else 1, np.int32) for s in solids])
-            skip = np.concatenate([coplanar_interior_edges(s.vertices, s.faces) for s in solids])
-            adhesion = np.concatenate([np.full(len(s.faces), s.adhesion, np.float32) for s in solids])
+            faces = np.concatenate([f + o for f, o in zip(simulated, offsets[:-1])]).astype(np.int32)
+            two_sided = np.concatenate([np.full(len(f), 0 if s.closed else 1, np.int32) for s, f in zip(solids, simulated)])
+            skip = np.concatenate([coplanar_interior_edges(s.vertices, f) for s, f in zip(solids, simulated)])
+            adhesion = np.concatenate([np.full(len(f), s.adhesion, np.float32) for s, f in zip(solids, simulated)])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
             faces = np.array([[0, 1, 2]], np.int32)
             two_sided = np.ones(1, np.int32)
             skip = np.zeros(1, np.int32)
             adhesion = np.zeros(1, np.float32)
-        self.triangle_count = len(faces) if solids else 0
+        self.triangle_count = sum(len(s.faces) for s in solids)  # as given; the device holds device_triangles
+        self.device_triangles = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
         self.indices = wp.array(faces.ravel(), dtype=wp.int32, device=device)
         self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)

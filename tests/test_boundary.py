@@ -45,9 +45,10 @@ def _ray_hits(x: wp.vec3, dirs: wp.array(dtype=wp.vec3), mesh: wp.uint64, h: flo
         t = t + 1.0e-7
 
 
-def solid_set(solids: list[dict]) -> SolidSet:
+def solid_set(solids: list[dict], merge_flat: bool = False) -> SolidSet:
+    """The solids as given (flat regions not merged), unless merge_flat."""
     scene = Scene.from_dict({"fluid": [{"shape": "sphere", "radius": 0.01}], "solid": solids})
-    return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu")
+    return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu", merge_flat)
 
 
 def integrals(ss: SolidSet, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +116,27 @@ def test_plane_matches_half_space(segments):
     assert np.abs(res[:, 3] - ref).max() < 1e-3
     at_plane = phi_and_n(ss, np.array([[0.0031, -0.0017, 0.0]]))[0, 3]
     assert at_plane == pytest.approx(0.5, abs=1e-4)
+
+
+@pytest.mark.parametrize("solid", [
+    {"shape": "plane", "size": [0.2, 0.2], "segments": 60},
+    {"shape": "box", "size": [0.1, 0.1, 0.1], "container": True, "segments": 12},
+], ids=["plane", "box"])
+def test_merged_flat_regions_integrate_the_same(solid):
+    """Flat regions re-triangulated (meniscus.flat_patches) give the same Phi, N and adhesion.
+
+    Not to the last bit: where an edge crosses the support, its arc is integrated by an 8-point
+    Gauss rule per edge piece, and the fine mesh cuts the box's edges into 12 pieces; the
+    largest differences (near the box's vertical edges) are 4e-5 in Phi and 2e-3 of the largest
+    gradient, within the accuracy the 12-triangle box is checked to above."""
+    given, merged = solid_set([solid]), solid_set([solid], merge_flat=True)
+    assert merged.device_triangles == {"plane": 2, "box": 12}[solid["shape"]] < given.device_triangles
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(-0.049, 0.049, 300), rng.uniform(-0.049, 0.049, 300), rng.uniform(0.0, 0.012, 300)])
+    (n_given, psi_given), (n_merged, psi_merged) = integrals(given, pts), integrals(merged, pts)
+    assert np.abs(n_given[:, 3] - n_merged[:, 3]).max() < 1e-4  # Phi
+    for a, b in ((n_given[:, :3], n_merged[:, :3]), (psi_given, psi_merged)):
+        assert np.abs(a - b).max() < 3e-3 * np.abs(a).max()
 
 
 def corner_reference(gaps: np.ndarray, panels: int = 48) -> float:

@@ -135,6 +135,7 @@ class RunOutput:
             "version": __version__,
             "machine": platform.machine(),
             "triangles": sim.solids.triangle_count,
+            "device_triangles": sim.solids.device_triangles,
             "seconds_per_frame": self.seconds_per_frame,
             "descent": descent,
             **sim.health(),
