@@ -163,6 +163,8 @@ class Simulation:
         self.v = wp.array(v, dtype=wp.vec3, device=dev)
         self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
+        self.correction = vec()  # x - x* of the last step: where the next descent starts
+        self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
         self.grad, self.diag, self.grad_prev, self.direction = vec(), scal(), vec(), vec()
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
@@ -249,9 +251,10 @@ class Simulation:
         """One time step of length dt."""
         dev, n = self.device, self.count
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                   self.gap], light=True)
+                                   self.gap, self.correction, self.params.trust * self.warm_start], light=True)
         self.neighbors.build(self.x_pred, n)
         self._descend()
+        self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)
         self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], light=True)
         self.launch(K.remove_momentum_residual, n, [self.v, self.residual, self.dt / (n * self.particle_mass)],
                     light=True)
@@ -284,7 +287,7 @@ class Simulation:
     def state(self) -> dict[str, np.ndarray]:
         """Everything a later step depends on (the rest is rebuilt from the scene or within a step)."""
         return {
-            "x": self.x.numpy().copy(), "v": self.v.numpy().copy(),
+            "x": self.x.numpy().copy(), "v": self.v.numpy().copy(), "correction": self.correction.numpy().copy(),
             "time": np.float64(self.time), "frame": np.int64(self.frame),
             "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
             "threads": np.int64(self.launch.threads),
@@ -296,6 +299,7 @@ class Simulation:
             raise ValueError(f"the checkpoint holds {len(state['x'])} particles, the scene makes {self.count}")
         self.x.assign(state["x"])
         self.v.assign(state["v"])
+        self.correction.assign(state["correction"])
         self.stats.assign(state["stats"])
         self.neighbors.overflow.zero_()
         self.neighbors.overflow[:1].assign(state["overflow"])

@@ -80,18 +80,34 @@ def predict(
     dt: float,
     S: SolidParams,
     gap: float,
-
+    correction: wp.array(dtype=wp.vec3),
+    trust: float,
     chunks: int,
     chunk: int,
 ):
-    """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact)."""
+    """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact).
+
+    The descent starts from x* plus the previous step's correction (x - x*), within the trust
+    region: the pressure that holds a resting fluid up changes little from step to step."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
     x_start[i] = x[i]
     xp = constrained_move(x[i], x[i] + dt * vi, S, gap)
     x_pred[i] = xp
-    x[i] = xp
+    c = correction[i]
+    size = wp.length(c)
+    if size > trust:
+        c = c * (trust / size)
+    x[i] = constrained_move(xp, xp + c, S, gap)
+
+
+@wp.kernel
+def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3), correction: wp.array(dtype=wp.vec3),
+                     chunks: int, chunk: int):
+    """What the descent moved each particle from x*: the next step starts from it (see predict)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    correction[i] = x[i] - x_pred[i]
 
 
 @wp.kernel
