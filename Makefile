@@ -31,6 +31,7 @@ validate: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_droplet.py
+	$(BIN)/meniscus bench --max-triangles 100000
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

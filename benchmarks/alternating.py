@@ -1,0 +1,30 @@
+"""Two or more simulations of one scene stepped in alternating blocks in one process.
+
+The fair way to measure a change: every variant sees the same machine load, and the result is
+a ratio from one run (the benchmarks bench_threads, bench_safeguards and bench_warm_start use it).
+"""
+
+from __future__ import annotations
+
+import time
+
+from meniscus.simulation import Simulation
+
+
+def alternate(sims: dict[str, Simulation], blocks: int, steps: int) -> dict[str, dict]:
+    """Per variant: ms per step over `blocks` blocks of `steps` steps, and the mean descent iterations."""
+    for sim in sims.values():  # kernels loaded, the fluid in motion
+        for _ in range(steps):
+            sim.step()
+    before = {name: sim.descent_report()["iterations"] for name, sim in sims.items()}
+    seconds = dict.fromkeys(sims, 0.0)
+    for _ in range(blocks):
+        for name, sim in sims.items():
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                sim.step()
+            seconds[name] += time.perf_counter() - t0
+    n = blocks * steps
+    return {name: {"ms_per_step": round(seconds[name] / n * 1e3, 1),
+                   "iterations_per_step": round((sim.descent_report()["iterations"] - before[name]) / n, 2)}
+            for name, sim in sims.items()}
