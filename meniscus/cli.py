@@ -77,9 +77,10 @@ def run(
             fail("--resume DIR takes no SCENE, --out or --set: the run continues with the scene in DIR/scene.toml")
         if not (resume / "scene.toml").is_file():
             fail(f"--resume {resume}: not a run folder (no scene.toml)")
-        progress = Progress(frames or 0, sys.stderr.isatty())
         try:
-            summary = resume_in_folder(resume, frames, device, report)
+            total = frames if frames is not None else Scene.load(resume / "scene.toml").model.simulation.frames
+            progress = Progress(total, sys.stderr.isatty())
+            summary = resume_in_folder(resume, total, device, report)
         except SceneError as exc:
             fail(str(exc))
         folder = resume
