@@ -27,6 +27,10 @@ def calibration() -> tuple[np.ndarray, np.ndarray]:
 
 
 GAP_DEGREES = 30.0  # neighbouring table points further apart than this bracket a wetting transition
+STEEP = 150.0  # degrees per unit of kappa_s/kappa_f, over more than STEEP_MIN_DEGREES: there a 1%
+STEEP_MIN_DEGREES = 10.0  # change in adhesion moves the angle by several degrees, and the angle depends
+# on how the drop spread (measured: 60 -> 50 and 45 -> 56 degrees between table points at 2.1-2.25), so
+# such a stretch is refused like a jump; smaller steps are within the runs' own scatter
 
 
 def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
@@ -36,8 +40,9 @@ def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
     lo, hi = float(angle.min()), float(angle.max())
     if not lo <= angle_degrees <= hi:
         raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")
-    for a, b in zip(angle[:-1], angle[1:]):
-        if a - b > GAP_DEGREES and b < angle_degrees < a:
-            raise ValueError(f"no stable drop between {b:.0f} and {a:.0f} degrees (a wetting transition); "
-                             "choose an angle outside it or set 'adhesion' directly")
+    for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
+        steep = a - b > STEEP_MIN_DEGREES and (a - b) / (rb - ra) > STEEP
+        if (a - b > GAP_DEGREES or steep) and b < angle_degrees < a:
+            raise ValueError(f"no reliably stable drop between {b:.0f} and {a:.0f} degrees (a wetting "
+                             "transition); choose an angle outside it or set 'adhesion' directly")
     return float(np.interp(angle_degrees, angle[::-1], ratio[::-1])) * cohesion

@@ -52,6 +52,8 @@ class Launcher:
         self.threads = threads if device == "cpu" else 1
         self.rows = self.threads  # rows of every per-chunk sum
         self.pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="meniscus") if self.threads > 1 else None
+        self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
+        self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: fixed for a run, so results repeat exactly."""
@@ -62,16 +64,29 @@ class Launcher:
         thread hand-off costs more than they do (the same kernel is always launched the same way)."""
         parts = 1 if light else self.chunks(n)
         if parts == 1:
-            wp.launch(kernel, n, [*args, 1, 0], device=self.device)
+            self._command(kernel, n, args, 1, 0).launch()
             return
-        futures = [
-            self.pool.submit(wp.launch, kernel, chunk_size(n, c, parts), [*args, parts, c], device=self.device)
-            for c in range(1, parts)
-        ]
-        wp.launch(kernel, chunk_size(n, 0, parts), [*args, parts, 0], device=self.device)  # chunk 0 here
+        commands = [self._command(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(parts)]
+        futures = [self.pool.submit(cmd.launch) for cmd in commands[1:]]
+        commands[0].launch()  # chunk 0 on the calling thread
         for f in futures:
             f.result()  # re-raises a launch error in the caller
 
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown(wait=False)
+    def single(self, kernel: wp.Kernel, args: list) -> None:
+        """Launch a one-thread kernel (decisions and sums), recorded like the others."""
+        self._command(kernel, 1, args, None, None).launch()
+
+    def _command(self, kernel: wp.Kernel, dim: int, args: list, chunks: int | None, chunk: int | None) -> wp.Launch:
+        """A recorded launch, packed once: a step repeats the same launches, and packing the
+        arguments costs more than a light kernel (60-120 us). Arguments are taken as they are when
+        first seen: arrays and structs by identity (kept alive here), numbers by value, so a struct
+        must not be changed once it has been launched with."""
+        key = (kernel, dim, chunks, chunk, tuple(a if isinstance(a, (int, float)) else id(a) for a in args))
+        entry = self.recorded.get(key) if self.reuse else None
+        if entry is None:
+            full = list(args) if chunks is None else [*args, chunks, chunk]
+            cmd = wp.launch(kernel, dim, full, device=self.device, record_cmd=True)
+            if not self.reuse:
+                return cmd
+            entry = self.recorded[key] = (cmd, list(args))
+        return entry[0]

@@ -195,7 +195,7 @@ class Simulation:
 
     def _descend(self) -> None:
         cfg = self.scene.model.solver
-        dev, n, P = self.device, self.count, self.params
+        n, P = self.count, self.params
         self.done.zero_()
         self.status.zero_()
         self.iterations.zero_()
@@ -211,18 +211,14 @@ class Simulation:
             self.sums.zero_()
             self.energy_trial.zero_()
             self._gradient(self.done)
-            wp.launch(K.conjugate_beta, 1, [self.sums, self.zg_old, self.done, self.beta], device=dev)
+            self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
             self.launch(K.trial_positions, n,
                         [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
                          self.solid_params, self.gap, self.done, self.x_trial, self.sums], light=True)
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
-            wp.launch(
-                K.line_search_decide,
-                1,
-                [self.energy, self.energy_trial, self.sums, n, tol, cfg.max_iterations,
-                 self.alpha, self.accept, self.done, self.status, self.iterations, self.residual],
-                device=dev,
-            )
+            self.launch.single(K.line_search_decide,
+                               [self.energy, self.energy_trial, self.sums, n, tol, cfg.max_iterations,
+                                self.alpha, self.accept, self.done, self.status, self.iterations, self.residual])
             self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
                         light=True)
             if self.energy_trace is not None and self.accept.numpy()[0]:
@@ -241,15 +237,14 @@ class Simulation:
     def _final_residual(self) -> None:
         """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
         descent last evaluated its gradient before its last accepted move, so it is evaluated again."""
-        dev = self.device
-        wp.launch(K.gradient_is_current, 1, [self.status, self.gradient_current], device=dev)
+        self.launch.single(K.gradient_is_current, [self.status, self.gradient_current])
         self.sums.zero_()
         self._gradient(self.gradient_current)
-        wp.launch(K.take_residual, 1, [self.gradient_current, self.sums, self.residual], device=dev)
+        self.launch.single(K.take_residual, [self.gradient_current, self.sums, self.residual])
 
     def step(self) -> None:
         """One time step of length dt."""
-        dev, n = self.device, self.count
+        n = self.count
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
                                    self.gap, self.correction, self.params.trust * self.warm_start], light=True)
         self.neighbors.build(self.x_pred, n)
@@ -264,7 +259,7 @@ class Simulation:
             self.launch(K.xsph_viscosity, n,
                         [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc, self.v_smooth])
             self.v, self.v_smooth = self.v_smooth, self.v
-        wp.launch(K.accumulate_stats, 1, [self.iterations, self.status, self.stats], device=dev)
+        self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(self.x, self.v, self.fields.rho, self.stats)
         self.time += self.dt
 

@@ -34,3 +34,22 @@ def test_a_film_has_no_cap_but_a_height_angle():
     x = lattice_cap(12.0)
     est = drop_angle(x, 0.0, 0.005, 0.012)
     assert est.cap_degrees is None and est.height_degrees < 25.0
+
+
+def test_contact_angles_in_a_wetting_transition_are_refused():
+    """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
+    import numpy as np
+
+    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
+
+    ratio, angle = calibration()
+    for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
+        k = int(np.searchsorted(-angle, -wanted))  # angle[k - 1] >= wanted > angle[k]
+        step = angle[k - 1] - angle[k]
+        gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or step / (ratio[k] - ratio[k - 1]) <= STEEP)
+        try:
+            kappa = adhesion_for_angle(wanted, 0.05)
+        except ValueError as exc:
+            assert not gentle and "wetting transition" in str(exc)
+        else:
+            assert gentle and ratio[k - 1] <= kappa / 0.05 <= ratio[k]

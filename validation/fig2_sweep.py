@@ -26,7 +26,9 @@ from meniscus.sweep import run_sweep  # noqa: E402
 COHESION = 0.05
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0]
 OUT = Path("validation/out/fig2")
-EXTRA = Path("validation/out/fig2_extra")  # --reuse also reads a second sweep here, if present
+EXTRAS = "fig2_extra*"  # --reuse also reads further sweeps in validation/out/fig2_extra*, if present
+SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
+# a static angle (the edge of the wetting transition) and stays out of the calibration
 SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0,-0.3]",
             'simulation.device="cpu"']
 
@@ -34,8 +36,9 @@ SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0
 def main(reuse: bool) -> None:
     if reuse:
         rows = [{**r, "folder": str(OUT / r["run"])} for r in json.loads((OUT / "sweep.json").read_text())]
-        if (EXTRA / "sweep.json").is_file():
-            rows += [{**r, "folder": str(EXTRA / r["run"])} for r in json.loads((EXTRA / "sweep.json").read_text())]
+        for extra in sorted(OUT.parent.glob(EXTRAS)):
+            if (extra / "sweep.json").is_file():
+                rows += [{**r, "folder": str(extra / r["run"])} for r in json.loads((extra / "sweep.json").read_text())]
     else:
         values = ",".join(str(r * COHESION) for r in RATIOS)
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], OUT, frames=60, overrides=SETTINGS)
@@ -63,9 +66,11 @@ def main(reuse: bool) -> None:
     fig.savefig("docs/images/contact_angle_sweep.png")
     plt.close(fig)
     side_by_side(rows)
+    settled = np.array([t[2] <= SETTLED_STD for t in table])
     calibration = {"cohesion": COHESION, "particle_spacing": 0.005, "smoothing_ratio": 2.4,
-                   "note": "droplet.toml, gravity 0.3 m/s^2; regenerate with validation/fig2_sweep.py",
-                   "ratio": ratios.tolist(), "angle_degrees": angles.tolist()}
+                   "note": "droplet.toml, gravity 0.3 m/s^2, runs settled within 5 degrees; regenerate with "
+                           "validation/fig2_sweep.py",
+                   "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist()}
     Path("meniscus/data/contact_angle_calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
 
 
