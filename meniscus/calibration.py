@@ -33,6 +33,10 @@ STEEP_MIN_DEGREES = 10.0  # change in adhesion moves the angle by several degree
 # such a stretch is refused like a jump; smaller steps are within the runs' own scatter
 
 
+FLOOR_DEGREES = 80.0  # below this a request was measured far off (70 -> 48.6 degrees at ratio 2.05,
+# where the table says 66-74): the drop there ends where its spreading stops (VALIDATION.md)
+
+
 def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
     """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range
     or inside a jump of the table (a wetting transition: no drop of that angle is stable)."""
@@ -40,6 +44,9 @@ def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
     lo, hi = float(angle.min()), float(angle.max())
     if not lo <= angle_degrees <= hi:
         raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")
+    if float(angle.min()) * 2.0 < angle_degrees < FLOOR_DEGREES:  # a film (the table's last points) stays allowed
+        raise ValueError(f"no reliably stable drop between {2.0 * float(angle.min()):.0f} and {FLOOR_DEGREES:.0f} "
+                         "degrees (a wetting transition); choose an angle outside it or set 'adhesion' directly")
     for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
         steep = a - b > STEEP_MIN_DEGREES and (a - b) / (rb - ra) > STEEP
         if (a - b > GAP_DEGREES or steep) and b < angle_degrees < a:

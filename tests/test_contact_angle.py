@@ -40,13 +40,14 @@ def test_contact_angles_in_a_wetting_transition_are_refused():
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
 
-    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
+    from meniscus.calibration import FLOOR_DEGREES, GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
 
     ratio, angle = calibration()
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
         k = int(np.searchsorted(-angle, -wanted))  # angle[k - 1] >= wanted > angle[k]
         step = angle[k - 1] - angle[k]
         gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or step / (ratio[k] - ratio[k - 1]) <= STEEP)
+        gentle &= not 2.0 * angle.min() < wanted < FLOOR_DEGREES
         try:
             kappa = adhesion_for_angle(wanted, 0.05)
         except ValueError as exc:
