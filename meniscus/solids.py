@@ -146,7 +146,8 @@ def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e
     return f[ok], g[ok], slot[i[ok]], slot[j[ok]]
 
 
-def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
+                            neighbours: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """Per triangle, a 3-bit mask of edges shared with a coplanar, consistently oriented neighbour.
 
     Over such an edge the two triangles' edge integrals are equal and opposite (same plane, same
@@ -154,17 +155,21 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarr
     no more than its outline, apart from visiting its triangles (meniscus.flat_patches removes
     those too). Bit k stands for edge (k, k+1 mod 3).
     """
-    f, g, slot_f, slot_g = coplanar_neighbours(vertices, faces)
+    f, g, slot_f, slot_g = neighbours if neighbours is not None else coplanar_neighbours(vertices, faces)
     mask = np.zeros(len(faces), dtype=np.int32)
     np.bitwise_or.at(mask, f, (1 << slot_f).astype(np.int32))
     np.bitwise_or.at(mask, g, (1 << slot_g).astype(np.int32))
     return mask
 
 
-def simulated_faces(solid: SolidMesh) -> np.ndarray:
-    """The triangles the device integrates: the solid's, with flat regions merged (same surface)."""
-    f, g, _, _ = coplanar_neighbours(solid.vertices, solid.faces)
-    return merge_flat_patches(solid.vertices, solid.faces, (f, g))
+def simulated_faces(solid: SolidMesh, merge_flat: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles the device integrates (the solid's, flat regions merged unless not merge_flat:
+    the same surface) and their coplanar-edge masks."""
+    pairs = coplanar_neighbours(solid.vertices, solid.faces)
+    faces = merge_flat_patches(solid.vertices, solid.faces, pairs[:2]) if merge_flat else solid.faces
+    if faces is solid.faces:  # nothing merged: the pairs found above still hold
+        return faces, coplanar_interior_edges(solid.vertices, faces, pairs)
+    return faces, coplanar_interior_edges(solid.vertices, faces)
 
 
 class SolidSet:
@@ -176,12 +181,12 @@ class SolidSet:
         self.solids = solids
         self.device = device
         if solids:
-            simulated = [simulated_faces(s) if merge_flat else s.faces for s in solids]
+            simulated, masks = zip(*(simulated_faces(s, merge_flat) for s in solids))
             offsets = np.cumsum([0] + [len(s.vertices) for s in solids])
             verts = np.concatenate([s.vertices for s in solids]).astype(np.float32)
             faces = np.concatenate([f + o for f, o in zip(simulated, offsets[:-1])]).astype(np.int32)
             two_sided = np.concatenate([np.full(len(f), 0 if s.closed else 1, np.int32) for s, f in zip(solids, simulated)])
-            skip = np.concatenate([coplanar_interior_edges(s.vertices, f) for s, f in zip(solids, simulated)])
+            skip = np.concatenate(masks)
             adhesion = np.concatenate([np.full(len(f), s.adhesion, np.float32) for s, f in zip(solids, simulated)])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
