@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 from scipy.integrate import quad
 
@@ -25,3 +28,8 @@ def radial_mass_table(h: float = H, n: int = 20001) -> tuple[np.ndarray, np.ndar
 
 def quad_w(f, a: float, b: float) -> float:
     return quad(f, a, b, epsabs=1e-13, epsrel=1e-11, limit=200, points=[0.5 * H] if a < 0.5 * H < b else None)[0]
+
+
+def meniscus(*args: str) -> subprocess.CompletedProcess:
+    """The command line in a fresh process, as a user runs it."""
+    return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=600)

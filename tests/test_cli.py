@@ -1,8 +1,6 @@
 """The CLI contract: outputs of `run`, overrides, and one-line errors with exit code 2 on bad input."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +8,7 @@ import pytest
 import trimesh
 
 from meniscus.io.ply import read_particles
+from tests.helpers import meniscus
 
 SMALL = """
 [simulation]
@@ -24,10 +23,6 @@ name = "floor"
 shape = "plane"
 size = [0.1, 0.1]
 """
-
-
-def meniscus(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=300)
 
 
 @pytest.fixture()

@@ -15,6 +15,7 @@ from meniscus.health import SimulationUnstable
 from meniscus.io.ply import read_particles
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
+from tests.helpers import meniscus
 
 # a small drop with cohesion on a plate with adhesion: every term of the objective is exercised
 DROP = """
@@ -35,11 +36,6 @@ shape = "plane"
 size = [0.1, 0.1]
 adhesion = 0.05
 """
-
-
-def meniscus(*args: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=600,
-                          **kw)
 
 
 @pytest.fixture()
