@@ -71,9 +71,9 @@ class HealthMonitor:
         self.max_compression = max_compression
         self.first = wp.full((launch.rows, 2 * len(PROBLEMS)), NONE, dtype=wp.int32, device=launch.device)
 
-    def check(self, x: wp.array, v: wp.array, rho: wp.array, stats: wp.array) -> None:
-        """Launch the check for the step just taken (no host synchronisation)."""
-        self.launch(check_health, len(x), [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
+    def check(self, n: int, x: wp.array, v: wp.array, rho: wp.array, stats: wp.array) -> None:
+        """Launch the check of particles [0, n) for the step just taken (no host synchronisation)."""
+        self.launch(check_health, n, [x, v, rho, self.rho0, self.max_motion * self.h / self.dt,
                                            self.max_compression, stats, self.first], light=True)
 
     def raise_if_unstable(self, frame: int, x_dev: wp.array, v_dev: wp.array, rho_dev: wp.array) -> None:

@@ -60,6 +60,6 @@ class NeighborLists:
         self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
 
     def build(self, x: wp.array, count: int) -> None:
-        self.grid.build(x, self.radius)
+        self.grid.build(x[:count], self.radius)
         self.launch(build_lists, count,
                     [self.grid.id, x, self.radius, count, self.max_neighbors, self.counts, self.indices, self.overflow])

@@ -72,6 +72,10 @@ class Launcher:
         for f in futures:
             f.result()  # re-raises a launch error in the caller
 
+    def forget(self) -> None:
+        """Drop the recorded launches (the particle count changed: they would not be used again)."""
+        self.recorded.clear()
+
     def single(self, kernel: wp.Kernel, args: list) -> None:
         """Launch a one-thread kernel (decisions and sums), recorded like the others."""
         self._command(kernel, 1, args, None, None).launch()

@@ -121,7 +121,7 @@ class FluidBlock(_Table):
 
 class Solid(_Table):
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100)] | None = None  # file name
-    shape: Literal["plane", "box", "sphere", "cylinder"] | None = None
+    shape: Literal["plane", "box", "sphere", "cylinder", "face"] | None = None  # face: the built-in head
     mesh: str | None = None
     size: tuple[Positive, ...] | None = None  # plane [x, y]; box [x, y, z]
     radius: Positive | None = None
@@ -133,6 +133,8 @@ class Solid(_Table):
     translation: FiniteVec3 = (0.0, 0.0, 0.0)
     rotation: FiniteVec3 = (0.0, 0.0, 0.0)
     scale: Positive | tuple[Positive, Positive, Positive] = 1.0
+    wetness: Annotated[bool, Strict()] = False  # track per-vertex wetness, written per frame in solids/NAME/
+    drying_time: Positive = 10.0  # seconds for wetness to fall to 1/e once nothing touches it
 
     @model_validator(mode="after")
     def _source(self) -> "Solid":
@@ -146,6 +148,50 @@ class Solid(_Table):
         return self
 
 
+class Emitter(_Table):
+    """A disc nozzle: layers of lattice particles, d0 apart along `direction`, enter at `speed`."""
+
+    center: FiniteVec3
+    direction: FiniteVec3 = (0.0, 0.0, -1.0)
+    radius: Positive
+    speed: Positive
+    start: NonNegative = 0.0
+    stop: Positive | None = None  # seconds; default: until the run ends
+    particles: Annotated[int, Strict(), Field(ge=1, le=10_000_000)] | None = None  # budget; default: all it can make
+
+    @field_validator("direction")
+    @classmethod
+    def _direction(cls, v: Vec3) -> Vec3:
+        if math.hypot(*v) < 1e-12:
+            raise ValueError("expected a non-zero direction")
+        return v
+
+    @model_validator(mode="after")
+    def _times(self) -> "Emitter":
+        if self.stop is not None and self.stop <= self.start:
+            raise ValueError(f"stop: must come after start ({self.start:g} s), got {self.stop:g}")
+        return self
+
+
+class Sink(_Table):
+    """Removes particles once a frame: a box (those outside it, or inside with remove = "inside")
+    or a plane (those behind it: the normal points into the region that is kept)."""
+
+    shape: Literal["box", "plane"]
+    center: FiniteVec3 = (0.0, 0.0, 0.0)  # box centre, or a point of the plane
+    size: tuple[Positive, Positive, Positive] | None = None
+    normal: FiniteVec3 = (0.0, 0.0, 1.0)
+    remove: Literal["outside", "inside"] = "outside"
+
+    @model_validator(mode="after")
+    def _shape_keys(self) -> "Sink":
+        if self.shape == "box" and self.size is None:
+            raise ValueError("size: missing; a box sink needs the key 'size'")
+        if self.shape == "plane" and math.hypot(*self.normal) < 1e-12:
+            raise ValueError("normal: expected a non-zero normal")
+        return self
+
+
 class SceneModel(_Table):
     simulation: SimulationSettings = SimulationSettings()
     solver: SolverSettings = SolverSettings()
@@ -154,11 +200,13 @@ class SceneModel(_Table):
     output: OutputSettings = OutputSettings()
     fluid: list[FluidBlock] = Field(default_factory=list)
     solid: list[Solid] = Field(default_factory=list)
+    emitter: list[Emitter] = Field(default_factory=list)
+    sink: list[Sink] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _has_fluid(self) -> "SceneModel":
-        if not self.fluid:
-            raise ValueError("a scene needs at least one [[fluid]] block")
+        if not self.fluid and not self.emitter:
+            raise ValueError("a scene needs at least one [[fluid]] block or [[emitter]]")
         names = [s.name for s in self.solid if s.name is not None]
         if len(set(names)) != len(names):
             raise ValueError(f"solid names must differ (each is a file name in solids/): {names}")

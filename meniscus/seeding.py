@@ -114,6 +114,6 @@ def seed_particles(scene: Scene, solids: SolidSet, solid_params: SolidParams) ->
         wp.launch(_blocked_by_solids, len(x), [xd, solid_params, scene.support, 0.45 * scene.spacing, flags], device=solids.device)
         keep = flags.numpy() == 0
         x, v = x[keep], v[keep]
-    if len(x) == 0:
+    if len(x) == 0 and not scene.model.emitter:
         raise SceneError(f"{scene.source}: fluid: the fluid blocks hold no particles outside the solids")
     return x, v

@@ -16,8 +16,9 @@ import warnings
 import numpy as np
 import warp as wp
 
-from meniscus import health, neighbors, solver
+from meniscus import emitters, health, neighbors, solver, wetness
 from meniscus import solver as K
+from meniscus.emitters import ParticleSources
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.neighbors import NeighborLists
@@ -25,6 +26,7 @@ from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
+from meniscus.wetness import WetTraces
 
 SKIN = 0.25  # neighbour skin as a fraction of h
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
@@ -57,7 +59,7 @@ def set_atomic_order(device: str, deterministic: bool) -> None:
     if not device.startswith("cuda"):
         return
     mode = wp.DeterministicMode.RUN_TO_RUN if deterministic else wp.DeterministicMode.NOT_GUARANTEED
-    for module in (solver, health, neighbors):
+    for module in (solver, health, neighbors, emitters, wetness):
         wp.set_module_options({"deterministic": mode}, module=module)
 
 
@@ -114,10 +116,15 @@ class Simulation:
         for w in caught:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         self.count = len(x)
-        self.frame = 0
-        self.time = 0.0
+        self.sources = ParticleSources(scene, self.device)
+        self.capacity = max(1, self.count + self.sources.budget)  # every array holds this many; [0, count) live
+        self.sources.reserve(self.capacity)
         self.steps_per_frame = scene.substeps
         self.dt = scene.frame_dt / self.steps_per_frame
+        self.wet = WetTraces([(s, spec.drying_time) for s, spec in zip(self.solids.solids, scene.model.solid)
+                              if spec.wetness], scene.spacing, self.dt, self.device)
+        self.frame = 0
+        self.time = 0.0
         self.gravity = wp.vec3(*sim.gravity)
         self.params = self._fluid_params()
         self.gap = COLLISION_GAP * scene.spacing
@@ -148,7 +155,6 @@ class Simulation:
         p.volume = d0**3
         p.stiffness = sc.model.solver.bulk_stiffness
         p.inertia_weight = mass / self.dt**2
-        p.count = self.count
         cohesion = sc.cohesion * sc.surface_unit
         p.cohesion_weight = 0.5 * cohesion * d0**6
         p.surface = int(cohesion > 0.0 or self.solids.has_adhesion)
@@ -156,11 +162,12 @@ class Simulation:
         return p
 
     def _allocate(self, x: np.ndarray, v: np.ndarray) -> None:
-        dev, n = self.device, self.count
+        dev, n = self.device, self.capacity
         vec = lambda: wp.zeros(n, dtype=wp.vec3, device=dev)  # noqa: E731
         scal = lambda: wp.zeros(n, dtype=float, device=dev)  # noqa: E731
-        self.x = wp.array(x, dtype=wp.vec3, device=dev)
-        self.v = wp.array(v, dtype=wp.vec3, device=dev)
+        self.x, self.v = vec(), vec()
+        self.x[: self.count].assign(x)
+        self.v[: self.count].assign(v)
         self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
         self.correction = vec()  # x - x* of the last step: where the next descent starts
@@ -242,9 +249,19 @@ class Simulation:
         self._gradient(self.gradient_current)
         self.launch.single(K.take_residual, [self.gradient_current, self.sums, self.residual])
 
+    def _set_count(self, count: int) -> None:
+        if count != self.count:
+            self.count = count
+            self.launch.forget()  # launches are recorded for one particle count
+
     def step(self) -> None:
         """One time step of length dt."""
+        if self.sources.nozzles:
+            self._set_count(self.sources.emit(self.time, self.count, self.x, self.v, self.correction))
         n = self.count
+        if n == 0:
+            self.time += self.dt
+            return
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
                                    self.gap, self.correction, self.params.trust * self.warm_start], light=True)
         self.neighbors.build(self.x_pred, n)
@@ -260,7 +277,10 @@ class Simulation:
                         [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc, self.v_smooth])
             self.v, self.v_smooth = self.v_smooth, self.v
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
-        self.health_monitor.check(self.x, self.v, self.fields.rho, self.stats)
+        self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)
+        if self.wet:
+            self.wet.dry()
+            self.wet.touch(self.x, n)
         self.time += self.dt
 
     def advance(self, frames: int = 1) -> None:
@@ -270,6 +290,7 @@ class Simulation:
                 self.step()
                 if self.device == "cpu" or k == self.steps_per_frame - 1:
                     self.health_monitor.raise_if_unstable(self.frame + 1, self.x, self.v, self.fields.rho)
+            self._set_count(self.sources.drain(self.count, [self.x, self.v, self.correction], self.x_trial))
             self.frame += 1
 
     def descent_report(self) -> dict:
@@ -281,20 +302,27 @@ class Simulation:
     # --- state for checkpoints -------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:
         """Everything a later step depends on (the rest is rebuilt from the scene or within a step)."""
+        n = self.count
         return {
-            "x": self.x.numpy().copy(), "v": self.v.numpy().copy(), "correction": self.correction.numpy().copy(),
+            "x": self.x.numpy()[:n].copy(), "v": self.v.numpy()[:n].copy(),
+            "correction": self.correction.numpy()[:n].copy(),
             "time": np.float64(self.time), "frame": np.int64(self.frame),
             "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
-            "threads": np.int64(self.launch.threads),
+            "threads": np.int64(self.launch.threads), "emitters": self.sources.state(),
+            "wetness": self.wet.wetness.numpy().copy() if self.wet else np.zeros(0, np.float32),
         }
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `state()` of a simulation of the same scene: the steps that follow are bit-identical."""
-        if state["x"].shape != (self.count, 3):
-            raise ValueError(f"the checkpoint holds {len(state['x'])} particles, the scene makes {self.count}")
-        self.x.assign(state["x"])
-        self.v.assign(state["v"])
-        self.correction.assign(state["correction"])
+        n = len(state["x"])
+        if n > self.capacity or (not self.sources.nozzles and not self.sources.sinks and n != self.count):
+            raise ValueError(f"the checkpoint holds {n} particles, the scene makes {self.count}")
+        self._set_count(n)
+        for name in ("x", "v", "correction"):
+            getattr(self, name)[:n].assign(state[name])
+        self.sources.restore(state["emitters"])
+        if self.wet:
+            self.wet.wetness.assign(state["wetness"])
         self.stats.assign(state["stats"])
         self.neighbors.overflow.zero_()
         self.neighbors.overflow[:1].assign(state["overflow"])
@@ -303,10 +331,10 @@ class Simulation:
 
     # --- views ---------------------------------------------------------------------------
     def positions(self) -> np.ndarray:
-        return self.x.numpy().copy()
+        return self.x.numpy()[: self.count].copy()
 
     def velocities(self) -> np.ndarray:
-        return self.v.numpy().copy()
+        return self.v.numpy()[: self.count].copy()
 
     def objective(self) -> float:
         """The objective E at the current positions, against the current x*; refreshes the fields.
@@ -314,6 +342,8 @@ class Simulation:
         Outside a step only (it rebuilds the neighbour lists at the current positions)."""
         self.done.zero_()
         self.energy.zero_()
+        if self.count == 0:
+            return 0.0
         self.neighbors.build(self.x, self.count)
         self._density(self.x, self.fields, self.energy, self.x_pred)
         return float(self.energy.numpy().sum())
@@ -321,20 +351,21 @@ class Simulation:
     def densities(self) -> np.ndarray:
         """Densities at the current positions (fluid sum plus the solid's rho0 Phi)."""
         self.objective()
-        return self.fields.rho.numpy().copy()
+        return self.fields.rho.numpy()[: self.count].copy()
 
     def health(self) -> dict:
         """Max density error (compression) and minimum distance to any solid, at the current state."""
         rho = self.densities()
         rho0 = self.params.rho0
-        out = {"max_density_error": float(np.max(rho / rho0 - 1.0)), "mean_density": float(rho.mean())}
+        out = {"max_density_error": float(np.max(rho / rho0 - 1.0, initial=0.0)),
+               "mean_density": float(rho.mean()) if len(rho) else None}
         out["min_distance_to_solids"] = self.min_distance_to_solids()
         # pairs beyond MAX_NEIGHBORS dropped from a list since the start (0 unless badly compressed)
         out["neighbor_overflow"] = int(self.neighbors.overflow.numpy().sum())
         return out
 
     def min_distance_to_solids(self) -> float | None:
-        if not self.solids.triangle_count:
+        if not self.solids.triangle_count or not self.count:
             return None
         dist = wp.zeros(self.count, dtype=float, device=self.device)
         wp.launch(_distance_to_mesh, self.count, [self.x, self.solids.mesh.id, 10.0 * self.params.h, dist],

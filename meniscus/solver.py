@@ -49,7 +49,6 @@ class FluidParams:
     volume: float  # V0 = d0^3
     stiffness: float  # lambda of the bulk energy, Pa
     inertia_weight: float  # m / dt^2
-    count: int  # particles alive
 
 
 @wp.struct

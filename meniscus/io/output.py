@@ -66,7 +66,8 @@ class RunOutput:
         """A fresh run: replace whatever an older run left, write the set-up and frame 0."""
         (self.folder / "particles").mkdir(parents=True, exist_ok=True)
         (self.folder / "solids").mkdir(exist_ok=True)
-        for old in [*(self.folder / "particles").glob("*.ply*"), *self.checkpoints.glob("*.npz*")]:
+        for old in [*(self.folder / "particles").glob("*.ply*"), *self.checkpoints.glob("*.npz*"),
+                    *(self.folder / "solids").glob("*/*.ply*")]:
             old.unlink()
         write_atomically(self.folder / "scene.toml", self.scene_text)
         self._write_solids()
@@ -84,7 +85,8 @@ class RunOutput:
         except ValueError as exc:
             raise SceneError(f"{self.folder}: {exc}") from None
         self.resumed_from = self.sim.frame
-        for stale in [*self.folder.rglob("*.tmp"), *(self.folder / "particles").glob("*.ply")]:
+        for stale in [*self.folder.rglob("*.tmp"), *(self.folder / "particles").glob("*.ply"),
+                      *(self.folder / "solids").glob("*/*.ply")]:
             if stale.suffix == ".tmp" or int(stale.stem) > self.sim.frame:
                 stale.unlink()
         self._write_solids()
@@ -94,8 +96,15 @@ class RunOutput:
             write_mesh(self.folder / "solids" / f"{solid.name}.ply", solid.vertices, solid.faces)
 
     def write_frame(self) -> None:
+        """The particles, and each solid with a wet trace as solids/NAME/NNNNN.ply with its wetness."""
         sim = self.sim
         write_particles(self._frame_path(sim.frame), sim.positions(), sim.velocities(), sim.densities())
+        if not sim.wet:
+            return
+        for solid, wetness in zip(sim.wet.solids, sim.wet.per_solid().values()):
+            (self.folder / "solids" / solid.name).mkdir(exist_ok=True)
+            write_mesh(self.folder / "solids" / solid.name / f"{sim.frame:05d}.ply", solid.vertices, solid.faces,
+                       {"wetness": wetness})
 
     def checkpoint(self) -> None:
         save_checkpoint(self.checkpoints, self.sim.state(), self.seconds_per_frame, self.digest)

@@ -1,0 +1,79 @@
+"""Wet traces: a per-vertex wetness in [0, 1] on the solids that ask for it (`wetness = true`).
+
+Every step, each particle within one spacing d0 of such a solid wets the triangle nearest to it:
+each corner rises to at least min(1, 2 b) for its barycentric weight b, so the vertices under a
+drop read 1 and the trace has a soft edge one triangle wide. Every step the wetness first decays
+by exp(-dt / drying_time) of its solid. The maximum is order-independent, so the result repeats
+exactly. The solids' own triangles are used (not the merged flat regions the fluid integrates over),
+so every vertex written with the mesh can be reached.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+from meniscus.solids import SolidMesh
+
+
+@wp.kernel
+def wet_nearest_triangle(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, indices: wp.array(dtype=wp.int32),
+                         reach: float, wetness: wp.array(dtype=float)):
+    i = wp.tid()
+    q = wp.mesh_query_point_no_sign(mesh, x[i], reach)
+    if not q.result:
+        return
+    bary = wp.vec3(q.u, q.v, 1.0 - q.u - q.v)  # weights of the triangle's corners 0, 1, 2
+    for k in range(3):
+        wp.atomic_max(wetness, indices[3 * q.face + k], wp.min(1.0, 2.0 * bary[k]))
+
+
+@wp.kernel
+def dry(wetness: wp.array(dtype=float), keep: wp.array(dtype=float)):
+    i = wp.tid()
+    wetness[i] = wetness[i] * keep[i]
+
+
+class WetTraces:
+    """The wetness of every vertex of the solids with `wetness = true`, on the device."""
+
+    def __init__(self, solids: list[tuple[SolidMesh, float]], spacing: float, dt: float, device: str) -> None:
+        """`solids`: (solid, drying_time) pairs; nothing is allocated when the list is empty."""
+        self.solids = [s for s, _ in solids]
+        self.device = device
+        self.reach = spacing
+        self.ranges: list[tuple[int, int]] = []
+        if not solids:
+            return
+        start, verts, faces, keep = 0, [], [], []
+        for solid, drying in solids:
+            verts.append(solid.vertices)
+            faces.append(solid.faces + start)
+            keep.append(np.full(len(solid.vertices), math.exp(-dt / drying)))
+            self.ranges.append((start, start + len(solid.vertices)))
+            start += len(solid.vertices)
+        self.points = wp.array(np.concatenate(verts).astype(np.float32), dtype=wp.vec3, device=device)
+        self.indices = wp.array(np.concatenate(faces).astype(np.int32).ravel(), dtype=wp.int32, device=device)
+        self.mesh = wp.Mesh(points=self.points, indices=self.indices)
+        self.keep = wp.array(np.concatenate(keep).astype(np.float32), dtype=float, device=device)
+        self.wetness = wp.zeros(start, dtype=float, device=device)
+
+    def __bool__(self) -> bool:
+        return bool(self.solids)
+
+    def touch(self, x: wp.array, count: int) -> None:
+        """Wet what the particles [0, count) touch (once a step)."""
+        if count:
+            wp.launch(wet_nearest_triangle, count, [x, self.mesh.id, self.indices, self.reach, self.wetness],
+                      device=self.device)
+
+    def dry(self) -> None:
+        """One step of drying."""
+        wp.launch(dry, self.wetness.shape[0], [self.wetness, self.keep], device=self.device)
+
+    def per_solid(self) -> dict[str, np.ndarray]:
+        """Each tracked solid's vertex wetness (one read from the device)."""
+        values = self.wetness.numpy()
+        return {s.name: values[a:b].copy() for s, (a, b) in zip(self.solids, self.ranges)}

@@ -1,0 +1,164 @@
+"""Emitters, sinks and wet traces: rates, budgets, overlap, removal, drying, restarts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from meniscus.emitters import OVERLAP, disc_lattice
+from meniscus.io.ply import read_mesh
+from meniscus.scene import Scene, SceneError
+from meniscus.simulation import Simulation
+
+D0 = 0.002
+
+
+def scene(emitter: dict | None = None, **extra) -> Scene:
+    data = {
+        "simulation": {"particle_spacing": D0, "frames": 30, "gravity": [0.0, 0.0, -9.81]},
+        "surface_tension": {"cohesion": 0.05},
+        "emitter": [{"center": [0.0, 0.0, 0.05], "direction": [0.0, 0.0, -1.0], "radius": 0.003, "speed": 0.2,
+                     **(emitter or {})}],
+        **extra,
+    }
+    return Scene.from_dict(data)
+
+
+def test_disc_lattice_is_the_square_lattice_inside_the_disc():
+    pts = disc_lattice(0.0101, 0.002)
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) <= 0.0101)
+    assert len(pts) == sum(1 for i in range(-5, 6) for j in range(-5, 6) if (i * i + j * j) * 4e-6 <= 0.0101**2)
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2) + np.eye(len(pts))
+    assert d.min() == pytest.approx(0.002)
+
+
+def test_rate_is_one_layer_per_spacing_travelled():
+    sim = Simulation(scene({"start": 0.01}))
+    per_layer = len(disc_lattice(0.003, D0))
+    period = D0 / 0.2
+    counts = []
+    for _ in range(3):
+        sim.advance(1)
+        counts.append(sim.count)
+    for frame, count in enumerate(counts, start=1):
+        t_last = (frame * sim.steps_per_frame - 1) * sim.dt  # the last step of the frame started then
+        layers = math.floor((t_last - 0.01) / period + 1e-9) + 1
+        assert count == per_layer * layers
+    # the inflow: speed x nozzle area at rest density, as closely as a lattice of the disc allows
+    assert per_layer * D0**3 / period == pytest.approx(0.2 * math.pi * 0.003**2, rel=0.35)
+
+
+def test_nothing_before_start_nothing_after_stop_and_the_budget_holds():
+    sim = Simulation(scene({"start": 0.05, "stop": 0.08}))
+    sim.advance(2)
+    assert sim.count == 0
+    sim.advance(4)
+    per_layer = len(disc_lattice(0.003, D0))
+    assert sim.count == per_layer * math.ceil((0.08 - 0.05) / (D0 / 0.2) - 1e-9)
+    capped = Simulation(scene({"particles": 20}))
+    capped.advance(3)
+    assert capped.count == 20 and capped.capacity == 20
+
+
+def test_emitted_particles_start_at_the_nozzle_with_its_velocity():
+    sim = Simulation(scene({"direction": [1.0, 0.0, 0.0], "center": [0.0, 0.0, 0.0], "radius": 0.001},
+                           simulation={"particle_spacing": D0, "gravity": [0.0, 0.0, 0.0]}))
+    sim.step()
+    x, v = sim.positions(), sim.velocities()
+    assert len(x) == 1
+    assert np.allclose(v, [[0.2, 0.0, 0.0]], atol=1e-3)  # moved one step with the nozzle's speed
+    assert np.allclose(x, [[0.2 * sim.dt, 0.0, 0.0]], atol=1e-5)
+
+
+def test_a_nozzle_inside_liquid_lets_nothing_in():
+    s = scene({"speed": 0.01}, fluid=[{"shape": "sphere", "center": [0.0, 0.0, 0.05], "radius": 0.01}],
+              simulation={"particle_spacing": D0, "gravity": [0.0, 0.0, 0.0]})
+    sim = Simulation(s)
+    before = sim.count
+    sim.advance(2)
+    assert sim.count == before
+    x = sim.positions()
+    d = np.linalg.norm(x[:, None] - x[None], axis=2) + np.eye(len(x))
+    assert d.min() > 0.5 * OVERLAP * D0
+
+
+def test_sinks_remove_what_leaves_the_region_and_keep_the_order():
+    box = {"shape": "box", "center": [0.0, 0.0, 0.04], "size": [0.05, 0.05, 0.03]}  # kept: z in [0.025, 0.055]
+    sim = Simulation(scene({"speed": 0.5}, sink=[box]))
+    sim.advance(6)
+    x = sim.positions()
+    assert sim.count < sim.sources.nozzles[0].emitted  # some have left through the bottom
+    assert np.all(x[:, 2] >= 0.025 - 1e-6)
+    assert np.all(np.diff(x[:, 2]) >= -2 * D0)  # emitted in order: the oldest (lowest) first
+    plane = Simulation(scene({"speed": 0.5}, sink=[{"shape": "plane", "center": [0.0, 0.0, 0.03]}]))
+    plane.advance(6)
+    assert plane.count and np.all(plane.positions()[:, 2] >= 0.03)
+    drain = Simulation(scene({"speed": 0.5}, sink=[{**box, "remove": "inside"}]))
+    drain.advance(6)
+    assert not np.any(np.all(np.abs(drain.positions() - [0.0, 0.0, 0.04]) <= [0.025, 0.025, 0.015], axis=1))
+
+
+def test_a_run_with_emitters_continues_exactly_from_its_state():
+    s = scene({"speed": 0.5}, sink=[{"shape": "plane", "center": [0.0, 0.0, 0.035]}])
+    whole = Simulation(s)
+    whole.advance(6)
+    first = Simulation(s)
+    first.advance(3)
+    state = first.state()
+    second = Simulation(s)
+    second.restore(state)
+    second.advance(3)
+    assert second.count == whole.count
+    assert np.array_equal(second.positions(), whole.positions())
+
+
+WET = {"shape": "plane", "size": [0.04, 0.04], "segments": 20, "contact_angle": 90.0, "wetness": True,
+       "drying_time": 0.05}
+
+
+def test_wetness_rises_under_the_liquid_and_dries_at_its_rate():
+    s = scene({"center": [0.0, 0.0, 0.006], "speed": 0.3, "stop": 0.02}, solid=[WET])
+    sim = Simulation(s)
+    sim.advance(3)
+    wet = sim.wet.per_solid()["plane0"]
+    verts = sim.wet.solids[0].vertices
+    x = sim.positions()
+    x = x[x[:, 2] < 0.75 * D0]  # in contact with the plane
+    near = np.linalg.norm(verts[:, None, :2] - x[None, :, :2], axis=2).min(axis=1) < 0.5 * D0
+    assert near.sum() > 5 and wet[near].min() > 0.9
+    far = np.linalg.norm(verts[:, :2], axis=1) > 0.015
+    assert wet[far].max() == 0.0
+    # lift the liquid away: what was wet dries by exp(-t / drying_time)
+    before = wet.copy()
+    sim.x.assign(sim.x.numpy() + np.array([0.0, 0.0, 0.1], np.float32))
+    sim.advance(1)
+    after = sim.wet.per_solid()["plane0"]
+    expected = before * math.exp(-sim.steps_per_frame * sim.dt / 0.05)
+    assert np.allclose(after, expected, rtol=1e-4, atol=1e-7)
+
+
+def test_wet_solids_are_written_per_frame_with_their_wetness(tmp_path):
+    from meniscus.io.output import run_to_folder
+
+    s = scene({"center": [0.0, 0.0, 0.006], "speed": 0.3, "stop": 0.02}, solid=[WET])
+    run_to_folder(Simulation(s), tmp_path, 2)
+    static, faces, _ = read_mesh(tmp_path / "solids" / "plane0.ply")
+    for frame in range(3):
+        verts, f, fields = read_mesh(tmp_path / "solids" / "plane0" / f"{frame:05d}.ply")
+        assert np.array_equal(f, faces) and np.allclose(verts, static)
+        assert fields["wetness"].shape == (len(verts),)
+    assert fields["wetness"].max() > 0.9
+
+
+@pytest.mark.parametrize("emitter, sink, key", [
+    ({"stop": 0.1, "start": 0.2}, None, "emitter[0].stop"),
+    ({"direction": [0.0, 0.0, 0.0]}, None, "emitter[0].direction"),
+    ({"radius": -1.0}, None, "emitter[0].radius"),
+    ({}, {"shape": "box"}, "sink[0].size"),
+    ({}, {"shape": "plane", "normal": [0.0, 0.0, 0.0]}, "sink[0].normal"),
+])
+def test_bad_emitters_and_sinks_name_their_key(emitter, sink, key):
+    with pytest.raises(SceneError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        scene(emitter, **({"sink": [sink]} if sink else {}))
