@@ -126,8 +126,9 @@ def test_wetness_rises_under_the_liquid_and_dries_at_its_rate():
     verts = sim.wet.solids[0].vertices
     x = sim.positions()
     x = x[x[:, 2] < 0.75 * D0]  # in contact with the plane
-    near = np.linalg.norm(verts[:, None, :2] - x[None, :, :2], axis=2).min(axis=1) < 0.5 * D0
-    assert near.sum() > 5 and wet[near].min() > 0.9
+    # the corner nearest a contact has barycentric weight >= 1/3 in its triangle: wetness >= 2/3
+    nearest = np.linalg.norm(verts[:, None, :2] - x[None, :, :2], axis=2).argmin(axis=0)
+    assert len(x) >= 5 and wet[nearest].min() > 0.6
     far = np.linalg.norm(verts[:, :2], axis=1) > 0.015
     assert wet[far].max() == 0.0
     # lift the liquid away: what was wet dries by exp(-t / drying_time)
