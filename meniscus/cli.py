@@ -1,5 +1,6 @@
 """Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`,
-`meniscus run --resume DIR`, `meniscus sweep`, `meniscus contact-angle`."""
+`meniscus run --resume DIR`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
+`meniscus contact-angle`."""
 
 from __future__ import annotations
 
@@ -61,16 +62,20 @@ def run(
     device: Optional[str] = typer.Option(None, "--device", help="cpu, cuda or auto (default: the scene's)."),
     overrides: list[str] = typer.Option([], "--set", help="Override a scene key: key.path=value (repeatable)."),
     resume: Optional[Path] = typer.Option(None, "--resume", help="Continue the run in this folder from its newest checkpoint."),
+    formats: list[str] = typer.Option([], "--format", help="Also write usd or vtk when the run ends (repeatable)."),
 ) -> None:
     """Simulate SCENE and write frames, solids, checkpoints and a summary to OUT.
 
     Exit codes: 0 done, 2 bad input, 3 the simulation went unstable (frames before it are intact),
-    130 interrupted (resume with --resume OUT)."""
+    130 interrupted (resume with --resume OUT).
+
+    --format exports the frames that exist, however the run ended, as `meniscus export OUT` does."""
     from meniscus.io.output import resume_in_folder, run_to_folder
     from meniscus.simulation import Simulation
 
     if frames is not None and frames < 0:
         fail(f"--frames: expected a number >= 0, got {frames}")
+    _check_formats(formats)
     report = lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count)  # noqa: E731
     if resume is not None:
         if scene is not None or out is not None or overrides:
@@ -99,6 +104,8 @@ def run(
         summary = run_to_folder(sim, out, sim.scene.model.simulation.frames, report)
         folder = out
     progress.close()
+    if formats:
+        _export(folder, formats, surfaces=False)
     if summary["status"] == "unstable":
         fail(f"{summary['message']}; frames 0-{summary['frames']} in {folder} are intact", 3)
     if summary["status"] == "interrupted":
@@ -107,6 +114,37 @@ def run(
         f"wrote {summary['frames']} frames of {summary['particles']} particles to {folder} "
         f"(max density error {summary['max_density_error']:.4f})"
     )
+
+
+def _check_formats(formats: list[str]) -> None:
+    from meniscus.io.export import ExportError, check_formats
+
+    try:
+        check_formats(formats)
+    except ExportError as exc:
+        fail(str(exc))
+
+
+def _export(folder: Path, formats: list[str], surfaces: bool) -> None:
+    from meniscus.io.export import ExportError, export_run
+
+    try:
+        written = export_run(folder, formats, surfaces)
+    except (ExportError, OSError) as exc:
+        fail(str(exc))
+    for path in written:
+        typer.echo(f"wrote {path}")
+
+
+@app.command()
+def export(
+    run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run` (finished, unstable or interrupted)."),
+    formats: list[str] = typer.Option(["usd", "vtk"], "--format", help="usd or vtk (repeatable; default both)."),
+    surfaces: bool = typer.Option(False, "--surfaces", help="Also reconstruct the liquid's surface mesh per frame."),
+) -> None:
+    """Write RUN_DIR's frames for other tools: usd -> RUN_DIR/meniscus.usdc (Houdini, Blender,
+    usdview, Omniverse), vtk -> RUN_DIR/vtk/*.pvd and .vtp (ParaView). Prints the files to open."""
+    _export(run_dir, formats, surfaces)
 
 
 @app.command()
@@ -153,6 +191,38 @@ def contact_angle(
     cap_text = f"spherical cap {cap['mean']:.1f} +- {cap['std']:.1f} deg" if cap else "too flat for a spherical cap"
     typer.echo(f"{cap_text}, 2 atan(height/base) {hb['mean']:.1f} +- {hb['std']:.1f} deg "
                f"over {len(result['frames'])} frames", err=True)
+
+
+@app.command()
+def render(
+    run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run`."),
+    width: Optional[int] = typer.Option(None, "--width", help="Picture width in pixels (default: the scene's [render], 960)."),
+    height: Optional[int] = typer.Option(None, "--height", help="Picture height in pixels (default: [render], 540)."),
+    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel (default: [render], 16); noise falls as 1/sqrt(spp)."),
+    frames: Optional[str] = typer.Option(None, "--frames", help="START:STOP[:STEP] (STOP excluded, parts optional) or N; default: all."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for the pictures (default: RUN_DIR/render)."),
+    video: Optional[bool] = typer.Option(None, "--video/--no-video", help="Write movie.mp4 (default: when there is more than one frame)."),
+    sheet: int = typer.Option(0, "--sheet", help="Also sheet.png: N evenly spaced frames in a grid, each with its time."),
+) -> None:
+    """Draw RUN_DIR's liquid (its surface, reconstructed from the particles) and solids (darker where
+    wet): OUT/NNNNN.png per frame, OUT/movie.mp4 and OUT/sheet.png.
+
+    Camera, picture size, samples and colours come from the run's [render] table in scene.toml;
+    the options override them. The movie plays at the scene's frame rate divided by the frame step."""
+    from meniscus.io.run_folder import ExportError
+    from meniscus.render.frames import RenderError
+    from meniscus.render.pipeline import plan, render_job
+
+    try:
+        job = plan(run_dir, frames, out, video, sheet, width=width, height=height, spp=spp)
+    except (ExportError, SceneError, RenderError) as exc:
+        fail(str(exc))
+    progress = Progress(len(job.frames), sys.stderr.isatty())
+    written = render_job(job, lambda done, t, sec, n: progress.update(done, t, sec * 1e3, n))
+    progress.close()
+    pictures = len(job.frames)
+    typer.echo(f"wrote {pictures} picture{'s' * (pictures > 1)} to {job.out}"
+               + "".join(f", {p.name}" for p in written if not p.stem.isdigit()))
 
 
 @app.command()

@@ -86,6 +86,25 @@ class OutputSettings(_Table):
     checkpoint_every: Annotated[int, Strict(), Field(ge=0)] = 10  # frames between checkpoints; 0: none
 
 
+Fraction = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+Color = tuple[Fraction, Fraction, Fraction]
+Pixels = Annotated[int, Strict(), Field(ge=8, le=8192)]
+
+
+class RenderSettings(_Table):
+    """`meniscus render` (meniscus.render): camera, picture size, samples and colours."""
+
+    camera_position: FiniteVec3 | None = None  # None: framing every solid and the fluid of all frames
+    camera_target: FiniteVec3 | None = None  # None: the centre of that framing
+    fov: Annotated[float, Strict(), Field(gt=1.0, lt=170.0)] = 35.0  # horizontal field of view, degrees
+    width: Pixels = 960
+    height: Pixels = 540
+    spp: Annotated[int, Strict(), Field(ge=1, le=65536)] = 16  # samples per pixel
+    liquid_color: Color = (0.92, 0.97, 1.0)  # tint of the light passing into or out of the liquid
+    solid_color: Color = (0.66, 0.63, 0.58)  # dry albedo of the solids
+    wet_darkening: Fraction = 0.5  # share of the albedo lost where wetness is 1
+
+
 class SurfaceTension(_Table):
     """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md),
     or sigma in N/m, turned into kappa_f by the flat-surface energy at the scene's resolution."""
@@ -119,6 +138,14 @@ class FluidBlock(_Table):
         return self
 
 
+class Keyframe(_Table):
+    """Where a moving solid is at `time`: a rigid motion applied after its placement, about its pivot."""
+
+    time: NonNegative
+    translation: FiniteVec3 = (0.0, 0.0, 0.0)
+    rotation: FiniteVec3 = (0.0, 0.0, 0.0)  # degrees, x then y then z
+
+
 class Solid(_Table):
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100)] | None = None  # file name
     shape: Literal["plane", "box", "sphere", "cylinder", "face"] | None = None  # face: the built-in head
@@ -133,13 +160,23 @@ class Solid(_Table):
     translation: FiniteVec3 = (0.0, 0.0, 0.0)
     rotation: FiniteVec3 = (0.0, 0.0, 0.0)
     scale: Positive | tuple[Positive, Positive, Positive] = 1.0
+    motion: list[Keyframe] = Field(default_factory=list)  # keyframes, linear in time (rotations by slerp)
+    pivot: FiniteVec3 | None = None  # centre of the keyframed rotations; default: the placed mesh's centre
+    mesh_sequence: str | None = None  # a deforming mesh: file pattern with {frame}, e.g. "wave/{frame:04d}.obj"
+    sequence_rate: Positive | None = None  # mesh_sequence files per second; default: simulation.frame_rate
+    friction: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.0  # tangential drag: 0 slip, 1 no-slip
     wetness: Annotated[bool, Strict()] = False  # track per-vertex wetness, written per frame in solids/NAME/
     drying_time: Positive = 10.0  # seconds for wetness to fall to 1/e once nothing touches it
 
     @model_validator(mode="after")
     def _source(self) -> "Solid":
-        if (self.shape is None) == (self.mesh is None):
-            raise ValueError("give exactly one of 'shape' or 'mesh'")
+        if sum(x is not None for x in (self.shape, self.mesh, self.mesh_sequence)) != 1:
+            raise ValueError("give exactly one of 'shape', 'mesh' or 'mesh_sequence'")
+        if self.mesh_sequence is not None and self.motion:
+            raise ValueError("motion: a mesh_sequence moves by its files; give one or the other")
+        times = [k.time for k in self.motion]
+        if times != sorted(times) or len(set(times)) != len(times):
+            raise ValueError(f"motion: keyframe times must increase, got {times}")
         if self.adhesion is not None and self.contact_angle is not None:
             raise ValueError("give 'adhesion' or 'contact_angle', not both")
         sizes = {"plane": 2, "box": 3}
@@ -198,6 +235,7 @@ class SceneModel(_Table):
     surface_tension: SurfaceTension = SurfaceTension()
     health: HealthSettings = HealthSettings()
     output: OutputSettings = OutputSettings()
+    render: RenderSettings = RenderSettings()
     fluid: list[FluidBlock] = Field(default_factory=list)
     solid: list[Solid] = Field(default_factory=list)
     emitter: list[Emitter] = Field(default_factory=list)
@@ -373,6 +411,22 @@ class Scene:
             for i, item in enumerate(items):
                 if item.mesh is not None and not self.resolve(item.mesh).is_file():
                     raise SceneError(f"{self.source}: {kind}[{i}].mesh: file not found: {self.resolve(item.mesh)}")
+        for i, solid in enumerate(self.model.solid):
+            if solid.mesh_sequence is not None:
+                first = self.sequence_file(i, 0)
+                if not first.is_file():
+                    raise SceneError(f"{self.source}: solid[{i}].mesh_sequence: its first file is missing: {first}")
+
+    def sequence_file(self, index: int, frame: int) -> Path:
+        """File `frame` of solid `index`'s mesh_sequence."""
+        pattern = self.model.solid[index].mesh_sequence or ""
+        try:
+            if "{frame" not in pattern:
+                raise ValueError(pattern)
+            return self.resolve(pattern.format(frame=frame))
+        except (KeyError, IndexError, ValueError):
+            raise SceneError(f"{self.source}: solid[{index}].mesh_sequence: expected a pattern with {{frame}}, "
+                             f"e.g. 'wave/{{frame:04d}}.obj', got {pattern!r}") from None
 
     def resolve(self, relative: str) -> Path:
         p = Path(relative)
@@ -418,8 +472,9 @@ class Scene:
         data = self.model.model_dump(mode="json", exclude_none=True)
         for kind in ("fluid", "solid"):
             for item in data.get(kind, []):
-                if "mesh" in item:
-                    item["mesh"] = str(self.resolve(item["mesh"]).resolve())
+                for key in ("mesh", "mesh_sequence"):
+                    if key in item:
+                        item[key] = str(self.resolve(item[key]).absolute())
         return data
 
 

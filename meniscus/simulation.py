@@ -16,11 +16,12 @@ import warnings
 import numpy as np
 import warp as wp
 
-from meniscus import emitters, health, neighbors, solver, wetness
+from meniscus import emitters, health, motion, neighbors, solver, wetness
 from meniscus import solver as K
 from meniscus.emitters import ParticleSources
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
+from meniscus.motion import SolidMotion, follow_solids
 from meniscus.neighbors import NeighborLists
 from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
@@ -59,7 +60,7 @@ def set_atomic_order(device: str, deterministic: bool) -> None:
     if not device.startswith("cuda"):
         return
     mode = wp.DeterministicMode.RUN_TO_RUN if deterministic else wp.DeterministicMode.NOT_GUARANTEED
-    for module in (solver, health, neighbors, emitters, wetness):
+    for module in (solver, health, neighbors, emitters, wetness, motion):
         wp.set_module_options({"deterministic": mode}, module=module)
 
 
@@ -110,6 +111,8 @@ class Simulation:
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
             self.solids = SolidSet.from_scene(scene, self.device)
+            self.motion = SolidMotion(scene, self.solids)
+            self.motion.move_to(0.0, None)
             self.solid_params = self._solid_params()
             x, v = seed_particles(scene, self.solids, self.solid_params)
         self.warnings = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
@@ -121,8 +124,9 @@ class Simulation:
         self.sources.reserve(self.capacity)
         self.steps_per_frame = scene.substeps
         self.dt = scene.frame_dt / self.steps_per_frame
-        self.wet = WetTraces([(s, spec.drying_time) for s, spec in zip(self.solids.solids, scene.model.solid)
-                              if spec.wetness], scene.spacing, self.dt, self.device)
+        self.wet = WetTraces([(s, spec.drying_time, r) for s, spec, r in
+                              zip(self.solids.solids, scene.model.solid, self.solids.vertex_ranges) if spec.wetness],
+                             self.solids.points, scene.spacing, self.dt, self.device)
         self.frame = 0
         self.time = 0.0
         self.gravity = wp.vec3(*sim.gravity)
@@ -139,6 +143,8 @@ class Simulation:
         s.two_sided = self.solids.two_sided
         s.skip_edges = self.solids.skip_edges
         s.adhesion = self.solids.adhesion
+        s.friction = self.solids.friction
+        s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
         return s
 
@@ -171,6 +177,7 @@ class Simulation:
         self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
         self.correction = vec()  # x - x* of the last step: where the next descent starts
+        self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
         self.grad, self.diag, self.grad_prev, self.direction = vec(), scal(), vec(), vec()
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
@@ -259,11 +266,20 @@ class Simulation:
         if self.sources.nozzles:
             self._set_count(self.sources.emit(self.time, self.count, self.x, self.v, self.correction))
         n = self.count
+        if self.motion.moving:
+            self.motion.move_to(self.time + self.dt, self.time)
+            if self.wet:
+                self.wet.follow()
         if n == 0:
             self.time += self.dt
             return
+        if self.motion.active:
+            d0 = self.scene.spacing
+            self.launch(follow_solids, n, [self.x, self.v, self.solid_params, self.motion.largest_move + d0 + 2 * self.gap,
+                                           d0, self.gap, 1.0 / self.dt, self.carry], light=True)
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                   self.gap, self.correction, self.params.trust * self.warm_start], light=True)
+                                   self.gap, self.correction, self.params.trust * self.warm_start, self.carry],
+                    light=True)
         self.neighbors.build(self.x_pred, n)
         self._descend()
         self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)
@@ -321,6 +337,9 @@ class Simulation:
         for name in ("x", "v", "correction"):
             getattr(self, name)[:n].assign(state[name])
         self.sources.restore(state["emitters"])
+        self.motion.move_to(float(state["time"]), None)
+        if self.wet:
+            self.wet.follow()
         if self.wet:
             self.wet.wetness.assign(state["wetness"])
         self.stats.assign(state["stats"])

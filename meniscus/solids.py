@@ -28,6 +28,8 @@ class SolidMesh:
     faces: np.ndarray  # (F, 3) int64
     closed: bool
     adhesion: float = 0.0  # K_s, J/m
+    friction: float = 0.0  # share of the tangential velocity relative to the solid removed in contact
+    deforms: bool = False  # a mesh sequence: its flat regions need not stay flat
 
 
 def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
@@ -99,24 +101,33 @@ def load_mesh_file(path: str, where: str) -> trimesh.Trimesh:
     return loaded
 
 
+def place(spec: Solid, vertices: np.ndarray) -> np.ndarray:
+    """A solid's mesh vertices scaled, rotated and translated into the world."""
+    scale = np.broadcast_to(np.asarray(spec.scale, dtype=np.float64), (3,))
+    verts = (np.asarray(vertices, dtype=np.float64) * scale) @ rotation_matrix(spec.rotation).T
+    return verts + np.asarray(spec.translation)
+
+
 def build_solid(scene: Scene, index: int) -> SolidMesh:
     """Load or generate solid `index` of the scene, place it, check it and orient it."""
     spec = scene.model.solid[index]
     where = f"{scene.source}: solid[{index}]"
-    mesh = load_mesh_file(str(scene.resolve(spec.mesh)), where) if spec.mesh else primitive(spec)
-    scale = np.broadcast_to(np.asarray(spec.scale, dtype=np.float64), (3,))
-    verts = (np.asarray(mesh.vertices, dtype=np.float64) * scale) @ rotation_matrix(spec.rotation).T
-    verts = verts + np.asarray(spec.translation)
-    placed = repair(verts, np.asarray(mesh.faces, dtype=np.int64), where, scene.spacing)
+    source = scene.sequence_file(index, 0) if spec.mesh_sequence else (scene.resolve(spec.mesh) if spec.mesh else None)
+    mesh = load_mesh_file(str(source), where) if source is not None else primitive(spec)
+    placed = repair(place(spec, mesh.vertices), np.asarray(mesh.faces, dtype=np.int64), where, scene.spacing)
+    if spec.mesh_sequence and (len(placed.faces), len(placed.vertices)) != (len(mesh.faces), len(mesh.vertices)):
+        raise SceneError(f"{where}.mesh_sequence: {source} needs repair (repeated vertices or broken triangles); "
+                         "the files of a sequence must be clean meshes of one topology")
     closed = bool(placed.is_watertight)
     if closed:
         if (placed.volume > 0.0) == spec.container:  # a container's solid is outside: its normals point in
             placed.invert()
     elif spec.container:
         raise SceneError(f"{where}: container = true needs a closed mesh; this one has {why_not_closed(placed)}")
-    name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{scene.resolve(spec.mesh).stem}{index}")
+    name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{source.stem}{index}")
     adhesion = scene.solid_adhesion(index) * scene.surface_unit
-    return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion)
+    return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion, spec.friction,
+                     spec.mesh_sequence is not None)
 
 
 def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, ...]:
@@ -165,6 +176,8 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
 def simulated_faces(solid: SolidMesh, merge_flat: bool) -> tuple[np.ndarray, np.ndarray]:
     """The triangles the device integrates (the solid's, flat regions merged unless not merge_flat:
     the same surface) and their coplanar-edge masks."""
+    if solid.deforms:  # no edge may be skipped on a surface that bends
+        return solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
     pairs = coplanar_neighbours(solid.vertices, solid.faces)
     faces = merge_flat_patches(solid.vertices, solid.faces, pairs[:2]) if merge_flat else solid.faces
     if faces is solid.faces:  # nothing merged: the pairs found above still hold
@@ -188,12 +201,16 @@ class SolidSet:
             two_sided = np.concatenate([np.full(len(f), 0 if s.closed else 1, np.int32) for s, f in zip(solids, simulated)])
             skip = np.concatenate(masks)
             adhesion = np.concatenate([np.full(len(f), s.adhesion, np.float32) for s, f in zip(solids, simulated)])
+            friction = np.concatenate([np.full(len(f), s.friction, np.float32) for s, f in zip(solids, simulated)])
         else:  # a single far-away triangle keeps the BVH valid; it is never within reach
             verts = np.array([[1e6, 1e6, 1e6], [1e6 + 1, 1e6, 1e6], [1e6, 1e6 + 1, 1e6]], np.float32)
             faces = np.array([[0, 1, 2]], np.int32)
             two_sided = np.ones(1, np.int32)
             skip = np.zeros(1, np.int32)
             adhesion = np.zeros(1, np.float32)
+            friction = np.zeros(1, np.float32)
+            offsets = np.zeros(1, np.int64)
+        self.vertex_ranges = list(zip(offsets[:-1], offsets[1:]))  # each solid's vertices in `points`
         self.triangle_count = sum(len(s.faces) for s in solids)  # as given; the device holds device_triangles
         self.device_triangles = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
@@ -201,6 +218,8 @@ class SolidSet:
         self.two_sided = wp.array(two_sided, dtype=wp.int32, device=device)
         self.skip_edges = wp.array(skip, dtype=wp.int32, device=device)
         self.adhesion = wp.array(adhesion, dtype=float, device=device)
+        self.friction = wp.array(friction, dtype=float, device=device)
+        self.displacement = wp.zeros(len(verts), dtype=wp.vec3, device=device)  # of each vertex over the last step
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
 
     @classmethod

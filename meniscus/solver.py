@@ -59,6 +59,8 @@ class SolidParams:
     two_sided: wp.array(dtype=wp.int32)
     skip_edges: wp.array(dtype=wp.int32)
     adhesion: wp.array(dtype=float)  # K_T of each triangle's solid, J/m
+    friction: wp.array(dtype=float)  # of each triangle's solid
+    displacement: wp.array(dtype=wp.vec3)  # of each vertex over the step being taken (moving solids)
     triangles: int  # 0 when the scene has no solids
 
 
@@ -81,17 +83,19 @@ def predict(
     gap: float,
     correction: wp.array(dtype=wp.vec3),
     trust: float,
+    carry: wp.array(dtype=wp.vec3),
     chunks: int,
     chunk: int,
 ):
-    """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact).
+    """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact). A particle that a
+    moving solid carried this step (meniscus.motion) started the step `carry` behind its x.
 
     The descent starts from x* plus the previous step's correction (x - x*), within the trust
     region: the pressure that holds a resting fluid up changes little from step to step."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
-    x_start[i] = x[i]
+    x_start[i] = x[i] - carry[i]
     xp = constrained_move(x[i], x[i] + dt * vi, S, gap)
     x_pred[i] = xp
     c = correction[i]

@@ -39,16 +39,20 @@ def dry(wetness: wp.array(dtype=float), keep: wp.array(dtype=float)):
 class WetTraces:
     """The wetness of every vertex of the solids with `wetness = true`, on the device."""
 
-    def __init__(self, solids: list[tuple[SolidMesh, float]], spacing: float, dt: float, device: str) -> None:
-        """`solids`: (solid, drying_time) pairs; nothing is allocated when the list is empty."""
-        self.solids = [s for s, _ in solids]
+    def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int]]], solid_points: wp.array, spacing: float,
+                 dt: float, device: str) -> None:
+        """`solids`: (solid, drying_time, its vertex range in `solid_points`), the device vertices of
+        every solid (followed when they move); nothing is allocated when the list is empty."""
+        self.solids = [s for s, _, _ in solids]
+        self.sources = [r for _, _, r in solids]
+        self.solid_points = solid_points
         self.device = device
         self.reach = spacing
         self.ranges: list[tuple[int, int]] = []
         if not solids:
             return
         start, verts, faces, keep = 0, [], [], []
-        for solid, drying in solids:
+        for solid, drying, _ in solids:
             verts.append(solid.vertices)
             faces.append(solid.faces + start)
             keep.append(np.full(len(solid.vertices), math.exp(-dt / drying)))
@@ -62,6 +66,12 @@ class WetTraces:
 
     def __bool__(self) -> bool:
         return bool(self.solids)
+
+    def follow(self) -> None:
+        """Take the solids' vertices where they are now (moving solids) and refit the BVH."""
+        for (a, b), (src, _) in zip(self.ranges, self.sources):
+            wp.copy(self.points, self.solid_points, a, int(src), b - a)
+        self.mesh.refit()
 
     def touch(self, x: wp.array, count: int) -> None:
         """Wet what the particles [0, count) touch (once a step)."""

@@ -96,15 +96,18 @@ class RunOutput:
             write_mesh(self.folder / "solids" / f"{solid.name}.ply", solid.vertices, solid.faces)
 
     def write_frame(self) -> None:
-        """The particles, and each solid with a wet trace as solids/NAME/NNNNN.ply with its wetness."""
+        """The particles, and each moving or wet solid as solids/NAME/NNNNN.ply (with its wetness)."""
         sim = self.sim
         write_particles(self._frame_path(sim.frame), sim.positions(), sim.velocities(), sim.densities())
-        if not sim.wet:
-            return
-        for solid, wetness in zip(sim.wet.solids, sim.wet.per_solid().values()):
+        wet = sim.wet.per_solid() if sim.wet else {}
+        for i, solid in enumerate(sim.solids.solids):
+            moves = i in sim.motion.moving_solids
+            if not moves and solid.name not in wet:
+                continue
             (self.folder / "solids" / solid.name).mkdir(exist_ok=True)
-            write_mesh(self.folder / "solids" / solid.name / f"{sim.frame:05d}.ply", solid.vertices, solid.faces,
-                       {"wetness": wetness})
+            write_mesh(self.folder / "solids" / solid.name / f"{sim.frame:05d}.ply",
+                       sim.motion.points_of(i) if moves else solid.vertices, solid.faces,
+                       {"wetness": wet[solid.name]} if solid.name in wet else None)
 
     def checkpoint(self) -> None:
         save_checkpoint(self.checkpoints, self.sim.state(), self.seconds_per_frame, self.digest)

@@ -1,0 +1,175 @@
+"""USD and VTK exports, read back with their own libraries (pxr, vtk), against the PLY frames."""
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdValidation
+from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+from meniscus.io.export import export_run
+from meniscus.io.ply import read_mesh, read_particles, write_mesh, write_particles
+from tests.helpers import meniscus
+
+D0 = 0.01
+RATE = 30.0
+COUNTS = [27, 5, 0]  # emitters add and sinks remove: the count changes between frames, and may be 0
+
+
+def _blob(n: int, rng: np.random.Generator) -> np.ndarray:
+    """n particles: a 3x3x3 lattice at spacing d0 (a surface to reconstruct) or random ones."""
+    if n == 27:
+        return np.stack(np.meshgrid(*[np.arange(3) * D0] * 3), axis=-1).reshape(-1, 3) + rng.normal(0, 1e-4, (27, 3))
+    return rng.uniform(-0.05, 0.05, (n, 3))
+
+
+@pytest.fixture()
+def run_dir(tmp_path: Path) -> Path:
+    """A run folder as `meniscus run` leaves it, with a static floor and a moving, wetting cup."""
+    rng = np.random.default_rng(1)
+    folder = tmp_path / "run"
+    (folder / "particles").mkdir(parents=True)
+    (folder / "solids" / "cup").mkdir(parents=True)
+    (folder / "scene.toml").write_text(f"[simulation]\nframe_rate = {RATE}\nparticle_spacing = {D0}\n")
+    for frame, n in enumerate(COUNTS):
+        write_particles(folder / "particles" / f"{frame:05d}.ply", _blob(n, rng), rng.normal(size=(n, 3)),
+                        rng.uniform(900, 1100, n))
+    quad = np.array([[0, 1, 2], [0, 2, 3]])
+    write_mesh(folder / "solids" / "floor.ply", np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0.0]]), quad)
+    cup = rng.uniform(size=(4, 3))
+    write_mesh(folder / "solids" / "cup.ply", cup, quad)
+    for frame in range(len(COUNTS)):
+        write_mesh(folder / "solids" / "cup" / f"{frame:05d}.ply", cup + [0, 0, 0.1 * frame], quad,
+                   {"wetness": np.linspace(0, 1, 4) * frame / 2})
+    return folder
+
+
+def _xyz(data: dict[str, np.ndarray], names: str = "xyz") -> np.ndarray:
+    return np.column_stack([data[n] for n in names])
+
+
+def test_usd_stage_holds_every_frame(run_dir: Path):
+    assert export_run(run_dir, ["usd"]) == [run_dir / "meniscus.usdc"]
+    stage = Usd.Stage.Open(str(run_dir / "meniscus.usdc"))
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert stage.GetTimeCodesPerSecond() == RATE and stage.GetFramesPerSecond() == RATE
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0, len(COUNTS) - 1)
+    points = UsdGeom.Points(stage.GetPrimAtPath("/World/particles"))
+    assert list(points.GetWidthsAttr().Get()) == pytest.approx([D0])
+    density = UsdGeom.PrimvarsAPI(points).GetPrimvar("density")
+    for frame, n in enumerate(COUNTS):
+        data = read_particles(run_dir / "particles" / f"{frame:05d}.ply")
+        xyz = np.array(points.GetPointsAttr().Get(frame), dtype=np.float32).reshape(-1, 3)
+        assert len(xyz) == n
+        np.testing.assert_array_equal(xyz, _xyz(data))
+        velocities = np.array(points.GetVelocitiesAttr().Get(frame), dtype=np.float32).reshape(-1, 3)
+        np.testing.assert_array_equal(velocities, _xyz(data, ("vx", "vy", "vz")))
+        np.testing.assert_array_equal(np.array(density.Get(frame), dtype=np.float32), data["density"])
+
+
+def test_usd_solids_move_and_carry_wetness(run_dir: Path):
+    export_run(run_dir, ["usd"])
+    stage = Usd.Stage.Open(str(run_dir / "meniscus.usdc"))
+    floor = UsdGeom.Mesh(stage.GetPrimAtPath("/World/solids/floor"))
+    assert floor.GetPointsAttr().GetNumTimeSamples() == 0 and floor.GetSubdivisionSchemeAttr().Get() == "none"
+    _, faces, _ = read_mesh(run_dir / "solids" / "floor.ply")
+    assert list(floor.GetFaceVertexIndicesAttr().Get()) == faces.ravel().tolist()
+    assert list(floor.GetFaceVertexCountsAttr().Get()) == [3, 3]
+    cup = UsdGeom.Mesh(stage.GetPrimAtPath("/World/solids/cup"))
+    wetness = UsdGeom.PrimvarsAPI(cup).GetPrimvar("wetness")
+    assert wetness.GetInterpolation() == UsdGeom.Tokens.vertex
+    assert cup.GetPointsAttr().GetTimeSamples() == wetness.GetAttr().GetTimeSamples() == [0.0, 1.0, 2.0]
+    for frame in range(len(COUNTS)):
+        vertices, _, fields = read_mesh(run_dir / "solids" / "cup" / f"{frame:05d}.ply")
+        np.testing.assert_array_equal(np.array(cup.GetPointsAttr().Get(frame), dtype=np.float32), vertices)
+        np.testing.assert_array_equal(np.array(wetness.Get(frame), dtype=np.float32), fields["wetness"])
+
+
+def _read_vtp(path: Path):
+    reader = vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader.GetOutput()
+
+
+def _pvd(path: Path) -> list[tuple[float, str]]:
+    return [(float(d.get("timestep")), d.get("file")) for d in ET.parse(path).getroot().iter("DataSet")]
+
+
+def test_vtp_frames_and_pvd_times(run_dir: Path):
+    written = export_run(run_dir, ["vtk"])
+    out = run_dir / "vtk"
+    assert written == [out / "particles.pvd", out / "solids" / "cup.pvd", out / "solids" / "floor.vtp"]
+    assert _pvd(out / "particles.pvd") == [(f / RATE, f"particles_{f:05d}.vtp") for f in range(len(COUNTS))]
+    for frame, n in enumerate(COUNTS):
+        data = read_particles(run_dir / "particles" / f"{frame:05d}.ply")
+        poly = _read_vtp(out / f"particles_{frame:05d}.vtp")
+        assert poly.GetNumberOfPoints() == poly.GetNumberOfVerts() == n
+        if n:
+            np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()), _xyz(data))
+            velocity = vtk_to_numpy(poly.GetPointData().GetArray("velocity"))
+            np.testing.assert_array_equal(velocity, _xyz(data, ("vx", "vy", "vz")))
+            np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("density")), data["density"])
+    assert _read_vtp(out / "solids" / "floor.vtp").GetNumberOfPolys() == 2
+    assert _pvd(out / "solids" / "cup.pvd") == [(f / RATE, f"cup/{f:05d}.vtp") for f in range(len(COUNTS))]
+    _, _, fields = read_mesh(run_dir / "solids" / "cup" / "00002.ply")
+    cup = _read_vtp(out / "solids" / "cup" / "00002.vtp")
+    np.testing.assert_array_equal(vtk_to_numpy(cup.GetPointData().GetArray("wetness")), fields["wetness"])
+
+
+def test_surfaces_change_topology_over_time(run_dir: Path):
+    export_run(run_dir, ["usd", "vtk"], surfaces=True)
+    stage = Usd.Stage.Open(str(run_dir / "meniscus.usdc"))
+    surface = UsdGeom.Mesh(stage.GetPrimAtPath("/World/surface"))
+    assert surface.GetPointsAttr().GetTimeSamples() == [0.0, 1.0, 2.0]
+    assert surface.GetFaceVertexIndicesAttr().GetTimeSamples() == [0.0, 1.0, 2.0]
+    assert len(surface.GetFaceVertexCountsAttr().Get(0)) > 0  # the lattice has a surface
+    assert len(surface.GetFaceVertexCountsAttr().Get(2)) == 0  # no particles, no surface
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    assert not UsdValidation.ValidationContext(validators).Validate(stage)  # USD's own checks pass
+    assert len(_pvd(run_dir / "vtk" / "surface.pvd")) == len(COUNTS)
+
+
+def test_export_command_and_its_errors(run_dir: Path, tmp_path: Path):
+    res = meniscus("export", str(run_dir), "--format", "usd")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == [f"wrote {run_dir / 'meniscus.usdc'}"]
+    for args, words in [((str(tmp_path),), "not a run folder"), ((str(run_dir), "--format", "obj"), "unknown format")]:
+        res = meniscus("export", *args)
+        assert res.returncode == 2 and len(res.stderr.splitlines()) == 1, res.stderr
+        assert res.stderr.startswith("error: ") and words in res.stderr
+
+
+SCENE = """
+[simulation]
+frames = 1
+device = "cpu"
+[[fluid]]
+shape = "box"
+center = [0.0, 0.0, 0.012]
+size = [0.02, 0.02, 0.02]
+[[solid]]
+name = "floor"
+shape = "plane"
+size = [0.1, 0.1]
+"""
+
+
+def test_run_writes_the_formats_it_is_asked_for(tmp_path: Path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE)
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "bad"), "--format", "fbx")
+    assert res.returncode == 2 and "unknown format" in res.stderr and not (tmp_path / "bad").exists()
+    out = tmp_path / "out"
+    res = meniscus("run", str(scene), "--out", str(out), "--format", "usd", "--format", "vtk")
+    assert res.returncode == 0, res.stderr
+    assert f"wrote {out / 'meniscus.usdc'}" in res.stdout.splitlines()
+    stage = Usd.Stage.Open(str(out / "meniscus.usdc"))
+    points = UsdGeom.Points(stage.GetPrimAtPath("/World/particles"))
+    assert points.GetPointsAttr().GetTimeSamples() == [0.0, 1.0]
+    np.testing.assert_array_equal(np.array(points.GetPointsAttr().Get(1), dtype=np.float32),
+                                  _xyz(read_particles(out / "particles" / "00001.ply")))
+    assert stage.GetPrimAtPath("/World/solids/floor").IsA(UsdGeom.Mesh)
+    assert len(_pvd(out / "vtk" / "particles.pvd")) == 2 and (out / "vtk" / "solids" / "floor.vtp").is_file()
