@@ -1,31 +1,38 @@
 """A procedural human head: the solid of the teardrops scene, tears running from the eyes down the cheeks.
 
-The skin is star-shaped about the origin: each direction u of a geodesic sphere goes to radius(u) u,
-the radius being a smooth union of a cranium and a jaw ellipsoid plus smooth bumps and dents (brows, eye
-sockets and closed lids, nose, cheeks, lips, chin, ears). A ray from the origin meets such a skin once,
-so its tessellation cannot cross itself: every triangle stays counter-clockwise seen from the origin.
-Metres, z up, the face toward -y; "left" is the head's own left (+x).
+The skin is star-shaped about CENTRE: each direction u of a geodesic sphere, gathered a little toward
+the nose, goes to CENTRE + r(u) u, r being a smooth union of a cranium and a jaw ellipsoid
+plus smooth bumps and dents (brows, eye sockets and closed lids, nose, cheeks, lips, chin, ears). A ray
+from CENTRE meets such a skin once, so its tessellation cannot cross itself: every triangle stays
+counter-clockwise seen from CENTRE. Metres, z up, the face toward -y; "left" is the head's own left (+x).
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 DEFAULT_SUBDIVISIONS = 58  # 20 * 58^2 = 67,280 triangles
 
 # (centre, semi-axes) of the ellipsoids whose smooth union is the bare head
 CRANIUM = ((0.0, 0.012, 0.015), (0.074, 0.098, 0.095))
-JAW = ((0.0, -0.010, -0.045), (0.064, 0.078, 0.080))
+JAW = ((0.0, -0.008, -0.050), (0.068, 0.078, 0.076))
 UNION_SOFTNESS = 0.005  # m: width of the blend where the two ellipsoids meet
+CENTRE = np.array([0.0, 0.0, -0.02])  # the skin is star-shaped about this point
+NOSE_AXIS = np.array([0.0, -1.0, -0.3]) / np.hypot(1.0, 0.3)  # from CENTRE toward the nose
+GATHER, GATHER_WIDTH = 0.4, 0.25  # directions within ~GATHER_WIDTH rad of it come 1 / (1 - GATHER) closer
 
 # Gaussian bumps (+) and dents (-) along the radius: x, z centre, sx, sz (m), tilt (rad), height (m),
 # placed on the bare head seen from the front; mirrored ones come in pairs about x = 0.
 MIRRORED = (
-    (0.031, 0.012, 0.020, 0.0065, -0.12, 0.0045),  # brow ridge
+    (0.031, 0.012, 0.020, 0.0065, -0.12, 0.0035),  # brow ridge
     (0.030, -0.005, 0.0165, 0.0125, 0.0, -0.0165),  # eye socket
     (0.022, 0.000, 0.0060, 0.0060, 0.0, -0.0030),  # hollow between the brow and the nose
     (0.0305, -0.0075, 0.0110, 0.0068, 0.08, 0.0125),  # closed lid over the eyeball
@@ -40,14 +47,14 @@ MIRRORED = (
     (0.052, -0.085, 0.015, 0.020, 0.0, -0.0030),  # below the cheek, toward the jaw
 )
 CENTRAL = (
-    (0.0, 0.008, 0.012, 0.008, 0.0, 0.0030),  # glabella
+    (0.0, 0.008, 0.012, 0.008, 0.0, 0.0020),  # glabella
     (0.0, -0.068, 0.024, 0.020, 0.0, 0.0080),  # teeth under the lips
     (0.0, -0.0885, 0.0120, 0.0035, 0.0, -0.0012),  # under the lower lip
-    (0.0, -0.1020, 0.0140, 0.0105, 0.0, 0.0070),  # chin
+    (0.0, -0.1030, 0.0150, 0.0110, 0.0, 0.0140),  # chin
 )
 NASION_Z, NOSE_TIP_Z = 0.002, -0.046  # where the nose ridge starts and where it is highest
 NOSE_HEIGHT, SUBNASALE_Z = 0.024, -0.054
-MOUTH_Z, MOUTH_HALF_WIDTH, MOUTH_RISE = -0.0750, 0.022, 0.003
+MOUTH_Z, MOUTH_HALF_WIDTH, MOUTH_RISE = -0.0750, 0.022, 0.0015
 EARS = (  # the same, on the bare head seen from the side: y, z centre, sy, sz, tilt, height
     (0.012, -0.018, 0.011, 0.019, 0.25, 0.0140),  # outer ear
     (0.008, -0.020, 0.0055, 0.0085, 0.25, -0.0080),  # bowl of the ear
@@ -59,7 +66,7 @@ LANDMARKS = {  # name: (x, z) where the skin is seen from the front
     "right_eye_inner": (-0.0170, -0.0085),
     "left_cheek": (0.042, -0.036),
     "right_cheek": (-0.042, -0.036),
-    "chin": (0.0, -0.1020),
+    "chin": (0.0, -0.1030),
 }
 
 
@@ -94,14 +101,25 @@ def geodesic_sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
     return points / np.linalg.norm(points, axis=1, keepdims=True), triangles
 
 
+def _gather_toward_nose(u: np.ndarray) -> np.ndarray:
+    """Directions moved toward the nose, whose skin stretches most along the rays: the angle t to
+    NOSE_AXIS becomes t (1 - GATHER exp(-t^2 / 2 GATHER_WIDTH^2)), which grows with t, so no triangle flips."""
+    cos = np.clip(u @ NOSE_AXIS, -1.0, 1.0)
+    t = np.arccos(cos)
+    across = u - cos[:, None] * NOSE_AXIS
+    across /= np.maximum(np.linalg.norm(across, axis=1, keepdims=True), 1e-300)
+    t = t * (1.0 - GATHER * np.exp(-0.5 * (t / GATHER_WIDTH) ** 2))
+    return np.cos(t)[:, None] * NOSE_AXIS + np.sin(t)[:, None] * across
+
+
 def _ellipsoid_distance(u: np.ndarray, centre: tuple, axes: tuple) -> np.ndarray:
-    """Distance from the origin (inside the ellipsoid) along unit directions u to its surface."""
-    d, c = u / np.asarray(axes), np.asarray(centre) / np.asarray(axes)
+    """Distance from CENTRE (inside the ellipsoid) along unit directions u to its surface."""
+    d, c = u / np.asarray(axes), (np.asarray(centre) - CENTRE) / np.asarray(axes)
     a, b, k = (d * d).sum(axis=1), d @ c, c @ c - 1.0
     return (b + np.sqrt(b * b - a * k)) / a
 
 
-def bare_radius(u: np.ndarray) -> np.ndarray:
+def _bare_radius(u: np.ndarray) -> np.ndarray:
     """Radius of the featureless head: a soft maximum of the cranium and the jaw."""
     r1, r2 = _ellipsoid_distance(u, *CRANIUM), _ellipsoid_distance(u, *JAW)
     return UNION_SOFTNESS * np.logaddexp(r1 / UNION_SOFTNESS, r2 / UNION_SOFTNESS)
@@ -120,7 +138,7 @@ def _nose(x: np.ndarray, z: np.ndarray) -> np.ndarray:
     lines whose soft minimum rounds the tip, on a cross-section that widens toward the tip."""
     bridge = (NASION_Z - z) / (NASION_Z - NOSE_TIP_Z)
     underside = (z - SUBNASALE_Z) / (NOSE_TIP_Z - SUBNASALE_Z)
-    profile = -0.12 * np.logaddexp(-bridge / 0.12, -underside / 0.12)
+    profile = -0.3 * np.logaddexp(-bridge / 0.3, -underside / 0.3)
     height = 0.08 * np.logaddexp(0.0, profile / 0.08)
     width = 0.0045 + 0.0042 * _smoothstep(bridge)
     return NOSE_HEIGHT * height * np.exp(-0.5 * (x / width) ** 2)
@@ -155,31 +173,31 @@ def _relief(points: np.ndarray, u: np.ndarray) -> np.ndarray:
     return _smoothstep((0.1 - u[:, 1]) / 0.5) * face + _smoothstep((np.abs(u[:, 0]) - 0.6) / 0.25) * ears
 
 
-def radius(u: np.ndarray) -> np.ndarray:
-    """Distance from the origin to the skin along unit directions u (N, 3)."""
-    bare = bare_radius(u)
-    return bare + _relief(bare[:, None] * u, u)
+def _radius(u: np.ndarray) -> np.ndarray:
+    """Distance from CENTRE to the skin along unit directions u (N, 3)."""
+    bare = _bare_radius(u)
+    return bare + _relief(CENTRE + bare[:, None] * u, u)
 
 
-def skin(u: np.ndarray) -> np.ndarray:
+def _skin(u: np.ndarray) -> np.ndarray:
     """Skin points along unit directions u (N, 3)."""
-    return radius(u)[:, None] * u
+    return CENTRE + _radius(u)[:, None] * u
 
 
 def procedural_head(subdivisions: int = DEFAULT_SUBDIVISIONS) -> trimesh.Trimesh:
     """A closed, outward-wound head of 20 subdivisions^2 triangles (67,280 by default, edges ~2 mm),
     chin at z ~ -0.12 m, crown at z ~ +0.11 m, facing -y."""
     u, faces = geodesic_sphere(subdivisions)
-    return trimesh.Trimesh(skin(u), faces, process=False)
+    return trimesh.Trimesh(_skin(_gather_toward_nose(u)), faces, process=False)
 
 
 def _directions_at(x: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Front directions whose skin points are seen at (x, z) from the front (fixed-point iteration)."""
-    u = np.stack([x, np.full_like(x, -0.09), z], axis=1)
+    u = np.stack([x - CENTRE[0], np.full_like(x, -0.09), z - CENTRE[2]], axis=1)
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     for _ in range(60):
-        r = radius(u)
-        sx, sz = x / r, z / r
+        r = _radius(u)
+        sx, sz = (x - CENTRE[0]) / r, (z - CENTRE[2]) / r
         u = np.stack([sx, -np.sqrt(1.0 - sx * sx - sz * sz), sz], axis=1)
     return u
 
@@ -191,7 +209,7 @@ def _skin_normals(u: np.ndarray, step: float = 1e-5) -> np.ndarray:
     b = np.cross(u, a)
 
     def at(t: np.ndarray) -> np.ndarray:
-        return skin(t / np.linalg.norm(t, axis=1, keepdims=True))
+        return _skin(t / np.linalg.norm(t, axis=1, keepdims=True))
 
     n = np.cross(at(u + step * a) - at(u - step * a), at(u + step * b) - at(u - step * b))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
@@ -203,35 +221,35 @@ def _landmark_directions() -> dict[str, np.ndarray]:
     x, z = np.array([LANDMARKS[k] for k in names]).T
     directions = dict(zip(names, _directions_at(x, z)))
     midline = _directions_at(np.zeros(601), np.linspace(SUBNASALE_Z - 0.01, NASION_Z, 601))
-    directions["nose_tip"] = midline[np.argmin(skin(midline)[:, 1])]  # the furthest toward -y
+    directions["nose_tip"] = midline[np.argmin(_skin(midline)[:, 1])]  # the furthest toward -y
     return directions
 
 
 def _on_mesh(mesh: trimesh.Trimesh, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where the ray from the origin along u meets the mesh, and that triangle's outward normal."""
-    tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
-    e1, e2, s = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], -tri[:, 0]  # Moller-Trumbore, ray from 0
+    """Where the ray from CENTRE along u meets the mesh, and that triangle's outward normal."""
+    tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)] - CENTRE
+    e1, e2, s = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], -tri[:, 0]  # Moller-Trumbore
     p, q = np.cross(u, e2), np.cross(s, e1)
     det = (e1 * p).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         bu, bv, t = (s * p).sum(axis=1) / det, (q @ u) / det, (q * e2).sum(axis=1) / det
     hit = np.flatnonzero((bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (t > 0))
     f = hit[np.argmin(t[hit])]
-    return t[f] * u, np.asarray(mesh.face_normals[f])
+    return CENTRE + t[f] * u, np.asarray(mesh.face_normals[f])
 
 
 def head_landmarks(mesh: trimesh.Trimesh | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Named skin points (m) with outward unit normals: left/right_eye_inner (the inner eye corners,
     where tears start), nose_tip, chin, left/right_cheek. On the exact skin, or, given a procedural_head
-    mesh, where the same rays from the origin meet its triangles (normal: that triangle's)."""
+    mesh, where the same rays from CENTRE meet its triangles (normal: that triangle's)."""
     directions = _landmark_directions()
     if mesh is None:
         u = np.array(list(directions.values()))
-        return {name: (p, n) for name, p, n in zip(directions, skin(u), _skin_normals(u))}
+        return {name: (p, n) for name, p, n in zip(directions, _skin(u), _skin_normals(u))}
     return {name: _on_mesh(mesh, u) for name, u in directions.items()}
 
 
-def _draw(ax, mesh: trimesh.Trimesh, turn_degrees: float) -> None:  # noqa: ANN001
+def _draw(ax: Axes, mesh: trimesh.Trimesh, turn_degrees: float) -> None:
     """The head turned by turn_degrees about z, seen from -y: smooth-shaded, far triangles first."""
     from matplotlib.colors import LinearSegmentedColormap
 
@@ -242,7 +260,7 @@ def _draw(ax, mesh: trimesh.Trimesh, turn_degrees: float) -> None:  # noqa: ANN0
     faces = faces[np.argsort(-points[faces, 1].mean(axis=1))]
     light = np.array([-0.5, -0.6, 0.62]) / np.linalg.norm([-0.5, -0.6, 0.62])
     half = (light + [0.0, -1.0, 0.0]) / np.linalg.norm(light + [0.0, -1.0, 0.0])
-    tone = 0.12 + 0.7 * np.clip(normals @ light, 0.0, 1.0) + 0.2 * np.clip(normals @ half, 0.0, 1.0) ** 40
+    tone = 0.2 + 0.65 * np.clip(normals @ light, 0.0, 1.0) + 0.2 * np.clip(normals @ half, 0.0, 1.0) ** 40
     skin_tones = LinearSegmentedColormap.from_list("skin", [(0.14, 0.10, 0.09), (0.93, 0.74, 0.62), (1.0, 0.95, 0.9)])
     ax.tripcolor(points[:, 0], points[:, 2], faces, tone, cmap=skin_tones, vmin=0.0, vmax=1.0, shading="gouraud")
     ax.set_xlim(-0.13, 0.13)

@@ -14,7 +14,6 @@ import numpy as np
 import trimesh
 import warp as wp
 
-from meniscus.face import procedural_head
 from meniscus.flat_patches import merge_flat_patches
 from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
@@ -87,6 +86,8 @@ def primitive(spec: Solid) -> trimesh.Trimesh:
     if spec.shape == "sphere":
         return trimesh.creation.icosphere(subdivisions=min(spec.segments + 2, 7), radius=spec.radius or 0.5)
     if spec.shape == "face":
+        from meniscus.face import procedural_head  # here: `python -m meniscus.face` imports this module first
+
         return procedural_head()
     if spec.shape == "cylinder":
         return trimesh.creation.cylinder(radius=spec.radius or 0.5, height=spec.height or 1.0, sections=64)

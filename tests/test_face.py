@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from meniscus.face import head_landmarks, procedural_head
+from meniscus.face import CENTRE, head_landmarks, procedural_head
 from meniscus.mesh_repair import self_intersections
 
 MM = 1e-3
@@ -54,7 +54,7 @@ def test_head_is_a_closed_outward_genus_zero_solid(head):
 
 def test_head_does_not_cross_itself(head):
     assert self_intersections(head) == 0
-    tri = head.triangles  # seen from the origin every triangle turns the same way: a star-shaped skin
+    tri = head.triangles - CENTRE  # seen from CENTRE every triangle turns the same way: a star-shaped skin
     assert (np.einsum("ij,ij->i", np.cross(tri[:, 0], tri[:, 1]), tri[:, 2]) > 0).all()
 
 
@@ -98,7 +98,7 @@ def test_landmarks_lie_on_the_skin_with_its_normal(head, on_mesh):
 def test_nose_tip_is_the_most_forward_skin(head):
     tip = head_landmarks()["nose_tip"][0]
     assert abs(tip[0]) < 1 * MM and tip[1] - head.vertices[:, 1].min() < 0.5 * MM
-    _, cheek = front_hits(head, np.array([0.03]), np.array([tip[2]]))
+    cheek, _ = front_hits(head, np.array([0.03]), np.array([tip[2]]))
     assert cheek[0, 1] - tip[1] > 20 * MM  # the nose stands 2-3 cm off the cheeks
 
 
