@@ -20,6 +20,8 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet --frames 40
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet docs/images/droplet.png
+	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
+	cp out/droplet/render/00040.png docs/images/droplet_render.png
 
 validate: $(STAMP)
 	$(BIN)/python validation/resting_column.py 2.0

@@ -196,9 +196,9 @@ def contact_angle(
 @app.command()
 def render(
     run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run`."),
-    width: Optional[int] = typer.Option(None, "--width", help="Picture width in pixels (default: the scene's [render], 960)."),
-    height: Optional[int] = typer.Option(None, "--height", help="Picture height in pixels (default: [render], 540)."),
-    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel (default: [render], 16); noise falls as 1/sqrt(spp)."),
+    width: Optional[int] = typer.Option(None, "--width", help="Picture width in pixels (default: the scene's render.width, 960)."),
+    height: Optional[int] = typer.Option(None, "--height", help="Picture height in pixels (default: render.height, 540)."),
+    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel (default: render.spp, 16); noise falls as 1/sqrt(spp)."),
     frames: Optional[str] = typer.Option(None, "--frames", help="START:STOP[:STEP] (STOP excluded, parts optional) or N; default: all."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for the pictures (default: RUN_DIR/render)."),
     video: Optional[bool] = typer.Option(None, "--video/--no-video", help="Write movie.mp4 (default: when there is more than one frame)."),
@@ -207,7 +207,7 @@ def render(
     """Draw RUN_DIR's liquid (its surface, reconstructed from the particles) and solids (darker where
     wet): OUT/NNNNN.png per frame, OUT/movie.mp4 and OUT/sheet.png.
 
-    Camera, picture size, samples and colours come from the run's [render] table in scene.toml;
+    Camera, picture size, samples and colours come from the render table of the run's scene.toml;
     the options override them. The movie plays at the scene's frame rate divided by the frame step."""
     from meniscus.io.run_folder import ExportError
     from meniscus.render.frames import RenderError
@@ -218,7 +218,11 @@ def render(
     except (ExportError, SceneError, RenderError) as exc:
         fail(str(exc))
     progress = Progress(len(job.frames), sys.stderr.isatty())
-    written = render_job(job, lambda done, t, sec, n: progress.update(done, t, sec * 1e3, n))
+    try:
+        written = render_job(job, lambda done, t, sec, n: progress.update(done, t, sec * 1e3, n))
+    except KeyboardInterrupt:
+        progress.close()
+        fail(f"interrupted; the pictures in {job.out} are whole, an older movie.mp4 is untouched", 130)
     progress.close()
     pictures = len(job.frames)
     typer.echo(f"wrote {pictures} picture{'s' * (pictures > 1)} to {job.out}"

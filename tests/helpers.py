@@ -33,3 +33,18 @@ def quad_w(f, a: float, b: float) -> float:
 def meniscus(*args: str) -> subprocess.CompletedProcess:
     """The command line in a fresh process, as a user runs it."""
     return subprocess.run([sys.executable, "-m", "meniscus.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+SMALL_SCENE = """
+[simulation]
+frames = 2
+device = "cpu"
+[[fluid]]
+shape = "box"
+center = [0.0, 0.0, 0.012]
+size = [0.02, 0.02, 0.02]
+[[solid]]
+name = "floor"
+shape = "plane"
+size = [0.1, 0.1]
+"""  # a cube of liquid on a floor: a couple of seconds a frame at most

@@ -8,27 +8,12 @@ import pytest
 import trimesh
 
 from meniscus.io.ply import read_particles
-from tests.helpers import meniscus
-
-SMALL = """
-[simulation]
-frames = 2
-device = "cpu"
-[[fluid]]
-shape = "box"
-center = [0.0, 0.0, 0.012]
-size = [0.02, 0.02, 0.02]
-[[solid]]
-name = "floor"
-shape = "plane"
-size = [0.1, 0.1]
-"""
-
+from tests.helpers import SMALL_SCENE, meniscus
 
 @pytest.fixture()
 def scene(tmp_path: Path) -> Path:
     path = tmp_path / "scene.toml"
-    path.write_text(SMALL)
+    path.write_text(SMALL_SCENE)
     return path
 
 
@@ -54,20 +39,20 @@ def test_run_writes_the_contracted_outputs(scene: Path, tmp_path: Path):
 
 
 BAD_SCENES = {
-    "missing key": (SMALL.replace('size = [0.02, 0.02, 0.02]\n', ''), "fluid[0]", "size"),
-    "misspelt key": (SMALL.replace("frames = 2", "frame = 2"), "simulation.frame", "did you mean 'frames'"),
-    "wrong type": (SMALL.replace("frames = 2", 'frames = "two"'), "simulation.frames", "integer"),
-    "negative spacing": (SMALL.replace("[simulation]", "[simulation]\nparticle_spacing = -0.005"),
+    "missing key": (SMALL_SCENE.replace('size = [0.02, 0.02, 0.02]\n', ''), "fluid[0]", "size"),
+    "misspelt key": (SMALL_SCENE.replace("frames = 2", "frame = 2"), "simulation.frame", "did you mean 'frames'"),
+    "wrong type": (SMALL_SCENE.replace("frames = 2", 'frames = "two"'), "simulation.frames", "integer"),
+    "negative spacing": (SMALL_SCENE.replace("[simulation]", "[simulation]\nparticle_spacing = -0.005"),
                          "simulation.particle_spacing", "greater than 0"),
-    "unknown device": (SMALL.replace('device = "cpu"', 'device = "tpu"'), "simulation.device", "expected"),
-    "broken toml": (SMALL.replace("frames = 2", "frames = = 2"), "not valid TOML", "line"),
-    "missing mesh file": (SMALL.replace('shape = "plane"', 'mesh = "nothere.obj"'), "solid[0].mesh", "not found"),
-    "contact angle without cohesion": (SMALL + "contact_angle = 90.0\n", "solid[0].contact_angle", "cohesion"),
-    "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL + "contact_angle = 1.0\n",
+    "unknown device": (SMALL_SCENE.replace('device = "cpu"', 'device = "tpu"'), "simulation.device", "expected"),
+    "broken toml": (SMALL_SCENE.replace("frames = 2", "frames = = 2"), "not valid TOML", "line"),
+    "missing mesh file": (SMALL_SCENE.replace('shape = "plane"', 'mesh = "nothere.obj"'), "solid[0].mesh", "not found"),
+    "contact angle without cohesion": (SMALL_SCENE + "contact_angle = 90.0\n", "solid[0].contact_angle", "cohesion"),
+    "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 1.0\n",
                                    "solid[0].contact_angle", "calibrated range"),
-    "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL + "contact_angle = 30.0\n",
+    "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 30.0\n",
                                          "solid[0].contact_angle", "wetting transition"),
-    "adhesion and contact angle": (SMALL + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
+    "adhesion and contact angle": (SMALL_SCENE + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
 }
 
 
@@ -104,7 +89,7 @@ def test_bad_mesh_is_refused(case: str, scene: Path, tmp_path: Path):
     else:
         mesh = tmp_path / "bad.stl"
         mesh.write_bytes(b"\x00\x01garbage" * 3)
-    scene.write_text(SMALL.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
+    scene.write_text(SMALL_SCENE.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
     res = meniscus("run", str(scene), "--out", str(tmp_path / "o"))
     assert res.returncode == 2, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "solid[0]" in res.stderr, res.stderr
@@ -115,7 +100,7 @@ def test_a_repaired_mesh_warns_in_one_line_and_runs(scene: Path, tmp_path: Path)
     mesh = tmp_path / "plate.obj"  # a plate of two triangles, one of them given twice, plus a zero-area one
     _write_obj(mesh, [(-0.1, -0.1, 0), (0.1, -0.1, 0), (0.1, 0.1, 0), (-0.1, 0.1, 0), (0.0, -0.1, 0)],
                [(0, 1, 2), (0, 2, 3), (2, 0, 1), (0, 4, 1)])
-    scene.write_text(SMALL.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
+    scene.write_text(SMALL_SCENE.replace('shape = "plane"\nsize = [0.1, 0.1]', f'mesh = "{mesh.name}"'))
     res = meniscus("run", str(scene), "--out", str(tmp_path / "o"), "--frames", "1")
     assert res.returncode == 0, res.stderr
     warnings = [line for line in res.stderr.splitlines() if line.startswith("warning: ")]

@@ -11,7 +11,7 @@ from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
 from meniscus.io.export import export_run
 from meniscus.io.ply import read_mesh, read_particles, write_mesh, write_particles
-from tests.helpers import meniscus
+from tests.helpers import SMALL_SCENE, meniscus
 
 D0 = 0.01
 RATE = 30.0
@@ -142,19 +142,7 @@ def test_export_command_and_its_errors(run_dir: Path, tmp_path: Path):
         assert res.stderr.startswith("error: ") and words in res.stderr
 
 
-SCENE = """
-[simulation]
-frames = 1
-device = "cpu"
-[[fluid]]
-shape = "box"
-center = [0.0, 0.0, 0.012]
-size = [0.02, 0.02, 0.02]
-[[solid]]
-name = "floor"
-shape = "plane"
-size = [0.1, 0.1]
-"""
+SCENE = SMALL_SCENE.replace("frames = 2", "frames = 1")
 
 
 def test_run_writes_the_formats_it_is_asked_for(tmp_path: Path):

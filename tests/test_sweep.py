@@ -7,16 +7,9 @@ from pathlib import Path
 import pytest
 
 from meniscus.sweep import SweepError, expand_grid, run_sweep, split_values
+from tests.helpers import SMALL_SCENE
 
-SCENE = """
-[simulation]
-frames = 1
-device = "cpu"
-[[fluid]]
-shape = "box"
-center = [0.0, 0.0, 0.012]
-size = [0.015, 0.015, 0.015]
-"""
+SCENE = SMALL_SCENE.replace("frames = 2", "frames = 1").replace("0.02, 0.02, 0.02", "0.015, 0.015, 0.015")
 
 
 def test_grid_and_values():
