@@ -1,0 +1,73 @@
+"""Do the tears follow the skin? Reads a finished run of scenes/teardrops.toml and reports per frame.
+
+Usage: python -m validation.teardrops RUN_DIR [EVERY]
+(RUN_DIR from `meniscus run scenes/teardrops.toml --out RUN_DIR`; EVERY: report every n-th frame.)
+
+Per frame: particles alive, the share of them within 2 d0 of the skin (attached, not falling),
+how far below the eyes the lowest attached particle has run, the wet skin area (vertex areas with
+wetness > 0.5) and the frame's compute time from summary.json.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import warp as wp
+
+from meniscus.io.ply import read_mesh, read_particles
+from meniscus.scene import Scene
+from meniscus.simulation import _distance_to_mesh, init_warp
+
+
+def skin_distance(mesh: wp.Mesh, x: np.ndarray) -> np.ndarray:
+    if not len(x):
+        return np.zeros(0)
+    out = wp.zeros(len(x), dtype=float, device="cpu")
+    wp.launch(_distance_to_mesh, len(x), [wp.array(x, dtype=wp.vec3, device="cpu"), mesh.id, 0.05, out], device="cpu")
+    return out.numpy()
+
+
+def report(run: Path, every: int = 10) -> list[dict]:
+    init_warp()
+    scene = Scene.load(run / "scene.toml")
+    d0 = scene.spacing
+    eyes = min(e.center[2] for e in scene.model.emitter)
+    verts, faces, _ = read_mesh(run / "solids" / "face.ply")
+    mesh = wp.Mesh(points=wp.array(verts, dtype=wp.vec3, device="cpu"),
+                   indices=wp.array(faces.astype(np.int32).ravel(), dtype=wp.int32, device="cpu"))
+    vertex_area = np.asarray(trimesh.Trimesh(verts, faces, process=False).area_faces)
+    vertex_area = np.bincount(faces.ravel(), np.repeat(vertex_area / 3.0, 3), minlength=len(verts))
+    summary = run / "summary.json"  # absent while the run is still going
+    seconds = json.loads(summary.read_text())["seconds_per_frame"] if summary.is_file() else []
+    rows = []
+    frames = sorted((run / "particles").glob("*.ply"))
+    for path in frames[::every] + ([frames[-1]] if (len(frames) - 1) % every else []):
+        k = int(path.stem)
+        p = read_particles(path)
+        x = np.column_stack([p["x"], p["y"], p["z"]])
+        attached = skin_distance(mesh, x) < 2.0 * d0
+        _, _, fields = read_mesh(run / "solids" / "face" / f"{k:05d}.ply")
+        rows.append({
+            "frame": k, "time": round(k * scene.frame_dt, 3), "particles": len(x),
+            "attached": round(float(attached.mean()), 3) if len(x) else None,
+            "run_below_eyes_mm": round(1e3 * (eyes - float(x[attached, 2].min())), 1) if attached.any() else 0.0,
+            "wet_area_cm2": round(1e4 * float(vertex_area[fields["wetness"] > 0.5].sum()), 2),
+            "seconds": round(seconds[k - 1], 2) if 0 < k <= len(seconds) else None,
+        })
+    return rows
+
+
+def main() -> None:
+    run = Path(sys.argv[1])
+    rows = report(run, int(sys.argv[2]) if len(sys.argv) > 2 else 10)
+    print(" ".join(f"{k:>18}" for k in rows[0]))
+    for row in rows:
+        print(" ".join(f"{str(v):>18}" for v in row.values()))
+
+
+if __name__ == "__main__":
+    main()
