@@ -320,15 +320,20 @@ def line_search_decide(
         return
     e0 = slot_total(energy, 0)
     e_trial = slot_total(energy_trial, 0)
+    # the parabola through E(0), its slope -decrease and E(trial), in units of the trial step
+    curvature = e_trial - e0 + decrease
+    best = wp.float64(1.0)
+    if curvature > wp.float64(0.0):
+        best = decrease / (wp.float64(2.0) * curvature)
     if e_trial <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
         accept[0] = 1
         for r in range(energy.shape[0]):
             energy[r, 0] = wp.float64(0.0)
         energy[0, 0] = e_trial
-        alpha[0] = wp.min(1.0, 2.0 * alpha[0])
+        alpha[0] = wp.min(1.0, alpha[0] * float(wp.clamp(best, wp.float64(0.5), wp.float64(2.0))))
     else:
         accept[0] = 0
-        alpha[0] = 0.5 * alpha[0]
+        alpha[0] = alpha[0] * float(wp.clamp(best, wp.float64(0.1), wp.float64(0.5)))
     if alpha[0] < ALPHA_MIN or wp.abs(decrease) <= wp.float64(1.0e-9) * wp.abs(e0):
         done[0] = 1
         status[0] = 2
