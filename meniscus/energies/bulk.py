@@ -25,8 +25,10 @@ def bulk_derivative(rho: float, rho0: float, stiffness: float) -> float:
 
 @wp.func
 def bulk_curvature(rho: float, rho0: float, stiffness: float) -> float:
-    """d2f/drho2 (used only for the descent's diagonal preconditioner)."""
+    """d2f/drho2 for the descent's diagonal preconditioner (its only use), taken at rest for a particle
+    within 5% below it: the exact value jumps from 0 to 2 lambda / rho0^2 at rest, and a step sized
+    as if the particle were free compresses it (droplet: 8.8 -> 7.1 iterations per step)."""
     s = rho / rho0
-    if s <= 1.0:
+    if s <= 0.95:
         return 0.0
-    return stiffness * (3.0 * s * s - 1.0) / (rho0 * rho0)
+    return stiffness * (3.0 * wp.max(s, 1.0) ** 2.0 - 1.0) / (rho0 * rho0)
