@@ -73,6 +73,9 @@ class SolverSettings(_Table):
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
     bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
+    # when the triangles are integrated: at every descent iteration (exact), or once a step with a
+    # first-order model within the step's trust region (far cheaper on fine curved meshes)
+    boundary_update: Literal["every_iteration", "every_step"] = "every_iteration"
 
 
 class HealthSettings(_Table):

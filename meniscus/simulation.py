@@ -20,6 +20,7 @@ from meniscus import emitters, health, motion, neighbors, solver, wetness
 from meniscus import solver as K
 from meniscus.emitters import ParticleSources
 from meniscus.health import HealthMonitor
+from meniscus.boundary import BoundaryTerms
 from meniscus.kernels import lattice_correction
 from meniscus.motion import SolidMotion, follow_solids
 from meniscus.neighbors import NeighborLists
@@ -193,6 +194,10 @@ class Simulation:
         self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.gradient_current = i32()
+        self.boundary_mode = i32()  # solver.py EXACT, RECORD or MODEL
+        self.model_x = vec()
+        self.model = wp.zeros(n, dtype=BoundaryTerms, device=dev)
+        self.boundary_per_step = self.scene.model.solver.boundary_update == "every_step"
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
         self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.launch)
         self.params.max_neighbors = self.neighbors.max_neighbors
@@ -205,7 +210,8 @@ class Simulation:
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
         nb = self.neighbors
         self.launch(K.density_energy, self.count,
-                    [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy])
+                    [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy,
+                     self.boundary_mode, self.model_x, self.model])
 
     def _descend(self) -> None:
         cfg = self.scene.model.solver
@@ -217,7 +223,11 @@ class Simulation:
         self.energy.zero_()
         self.zg_old.zero_()
         self.alpha.fill_(1.0)
+        if self.boundary_per_step:
+            self.boundary_mode.fill_(1)  # RECORD: the model for this step's trials
         self._density(self.x, self.fields, self.energy, self.x_pred)
+        if self.boundary_per_step:
+            self.boundary_mode.fill_(2)  # MODEL
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy().sum()))
         tol = cfg.tolerance * self.scene.spacing
@@ -240,6 +250,8 @@ class Simulation:
             if self.device == "cpu" and self.done.numpy()[0]:
                 break
         self._final_residual()
+        if self.boundary_per_step:
+            self.boundary_mode.zero_()  # EXACT outside the descent
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""

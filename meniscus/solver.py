@@ -71,6 +71,30 @@ def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
     return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h)
 
 
+EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
+RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
+MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update = "every_step")
+
+
+@wp.func
+def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, model_x: wp.array(dtype=wp.vec3),
+                   model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
+    """The solid's terms at x: exact, or Phi and the adhesion energy to first order around the
+    point recorded at the step's start, with their gradients (-N, -N_Psi) held there (so the
+    energy and the gradient the descent uses stay consistent)."""
+    if mode != MODEL:
+        b = solid_integrals(x, S, h)
+        if mode == RECORD:
+            model_x[i] = x
+            model[i] = b
+        return b
+    b = model[i]
+    dx = x - model_x[i]
+    b.phi = b.phi - wp.dot(b.n_w, dx)
+    b.adhesion = b.adhesion - wp.dot(b.adhesion_n, dx)
+    return b
+
+
 @wp.kernel
 def predict(
     x: wp.array(dtype=wp.vec3),
@@ -128,7 +152,9 @@ def density_energy(
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
     energy: wp.array2d(dtype=wp.float64),
-
+    boundary_mode: wp.array(dtype=wp.int32),
+    model_x: wp.array(dtype=wp.vec3),
+    model: wp.array(dtype=BoundaryTerms),
     chunks: int,
     chunk: int,
 ):
@@ -145,7 +171,7 @@ def density_energy(
         acc += kernel_w(wp.length(d), P.h)
         if P.surface != 0:
             e_coh += cohesion_pair_energy(d, P.h, P.cohesion_weight)
-    b = solid_integrals(xi, S, P.h)
+    b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r = P.mass * acc + P.rho0 * b.phi
     rho[i] = r
     normal_integral[i] = b.n_w

@@ -121,3 +121,31 @@ def test_a_drop_in_zero_gravity_keeps_its_momentum():
         sim.step()
     assert np.linalg.norm(sim.velocities().mean(axis=0)) < 2.0e-6  # m/s; float rounding is ~1e-7
     assert sim.descent_report()["stopped_converged"] < 120  # some steps stopped short of convergence
+
+
+def drop_on_ball(update: str) -> Simulation:
+    """A drop touching a 1280-triangle ball with adhesion (a curved mesh: no two triangles coplanar),
+    with a descent run far past its usual cap so that the step's minimiser is what is compared."""
+    return Simulation(Scene.from_dict({
+        "simulation": {"particle_spacing": 0.002},
+        "surface_tension": {"cohesion": 0.05},
+        "solver": {"boundary_update": update, "max_iterations": 400, "tolerance": 1e-6},
+        "fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0285]}],
+        "solid": [{"shape": "sphere", "radius": 0.02, "segments": 1, "adhesion": 0.08}],
+    }), threads=1)
+
+
+def test_the_per_step_boundary_model_follows_the_exact_integrals():
+    """solver.boundary_update = "every_step" integrates the triangles once a step and descends on a
+    first-order model of Phi and the adhesion energy within the trust region: one step from the same
+    state lands within a small fraction of d0 of the exact step, and the energy never climbs."""
+    exact, model = drop_on_ball("every_iteration"), drop_on_ball("every_step")
+    model.energy_trace = []
+    exact.step()
+    model.step()
+    d0 = 0.002
+    gap = np.linalg.norm(exact.positions() - model.positions(), axis=1) / d0
+    motion = np.linalg.norm(exact.velocities(), axis=1).max() * exact.dt / d0
+    assert exact.solids.device_triangles == 1280 and motion > 0.05  # the drop is moving, against the ball
+    assert gap.max() < 0.01 and np.median(gap) < 0.002, (gap.max(), np.median(gap))
+    assert np.all(np.diff(model.energy_trace) <= 0.0)
