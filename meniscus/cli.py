@@ -11,7 +11,7 @@ from typing import Optional
 
 import typer
 
-from meniscus.scene import Scene, SceneError
+from meniscus.scene import Scene, SceneError, parse_override
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Liquids with surface tension on triangle-mesh solids.")
 
@@ -203,6 +203,7 @@ def render(
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for the pictures (default: RUN_DIR/render)."),
     video: Optional[bool] = typer.Option(None, "--video/--no-video", help="Write movie.mp4 (default: when there is more than one frame)."),
     sheet: int = typer.Option(0, "--sheet", help="Also sheet.png: N evenly spaced frames in a grid, each with its time."),
+    overrides: list[str] = typer.Option([], "--set", help="Override a [render] key: key=value, e.g. fov=40 (repeatable)."),
 ) -> None:
     """Draw RUN_DIR's liquid (its surface, reconstructed from the particles) and solids (darker where
     wet): OUT/NNNNN.png per frame, OUT/movie.mp4 and OUT/sheet.png.
@@ -214,7 +215,14 @@ def render(
     from meniscus.render.pipeline import plan, render_job
 
     try:
-        job = plan(run_dir, frames, out, video, sheet, width=width, height=height, spp=spp)
+        keys = {}
+        for text in overrides:
+            path, value = parse_override(text)
+            if len(path) != 1:
+                raise RenderError(f"--set {text!r}: expected a key of the [render] table, e.g. fov=40")
+            keys[str(path[0])] = value
+        given = {k: v for k, v in (("width", width), ("height", height), ("spp", spp)) if v is not None}
+        job = plan(run_dir, frames, out, video, sheet, **{**keys, **given})
     except (ExportError, SceneError, RenderError) as exc:
         fail(str(exc))
     progress = Progress(len(job.frames), sys.stderr.isatty())

@@ -135,9 +135,9 @@ def test_render_writes_pictures_movie_and_sheet(run_dir: Path):
     assert reader.get_meta_data()["fps"] == pytest.approx(RATE) and reader.count_frames() == 4
 
 
-def test_options_override_size_frames_and_folder(run_dir: Path, tmp_path: Path):
+def test_options_and_set_override_size_frames_and_folder(run_dir: Path, tmp_path: Path):
     out = tmp_path / "pictures"
-    res = meniscus("render", str(run_dir), "--width", "48", "--height", "32", "--spp", "2",
+    res = meniscus("render", str(run_dir), "--width", "48", "--set", "height=32", "--set", "spp=2",
                    "--frames", "0:4:2", "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.glob("*.png")) == ["00000.png", "00002.png"]
@@ -168,6 +168,9 @@ def test_render_table_is_in_the_resolved_scene():
     (["--frames", "0:4:0"], "STEP"),
     (["--sheet", "9"], "--sheet 9"),
     (["--width", "0"], "--width"),
+    (["--set", "fovv=30"], "--set fovv"),
+    (["--set", "fov=500"], "--set fov"),
+    (["--set", "camera.x=1"], "a key of the [render] table"),
 ])
 def test_bad_options_exit_2_with_one_line(run_dir: Path, args: list[str], words: str):
     res = meniscus("render", str(run_dir), *args)

@@ -3,7 +3,8 @@
 Usage: python -m validation.teardrops RUN_DIR [EVERY]
 (RUN_DIR from `meniscus run scenes/teardrops.toml --out RUN_DIR`; EVERY: report every n-th frame.)
 
-Per frame: particles alive, the share of them within 2 d0 of the skin (attached, not falling),
+Per frame: particles alive, the share of them attached to the skin (in a connected body of liquid,
+neighbours closer than 1.5 d0, of which some particle is within 2 d0 of the skin: not falling),
 how far below the eyes the lowest attached particle has run, the wet skin area (vertex areas with
 wetness > 0.5) and the frame's compute time from summary.json.
 """
@@ -17,6 +18,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 import warp as wp
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from meniscus.io.ply import read_mesh, read_particles
 from meniscus.scene import Scene
@@ -29,6 +33,15 @@ def skin_distance(mesh: wp.Mesh, x: np.ndarray) -> np.ndarray:
     out = wp.zeros(len(x), dtype=float, device="cpu")
     wp.launch(_distance_to_mesh, len(x), [wp.array(x, dtype=wp.vec3, device="cpu"), mesh.id, 0.05, out], device="cpu")
     return out.numpy()
+
+
+def attached_to_skin(x: np.ndarray, distance: np.ndarray, d0: float) -> np.ndarray:
+    """Particles of every connected body of liquid that touches the skin."""
+    pairs = cKDTree(x).query_pairs(1.5 * d0, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(x), len(x)))
+    _, label = connected_components(graph, directed=False)
+    touching = np.unique(label[distance < 2.0 * d0])
+    return np.isin(label, touching)
 
 
 def report(run: Path, every: int = 10) -> list[dict]:
@@ -49,12 +62,13 @@ def report(run: Path, every: int = 10) -> list[dict]:
         k = int(path.stem)
         p = read_particles(path)
         x = np.column_stack([p["x"], p["y"], p["z"]])
-        attached = skin_distance(mesh, x) < 2.0 * d0
+        attached = attached_to_skin(x, skin_distance(mesh, x), d0) if len(x) else np.zeros(0, bool)
         _, _, fields = read_mesh(run / "solids" / "face" / f"{k:05d}.ply")
         rows.append({
             "frame": k, "time": round(k * scene.frame_dt, 3), "particles": len(x),
             "attached": round(float(attached.mean()), 3) if len(x) else None,
             "run_below_eyes_mm": round(1e3 * (eyes - float(x[attached, 2].min())), 1) if attached.any() else 0.0,
+            "lowest_mm": round(1e3 * float(x[:, 2].min()), 1) if len(x) else None,
             "wet_area_cm2": round(1e4 * float(vertex_area[fields["wetness"] > 0.5].sum()), 2),
             "seconds": round(seconds[k - 1], 2) if 0 < k <= len(seconds) else None,
         })

@@ -52,13 +52,16 @@ def plan(run_dir: Path, frames: str | None = None, out: Path | None = None, vide
 
 
 def with_options(settings: RenderSettings, **options: int | None) -> RenderSettings:
-    """The [render] settings with the command line's --width, --height, --spp, checked by the same rules."""
+    """The [render] settings with the command line's --width, --height, --spp and --set KEY=VALUE, checked by
+    the same rules."""
     given = {k: v for k, v in options.items() if v is not None}
     try:
         return RenderSettings.model_validate({**settings.model_dump(), **given})
     except ValidationError as err:
         first = err.errors()[0]
-        raise RenderError(f"--{first['loc'][0]}: {first['msg']} (got {first['input']!r})") from None
+        key = first["loc"][0]
+        option = f"--{key}" if key in ("width", "height", "spp") else f"--set {key}"
+        raise RenderError(f"{option}: {first['msg']} (got {first['input']!r})") from None
 
 
 def camera(run: RunFolder, settings: RenderSettings) -> tuple[np.ndarray, np.ndarray]:
