@@ -244,10 +244,11 @@ def bench(
     max_triangles: int = typer.Option(1_000_000, "--max-triangles", help="Largest case of the triangle scaling."),
     steps: int = typer.Option(5, "--steps", help="Timed steps per case (after warm-up steps)."),
     only: Optional[str] = typer.Option(None, "--only", help="Run only the cases whose name starts with this "
-                                                          "('droplet', 'particles', 'triangles')."),
+                                                          "('droplet', 'teardrops', 'particles', 'triangles')."),
     out: Optional[Path] = typer.Option(None, "--out", help="Also write the results to this JSON file."),
 ) -> None:
-    """Time a step: the droplet, and the cost against particle count and against triangle count."""
+    """Time a step: the droplet, drops on the teardrops face, and the cost against particle count and
+    against triangle count."""
     import json
 
     from meniscus.bench import run as run_bench
