@@ -18,9 +18,9 @@ import warp as wp
 
 from meniscus import emitters, health, motion, neighbors, solver, wetness
 from meniscus import solver as K
+from meniscus.boundary import BoundaryTerms
 from meniscus.emitters import ParticleSources
 from meniscus.health import HealthMonitor
-from meniscus.boundary import BoundaryTerms
 from meniscus.kernels import lattice_correction
 from meniscus.motion import SolidMotion, follow_solids
 from meniscus.neighbors import NeighborLists
@@ -332,8 +332,8 @@ class Simulation:
         """Everything a later step depends on (the rest is rebuilt from the scene or within a step)."""
         n = self.count
         return {
-            "x": self.x.numpy()[:n].copy(), "v": self.v.numpy()[:n].copy(),
-            "correction": self.correction.numpy()[:n].copy(),
+            "x": self.x[:n].numpy().copy(), "v": self.v[:n].numpy().copy(),
+            "correction": self.correction[:n].numpy().copy(),  # copies: on the CPU .numpy() is a view
             "time": np.float64(self.time), "frame": np.int64(self.frame),
             "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
             "threads": np.int64(self.launch.threads), "emitters": self.sources.state(),
@@ -352,7 +352,6 @@ class Simulation:
         self.motion.move_to(float(state["time"]), None)
         if self.wet:
             self.wet.follow()
-        if self.wet:
             self.wet.wetness.assign(state["wetness"])
         self.stats.assign(state["stats"])
         self.neighbors.overflow.zero_()
@@ -362,10 +361,10 @@ class Simulation:
 
     # --- views ---------------------------------------------------------------------------
     def positions(self) -> np.ndarray:
-        return self.x.numpy()[: self.count].copy()
+        return self.x[: self.count].numpy().copy()  # on the CPU .numpy() is a view of the live array
 
     def velocities(self) -> np.ndarray:
-        return self.v.numpy()[: self.count].copy()
+        return self.v[: self.count].numpy().copy()
 
     def objective(self) -> float:
         """The objective E at the current positions, against the current x*; refreshes the fields.
@@ -382,7 +381,7 @@ class Simulation:
     def densities(self) -> np.ndarray:
         """Densities at the current positions (fluid sum plus the solid's rho0 Phi)."""
         self.objective()
-        return self.fields.rho.numpy()[: self.count].copy()
+        return self.fields.rho[: self.count].numpy().copy()
 
     def health(self) -> dict:
         """Max density error (compression) and minimum distance to any solid, at the current state."""
