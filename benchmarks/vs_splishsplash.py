@@ -1,8 +1,8 @@
 """Wall time per simulated second: meniscus against SPlisHSPlasH 2.19 on the same droplet, same machine.
 
 SPlisHSPlasH (pysplishsplash, a comparison tool, never a dependency of meniscus) runs DFSPH with
-Akinci et al. 2013 surface tension and adhesion on Akinci 2012 boundary particles sampled on the
-same 2-triangle plane; its drop is a sphere of the same volume and place as meniscus's 2196
+Akinci et al. 2013 surface tension (no boundary adhesion: with it, its boundary particles end in
+NaN) on Akinci 2012 boundary particles sampled on the same 2-triangle plane; its drop is a sphere of the same volume and place as meniscus's 2196
 initial particles of scenes/droplet.toml, filled by SPlisHSPlasH with particles of radius d0/2, with
 the same gravity and 2 OpenMP threads. meniscus runs the scene as
 shipped on 2 threads. Each is timed over the same simulated time after its set-up.
@@ -29,8 +29,11 @@ ROOT = Path(__file__).resolve().parents[1]
 GL_DISPATCH = "/lib/x86_64-linux-gnu/libGLdispatch.so.0"  # its import segfaults without it (DESIGN.md)
 
 
-def splishsplash_scene(folder: Path, x: np.ndarray, scene: Scene, seconds: float) -> Path:
-    """SPlisHSPlasH's scene file for the droplet, with its particle and plane files."""
+def splishsplash_scene(folder: Path, x: np.ndarray, scene: Scene, seconds: float, surface_tension: float = 0.2,
+                       adhesion: float = 0.2, viscosity: float = 0.01, max_step: float = 0.005,
+                       boundary: int = 0) -> Path:
+    """SPlisHSPlasH's scene file for the droplet, with its particle and plane files (boundary: its
+    boundaryHandlingMethod, 0 Akinci 2012 boundary particles, 2 Bender 2019 volume maps)."""
     # a closed sphere of the drop's volume, which SPlisHSPlasH fills with its own lattice
     centre = x.mean(axis=0)
     radius = (3.0 * len(x) / (4.0 * np.pi)) ** (1.0 / 3.0) * scene.spacing
@@ -40,12 +43,13 @@ def splishsplash_scene(folder: Path, x: np.ndarray, scene: Scene, seconds: float
     config = {
         "Configuration": {
             "particleRadius": scene.spacing / 2, "simulationMethod": 4, "timeStepSize": 0.001, "cflMethod": 1,
-            "cflFactor": 0.5, "cflMaxTimeStepSize": 0.005, "gravitation": list(sim.gravity), "stopAt": seconds,
-            "boundaryHandlingMethod": 0, "enablePartioExport": False, "enableVTKExport": False,
+            "cflFactor": 0.5, "cflMaxTimeStepSize": max_step, "gravitation": list(sim.gravity), "stopAt": seconds,
+            "boundaryHandlingMethod": boundary, "enablePartioExport": False, "enableVTKExport": False,
             "enableRigidBodyExport": False, "enableStateExport": False, "dataExportFPS": 60,
         },
-        "Materials": [{"id": "Fluid", "density0": sim.rest_density, "surfaceTensionMethod": 2, "surfaceTension": 0.2,
-                       "surfaceTensionBoundary": 0.2, "viscosityMethod": 1, "viscosity": 0.01}],
+        "Materials": [{"id": "Fluid", "density0": sim.rest_density, "surfaceTensionMethod": 2,
+                       "surfaceTension": surface_tension, "surfaceTensionBoundary": adhesion,
+                       "viscosityMethod": 1, "viscosity": viscosity}],
         "FluidModels": [{"id": "Fluid", "particleFile": str(folder / "drop.obj")}],
         "RigidBodies": [{"geometryFile": str(folder / "plane.obj"), "isDynamic": False, "isWall": False,
                          "translation": [0, 0, 0], "rotationAxis": [1, 0, 0], "rotationAngle": 0, "scale": [1, 1, 1]}],
@@ -55,28 +59,48 @@ def splishsplash_scene(folder: Path, x: np.ndarray, scene: Scene, seconds: float
     return path
 
 
+# argv: scene file, output folder, then the simulated times at which to save the fluid's positions
+# (positions_<time>.npy in the output folder; a time at or past stopAt saves the final state)
 SPLISHSPLASH_RUN = """
 import json, sys, time
+import numpy as np
 import pysplishsplash as sph
 base = sph.Exec.SimulatorBase()
 t0 = time.perf_counter()
 base.init(sceneFile=sys.argv[1], useGui=False, outputDir=sys.argv[2])
 base.initSimulation()
+sim = sph.Simulation.getCurrent()
+fluid = sim.getFluidModel(0)
+# without a GUI, SPlisHSPlasH leaves surface tension and viscosity at their defaults: set the scene's
+material = json.load(open(sys.argv[1]))["Materials"][0]
+tension, viscosity = fluid.getSurfaceTensionBase(), fluid.getViscosityBase()
+tension.setValueFloat(tension.SURFACE_TENSION, material["surfaceTension"])
+tension.setValueFloat(tension.SURFACE_TENSION_BOUNDARY, material["surfaceTensionBoundary"])
+viscosity.setValueFloat(viscosity.VISCOSITY_COEFFICIENT, material["viscosity"])
+clock = sph.TimeManager.getCurrent()
+pending = sorted(float(t) for t in sys.argv[3:])
+saved = {}
+def save_positions(final=False):
+    while pending and (final or clock.getTime() >= pending[0]):
+        x = np.array([fluid.getPosition(i) for i in range(fluid.numActiveParticles())])
+        np.save(f"{sys.argv[2]}/positions_{pending[0]:g}.npy", x)
+        saved[f"{pending.pop(0):g}"] = clock.getTime()
+base.setTimeStepCB(save_positions)
 t1 = time.perf_counter()
 base.runSimulation()
 t2 = time.perf_counter()
-sim = sph.Simulation.getCurrent()
-fluid = sim.getFluidModel(0)
-boundary = sim.getBoundaryModel(0)
+save_positions(final=True)
+boundary = sim.getBoundaryModel(0)  # volume maps have no boundary particles
 print(json.dumps({"setup_s": t1 - t0, "run_s": t2 - t1, "particles": fluid.numActiveParticles(),
-                  "boundary_particles": boundary.numberOfParticles(),
-                  "time": sph.TimeManager.getCurrent().getTime()}))
+                  "boundary_particles": getattr(boundary, "numberOfParticles", lambda: 0)(),
+                  "time": clock.getTime(), "saved": saved}))
 """
 
 
-def run_splishsplash(scene_file: Path, folder: Path) -> dict:
-    env = {**os.environ, "OMP_NUM_THREADS": "2", "LD_PRELOAD": GL_DISPATCH}
-    res = subprocess.run([sys.executable, "-c", SPLISHSPLASH_RUN, str(scene_file), str(folder / "out")],
+def run_splishsplash(scene_file: Path, folder: Path, threads: int = 2, save_at: tuple[float, ...] = ()) -> dict:
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads), "LD_PRELOAD": GL_DISPATCH}
+    res = subprocess.run([sys.executable, "-c", SPLISHSPLASH_RUN, str(scene_file), str(folder / "out"),
+                          *(f"{t:g}" for t in save_at)],
                          capture_output=True, text=True, env=env, timeout=3600)
     lines = [line for line in res.stdout.splitlines() if line.startswith("{")]
     if res.returncode != 0 or not lines:
@@ -91,7 +115,11 @@ def main(seconds: float = 0.5) -> dict:
     setup = time.perf_counter() - t0
     frames = round(seconds * scene.model.simulation.frame_rate)
     with tempfile.TemporaryDirectory() as tmp:
-        theirs = run_splishsplash(splishsplash_scene(Path(tmp), sim.positions(), scene, seconds), Path(tmp))
+        # the stable set-up of validation/vs_splishsplash_angles.py: a drop that stays a cap (tension 3),
+        # no boundary adhesion (with Akinci boundary particles any adhesion > 0 ended in NaN), 1 ms steps
+        setup_file = splishsplash_scene(Path(tmp), sim.positions(), scene, seconds, surface_tension=3.0, adhesion=0.0,
+                                        viscosity=0.001, max_step=0.001)
+        theirs = run_splishsplash(setup_file, Path(tmp))
     t0 = time.perf_counter()
     sim.advance(frames)
     ours = {"setup_s": setup, "run_s": time.perf_counter() - t0, "particles": sim.count, "time": sim.time,
