@@ -195,4 +195,4 @@ class SolidMotion:
     def points_of(self, index: int) -> np.ndarray:
         """Solid `index`'s vertices where they are now."""
         a, b = self.solids.vertex_ranges[index]
-        return self.solids.points.numpy()[a:b].astype(np.float64)
+        return self.solids.points[int(a):int(b)].numpy().astype(np.float64)  # reads only this solid

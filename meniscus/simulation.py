@@ -224,10 +224,10 @@ class Simulation:
         self.zg_old.zero_()
         self.alpha.fill_(1.0)
         if self.boundary_per_step:
-            self.boundary_mode.fill_(1)  # RECORD: the model for this step's trials
+            self.boundary_mode.fill_(K.RECORD)  # the model for this step's trials
         self._density(self.x, self.fields, self.energy, self.x_pred)
         if self.boundary_per_step:
-            self.boundary_mode.fill_(2)  # MODEL
+            self.boundary_mode.fill_(K.MODEL)
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy().sum()))
         tol = cfg.tolerance * self.scene.spacing
@@ -251,7 +251,7 @@ class Simulation:
                 break
         self._final_residual()
         if self.boundary_per_step:
-            self.boundary_mode.zero_()  # EXACT outside the descent
+            self.boundary_mode.fill_(K.EXACT)  # outside the descent
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""

@@ -22,7 +22,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from meniscus.io.ply import read_mesh, read_particles
+from meniscus.io.ply import read_mesh, read_positions
+from meniscus.io.run_folder import load_run
 from meniscus.scene import Scene
 from meniscus.simulation import _distance_to_mesh, init_warp
 
@@ -49,7 +50,9 @@ def report(run: Path, every: int = 10) -> list[dict]:
     scene = Scene.load(run / "scene.toml")
     d0 = scene.spacing
     eyes = min(e.center[2] for e in scene.model.emitter)
-    verts, faces, _ = read_mesh(run / "solids" / "face.ply")
+    folder = load_run(run)
+    face = next(solid for solid in folder.solids if solid.name == "face")
+    verts, faces, _ = read_mesh(face.mesh)
     mesh = wp.Mesh(points=wp.array(verts, dtype=wp.vec3, device="cpu"),
                    indices=wp.array(faces.astype(np.int32).ravel(), dtype=wp.int32, device="cpu"))
     vertex_area = np.asarray(trimesh.Trimesh(verts, faces, process=False).area_faces)
@@ -57,13 +60,11 @@ def report(run: Path, every: int = 10) -> list[dict]:
     summary = run / "summary.json"  # absent while the run is still going
     seconds = json.loads(summary.read_text())["seconds_per_frame"] if summary.is_file() else []
     rows = []
-    frames = sorted((run / "particles").glob("*.ply"))
-    for path in frames[::every] + ([frames[-1]] if (len(frames) - 1) % every else []):
-        k = int(path.stem)
-        p = read_particles(path)
-        x = np.column_stack([p["x"], p["y"], p["z"]])
+    frames = list(folder.frames)
+    for k in frames[::every] + ([frames[-1]] if (len(frames) - 1) % every else []):
+        x = read_positions(folder.frames[k])
         attached = attached_to_skin(x, skin_distance(mesh, x), d0) if len(x) else np.zeros(0, bool)
-        _, _, fields = read_mesh(run / "solids" / "face" / f"{k:05d}.ply")
+        _, _, fields = read_mesh(face.frames[k])
         rows.append({
             "frame": k, "time": round(k * scene.frame_dt, 3), "particles": len(x),
             "attached": round(float(attached.mean()), 3) if len(x) else None,

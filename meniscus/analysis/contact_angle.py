@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from meniscus.io.ply import read_particles
+from meniscus.io.ply import read_positions
 
 
 @dataclass
@@ -91,8 +91,7 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     start = len(frames) - max(1, len(frames) // 3) if first_frame is None else first_frame
     caps, heights, used = [], [], []
     for path in frames[start:]:
-        p = read_particles(path)
-        x = np.column_stack([p["x"], p["y"], p["z"]]).astype(np.float64)
+        x = read_positions(path).astype(np.float64)
         est = drop_angle(x, wall_height(run_dir, x, spacing), spacing, h)
         if est.cap_degrees is not None:
             caps.append(est.cap_degrees)

@@ -72,6 +72,16 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray, dict[str, np.nd
     return verts[:, :3].copy(), rec["i"].astype(np.int64), fields
 
 
+def columns(data: dict[str, np.ndarray], names: tuple[str, str, str] = ("x", "y", "z")) -> np.ndarray:
+    """Three per-particle properties of a frame as one (N, 3) array (positions, or vx vy vz)."""
+    return np.column_stack([data[name] for name in names])
+
+
+def read_positions(path: str | Path) -> np.ndarray:
+    """The (N, 3) positions of a particle frame."""
+    return columns(read_particles(path))
+
+
 def read_particles(path: str | Path) -> dict[str, np.ndarray]:
     """Read a particle frame written by `write_particles` (any float vertex properties)."""
     data = Path(path).read_bytes()

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
-from meniscus.io.ply import read_mesh, read_particles
+from meniscus.io.ply import columns, read_mesh, read_particles, read_positions
 from meniscus.io.run_folder import RunFolder, SolidFiles
 
 
@@ -57,9 +57,9 @@ def _write_particles(stage: Usd.Stage, run: RunFolder) -> None:
     points.SetWidthsInterpolation(UsdGeom.Tokens.constant)  # one diameter, d0, for every particle
     for frame, file in run.frames.items():
         data, time = read_particles(file), Usd.TimeCode(frame)
-        xyz = np.column_stack([data["x"], data["y"], data["z"]])
+        xyz = columns(data)
         points.GetPointsAttr().Set(_vec3f(xyz), time)
-        points.GetVelocitiesAttr().Set(_vec3f(np.column_stack([data["vx"], data["vy"], data["vz"]])), time)
+        points.GetVelocitiesAttr().Set(_vec3f(columns(data, ("vx", "vy", "vz"))), time)
         points.GetExtentAttr().Set(_extent(xyz, 0.5 * run.particle_spacing), time)
         _primvar(points, "density", data["density"], time)
 
@@ -116,8 +116,7 @@ def _write_surface(stage: Usd.Stage, run: RunFolder) -> None:
 
     mesh = _define_mesh(stage, "/World/surface")
     for frame, file in run.frames.items():
-        data = read_particles(file)
-        vertices, faces = reconstruct_surface(np.column_stack([data["x"], data["y"], data["z"]]), run.particle_spacing)
+        vertices, faces = reconstruct_surface(read_positions(file), run.particle_spacing)
         time = Usd.TimeCode(frame)
         _set_faces(mesh, faces, time)
         _set_points(mesh, vertices, {}, time)

@@ -21,7 +21,7 @@ from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
 from meniscus.io.files import write_atomically
-from meniscus.io.ply import read_mesh, read_particles
+from meniscus.io.ply import columns, read_mesh, read_particles, read_positions
 from meniscus.io.run_folder import RunFolder, SolidFiles
 
 
@@ -84,8 +84,7 @@ def _clear(folder: Path, pattern: str) -> None:
 def _particle_frame(path: Path) -> vtkPolyData:
     """Density is the active scalar (ParaView colours by it) and velocity the active vector (Glyph)."""
     data = read_particles(path)
-    poly = _polydata(np.column_stack([data["x"], data["y"], data["z"]]),
-                     {"velocity": np.column_stack([data["vx"], data["vy"], data["vz"]]), "density": data["density"]})
+    poly = _polydata(columns(data), {"velocity": columns(data, ("vx", "vy", "vz")), "density": data["density"]})
     poly.GetPointData().SetActiveScalars("density")
     poly.GetPointData().SetActiveVectors("velocity")
     return poly
@@ -118,8 +117,7 @@ def _write_surface(run: RunFolder, out: Path) -> Path:
     _clear(out, "surface_*.vtp")
     files = {}
     for frame, path in run.frames.items():
-        data = read_particles(path)
-        vertices, faces = reconstruct_surface(np.column_stack([data["x"], data["y"], data["z"]]), run.particle_spacing)
+        vertices, faces = reconstruct_surface(read_positions(path), run.particle_spacing)
         files[run.time(frame)] = _write_vtp(out / f"surface_{frame:05d}.vtp", _polydata(vertices, {}, faces))
     return write_pvd(out / "surface.pvd", files)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meniscus.io.ply import read_mesh, read_particles
+from meniscus.io.ply import read_mesh, read_positions
 from meniscus.io.run_folder import RunFolder
 from meniscus.render.picture import SolidMesh
 
@@ -43,8 +43,7 @@ def select_frames(text: str | None, run: RunFolder) -> tuple[list[int], int]:
 
 
 def positions(run: RunFolder, frame: int) -> np.ndarray:
-    p = read_particles(run.frames[frame])
-    return np.stack([p["x"], p["y"], p["z"]], axis=1)
+    return read_positions(run.frames[frame])
 
 
 def solids(run: RunFolder, frame: int) -> dict[str, SolidMesh]:
