@@ -10,8 +10,11 @@ around p in the plane. With r^2 = rho^2 + z^2 and r dr = rho drho, both integral
 with zeta = |z|/h and qR = R(theta)/h the (clipped) distance to the triangle's far edge along
 theta (METHOD.md section 3; kernels.py for pf and eta). The theta integral is split into one signed
 sub-triangle (p, u, v) per edge, each cut where the edge crosses the support circle of radius
-sqrt(h^2 - z^2); outside the circle the integrand is constant, inside it a Gauss rule in theta
-integrates a smooth function. This is correct for triangles of any size.
+sqrt(h^2 - z^2); outside the circle the integrand is constant, inside it a Gauss rule integrates
+a smooth function, in the angle phi from the perpendicular to the edge, where the ray meets the edge
+at rho = c / cos(phi) (c the foot point's distance to the edge's line: one cosine per node, and the
+terms that depend on the height alone cancel against the constant part). This is correct for
+triangles of any size.
 
 Sides: a closed mesh's triangles face out of the solid and contributions are signed, so the sum
 is the kernel's share inside the solid. A triangle of an open shell is solid on its far side
@@ -58,24 +61,26 @@ class TriangleTerms:
 
 
 @wp.func
-def radial_integrands(rho: float, z: float, zeta: float, h: float) -> wp.vec4:
-    """(Phi, A) integrands per radian for W and for Psi, for a ray that leaves the triangle at rho."""
+def ray_part(rho: float, z: float, zeta: float, h: float) -> wp.vec4:
+    """The part of the (Phi, A) integrands per radian, for W and for Psi, that depends on where the
+    ray leaves the triangle (at rho in the plane); the rest depends on the height alone (far_integrands)."""
     q_r = wp.min(wp.sqrt(rho * rho + z * z) / h, 1.0)
     ratio = 1.0
     if q_r > 0.0:
         ratio = wp.min(zeta / q_r, 1.0)
-    return wp.vec4(
-        pf_of_q(zeta) - ratio * pf_of_q(q_r),
-        eta_of_q(q_r) - eta_of_q(zeta),
-        pf_psi_of_q(zeta) - ratio * pf_psi_of_q(q_r),
-        eta_psi_of_q(q_r) - eta_psi_of_q(zeta),
-    )
+    return wp.vec4(-ratio * pf_of_q(q_r), eta_of_q(q_r), -ratio * pf_psi_of_q(q_r), eta_psi_of_q(q_r))
+
+
+@wp.func
+def far_ray_part(zeta: float) -> wp.vec4:
+    """ray_part for rays that leave the support before the triangle ends (q_r = 1)."""
+    return wp.vec4(-zeta * pf_of_q(1.0), eta_of_q(1.0), -zeta * pf_psi_of_q(1.0), eta_psi_of_q(1.0))
 
 
 @wp.func
 def far_integrands(zeta: float) -> wp.vec4:
-    """The integrands for rays that leave the support before the triangle ends."""
-    return radial_integrands(2.0, 0.0, zeta, 1.0)
+    """The whole integrands for rays that leave the support before the triangle ends."""
+    return far_ray_part(zeta) + wp.vec4(pf_of_q(zeta), -eta_of_q(zeta), pf_psi_of_q(zeta), -eta_psi_of_q(zeta))
 
 
 @wp.func
@@ -91,23 +96,19 @@ def edge_chord(u: wp.vec3, e: wp.vec3, r2: float) -> wp.vec2:
 
 
 @wp.func
-def arc_correction(
-    u: wp.vec3, e: wp.vec3, n: wp.vec3, c0: float, th0: float, th1: float, z: float, zeta: float, h: float,
-    far: wp.vec4,
-) -> wp.vec4:
-    """Gauss rule in theta over [th0, th1] of (integrands - their value for rays beyond the support)."""
-    u_hat = wp.normalize(u)
-    v_hat = wp.cross(n, u_hat)
-    mid = 0.5 * (th0 + th1)
-    half = 0.5 * (th1 - th0)
+def arc_correction(c: float, phi0: float, phi1: float, z: float, zeta: float, h: float, far: wp.vec4) -> wp.vec4:
+    """Gauss rule over [phi0, phi1] of (integrands - their value for rays beyond the support), for an
+    edge at in-plane distance c > 0 from the foot point, with phi the ray's angle from the
+    perpendicular to the edge (so the ray meets the edge at rho = c / cos phi); `far` is
+    far_ray_part(zeta), as the height's own terms cancel in the difference."""
+    mid = 0.5 * (phi0 + phi1)
+    half = 0.5 * (phi1 - phi0)
     acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
     for k in range(4):
         for s in range(2):
             sgn = 1.0 - 2.0 * float(s)
-            th = mid + sgn * half * GAUSS_X[k]
-            d = wp.cos(th) * u_hat + wp.sin(th) * v_hat
-            rho = c0 / wp.dot(wp.cross(d, e), n)
-            acc += GAUSS_W[k] * (radial_integrands(rho, z, zeta, h) - far)
+            rho = c / wp.cos(mid + sgn * half * GAUSS_X[k])
+            acc += GAUSS_W[k] * (ray_part(rho, z, zeta, h) - far)
     return acc * half
 
 
@@ -116,16 +117,24 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far:
     """Where the edge u -> v (relative to the foot point) passes inside the support circle, the
     integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference."""
     e = v - u
-    c0 = wp.dot(wp.cross(u, e), n)
-    if wp.abs(c0) <= 1.0e-7 * wp.length(u) * wp.length(v):
+    length = wp.length(e)
+    if length <= 0.0:
         return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    e_hat = e / length
+    c = wp.dot(wp.cross(u, e_hat), n)  # signed distance from the foot point to the edge's line
+    if wp.abs(c) * length <= 1.0e-7 * wp.length(u) * wp.length(v):
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the foot point is on the edge's line: no area
     zeta = wp.abs(z) / h
     t = edge_chord(u, e, h * h - z * z)
     if t[1] <= t[0]:
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
-    th1 = signed_angle(u, u + t[0] * e, n)
-    th2 = signed_angle(u, u + t[1] * e, n)
-    return arc_correction(u, e, n, c0, th1, th2, z, zeta, h, far)
+    along = wp.dot(u, e_hat)  # where u lies along the edge's line, from the perpendicular foot
+    c_abs = wp.abs(c)
+    arc = arc_correction(c_abs, wp.atan2(along + t[0] * length, c_abs), wp.atan2(along + t[1] * length, c_abs),
+                         z, zeta, h, far)
+    if c < 0.0:
+        return -arc  # the edge turns clockwise about n as seen from the foot point
+    return arc
 
 
 @wp.func
@@ -154,9 +163,9 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
         if lowest < -1.0e-7 * area2:
             return out
     zeta = wp.abs(z) / h
-    far = far_integrands(zeta)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
-    s = sweep * far
+    s = sweep * far_integrands(zeta)
+    far = far_ray_part(zeta)
     if (skip & 1) == 0:
         s += edge_correction(ua, ub, n, z, h, far)
     if (skip & 2) == 0:

@@ -58,9 +58,8 @@ def kernel_dw(r: float, h: float) -> float:
 
 
 @wp.func
-def kernel_grad(d: wp.vec3, h: float) -> wp.vec3:
-    """grad W(|d|) with respect to the first point, d = x_i - x_j."""
-    r = wp.length(d)
+def kernel_grad(d: wp.vec3, r: float, h: float) -> wp.vec3:
+    """grad W(|d|) with respect to the first point, d = x_i - x_j, r = |d|."""
     if r < 1.0e-12 * h or r >= h:
         return wp.vec3(0.0, 0.0, 0.0)
     return d * (kernel_dw(r, h) / r)

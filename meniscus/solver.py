@@ -166,11 +166,16 @@ def density_energy(
     acc = kernel_w(0.0, P.h)
     e_coh = float(0.0)
     base = i * P.max_neighbors
+    h2 = P.h * P.h
     for k in range(nbr_count[i]):
         d = xi - x[nbr_index[base + k]]
-        acc += kernel_w(wp.length(d), P.h)
+        r2 = wp.dot(d, d)
+        if r2 >= h2:  # in the list's skin: every term below is zero
+            continue
+        r = wp.sqrt(r2)
+        acc += kernel_w(r, P.h)
         if P.surface != 0:
-            e_coh += cohesion_pair_energy(d, P.h, P.cohesion_weight)
+            e_coh += cohesion_pair_energy(r, P.h, P.cohesion_weight)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r = P.mass * acc + P.rho0 * b.phi
     rho[i] = r
@@ -218,15 +223,21 @@ def energy_gradient(
     cross_curv = float(0.0)
     surf = wp.vec3(0.0, 0.0, 0.0)
     base = i * P.max_neighbors
+    h2 = P.h * P.h
+    fp_i = fp[i]
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
         d = xi - x[j]
-        gw = kernel_grad(d, P.h)
-        pair += (fp[i] + fp[j]) * gw
+        r2 = wp.dot(d, d)
+        if r2 >= h2:  # in the list's skin: every term below is zero
+            continue
+        r = wp.sqrt(r2)
+        gw = kernel_grad(d, r, P.h)
+        pair += (fp_i + fp[j]) * gw
         self_grad += gw
         cross_curv += fpp[j] * wp.dot(gw, gw)
         if P.surface != 0:
-            surf += cohesion_pair_gradient(d, P.h, P.cohesion_weight)
+            surf += cohesion_pair_gradient(d, r, P.h, P.cohesion_weight)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp[i] * P.rho0 * normal_integral[i]
@@ -490,10 +501,15 @@ def xsph_viscosity(
     xi = x[i]
     vi = v[i]
     acc = wp.vec3(0.0, 0.0, 0.0)
+    rho_i = rho[i]
     base = i * P.max_neighbors
+    h2 = P.h * P.h
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
-        acc += (2.0 * P.mass / (rho[i] + rho[j])) * kernel_w(wp.length(xi - x[j]), P.h) * (v[j] - vi)
+        d = xi - x[j]
+        r2 = wp.dot(d, d)
+        if r2 < h2:
+            acc += (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
     v_out[i] = vi + factor * acc
 
 

@@ -86,9 +86,8 @@ def pair_energy(r: float, h: float) -> float:
 
 
 @wp.func
-def pair_force_along(d: wp.vec3, h: float) -> wp.vec3:
-    """grad_x_i Psi(|x_i - x_j|) for d = x_i - x_j."""
-    r = wp.length(d)
+def pair_force_along(d: wp.vec3, r: float, h: float) -> wp.vec3:
+    """grad_x_i Psi(|x_i - x_j|) for d = x_i - x_j, r = |d|."""
     if r < 1.0e-9 * h or r >= h:
         return wp.vec3(0.0, 0.0, 0.0)
     h3 = h * h * h
