@@ -1,7 +1,7 @@
 """How hard the descent works: iterations per step, how steps end, and time per frame, on a scene.
 
-Run: .venv/bin/python -m benchmarks.bench_descent [SCENE] [warm_frames] [timed_frames] [max_iterations]
-(defaults: scenes/droplet.toml 20 3; the scene's cap). One thread, so that the iteration counts and
+Run: .venv/bin/python -m benchmarks.bench_descent [SCENE] [warm_frames] [timed_frames] [max_iterations] [KEY=VALUE ...]
+(defaults: scenes/droplet.toml 20 3; the scene's cap; KEY=VALUE as `meniscus run --set`). One thread, so that the iteration counts and
 times of two commits compare on a machine that is doing other work.
 """
 
@@ -15,8 +15,9 @@ from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 
-def main(path: str = "scenes/droplet.toml", warm: int = 20, frames: int = 3, cap: int | None = None) -> dict:
-    overrides = ['simulation.device="cpu"', *([f"solver.max_iterations={cap}"] if cap else [])]
+def main(path: str = "scenes/droplet.toml", warm: int = 20, frames: int = 3, cap: int | None = None,
+         extra: tuple[str, ...] = ()) -> dict:
+    overrides = ['simulation.device="cpu"', *([f"solver.max_iterations={cap}"] if cap else []), *extra]
     sim = Simulation(Scene.load(path, overrides), threads=1)
     sim.advance(warm)
     before = sim.descent_report()
@@ -35,5 +36,6 @@ def main(path: str = "scenes/droplet.toml", warm: int = 20, frames: int = 3, cap
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    print(json.dumps(main(*(args[:1]), *(int(a) for a in args[1:4]))))
+    settings = tuple(a for a in sys.argv[1:] if "=" in a)
+    args = [a for a in sys.argv[1:] if "=" not in a]
+    print(json.dumps(main(*(args[:1]), *(int(a) for a in args[1:4]), extra=settings)))

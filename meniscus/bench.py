@@ -5,7 +5,8 @@ first neighbour lists excluded):
   - droplet: scenes/droplet.toml as shipped (2196 particles, a 2-triangle plane);
   - teardrops: scenes/teardrops.toml's face (67,280 triangles) with about 5,000 particles on it
     as drops resting against the cheeks, nose, chin and eyes (instead of its emitters, which start
-    from none), exact and with solver.boundary_update = "every_step";
+    from none), with solver.boundary_update exact ("every_iteration"), every 4 iterations (the
+    scene's) and "every_step";
   - particles: a block of water resting in a 12-triangle tank, 1k to 1M particles;
   - triangles: the droplet's 2196 particles over a plane of 1k to 1M triangles, flat (edges between
     coplanar triangles cancel and are skipped) and jittered by 1e-4 d0 out of plane (nothing
@@ -18,6 +19,7 @@ particles sampled on it, so the cost barely grows with the triangle count.
 
 from __future__ import annotations
 
+import json
 import resource
 import tempfile
 import time
@@ -88,11 +90,11 @@ def droplet_over_plane(triangles: int, jitter: bool, device: str, folder: Path) 
     return Scene.from_dict(data, base_dir=folder)
 
 
-def drops_on_face(device: str, update: str) -> Scene:
+def drops_on_face(device: str, update: str | int) -> Scene:
     """scenes/teardrops.toml with 6 drops of 6 mm radius (about 5,400 particles) 1 mm off the skin."""
     from meniscus.face import head_landmarks
 
-    scene = Scene.load(SCENES / "teardrops.toml", [f'simulation.device="{device}"', f'solver.boundary_update="{update}"'])
+    scene = Scene.load(SCENES / "teardrops.toml", [f'simulation.device="{device}"', f"solver.boundary_update={json.dumps(update)}"])
     data = scene.resolved_dict()
     radius = 0.006
     data["fluid"] = [{"shape": "sphere", "radius": radius, "center": [float(c) for c in p + (radius + 0.001) * n]}
@@ -104,7 +106,7 @@ def drops_on_face(device: str, update: str) -> Scene:
 def cases(device: str, max_particles: int, max_triangles: int, steps: int) -> Iterator[tuple[str, Callable[[], dict]]]:
     yield "droplet", lambda: time_steps(Simulation(Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])),
                                         steps, warmup=17)
-    for update in ("every_iteration", "every_step"):
+    for update in ("every_iteration", 4, "every_step"):
         yield f"teardrops {update}", lambda u=update: time_steps(Simulation(drops_on_face(device, u)), steps, warmup=5)
     for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
         yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, device)), steps, warmup=2)

@@ -73,9 +73,16 @@ class SolverSettings(_Table):
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
     bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
-    # when the triangles are integrated: at every descent iteration (exact), or once a step with a
-    # first-order model within the step's trust region (far cheaper on fine curved meshes)
-    boundary_update: Literal["every_iteration", "every_step"] = "every_iteration"
+    # when the triangles are integrated: at every descent iteration (exact), once a step, or every
+    # K >= 2 iterations, with a first-order model of them in between (far cheaper on fine curved meshes)
+    boundary_update: str | int = "every_iteration"
+
+    @field_validator("boundary_update", mode="before")
+    @classmethod
+    def _boundary_update(cls, v: Any) -> str | int:
+        if v in ("every_iteration", "every_step") or (type(v) is int and 2 <= v <= 1000):
+            return v
+        raise ValueError("expected 'every_iteration', 'every_step' or a whole number of iterations from 2 to 1000")
 
 
 class HealthSettings(_Table):

@@ -197,7 +197,9 @@ class Simulation:
         self.boundary_mode = i32()  # solver.py EXACT, RECORD or MODEL
         self.model_x = vec()
         self.model = wp.zeros(n, dtype=BoundaryTerms, device=dev)
-        self.boundary_per_step = self.scene.model.solver.boundary_update == "every_step"
+        update = self.scene.model.solver.boundary_update
+        # descent iterations between exact integrations of the triangles: 1 exact throughout, 0 once a step
+        self.boundary_refresh = {"every_iteration": 1, "every_step": 0}.get(update, update)
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
         self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.launch)
         self.params.max_neighbors = self.neighbors.max_neighbors
@@ -223,15 +225,18 @@ class Simulation:
         self.energy.zero_()
         self.zg_old.zero_()
         self.alpha.fill_(1.0)
-        if self.boundary_per_step:
-            self.boundary_mode.fill_(K.RECORD)  # the model for this step's trials
+        modelled = self.boundary_refresh != 1
+        if modelled:
+            self.boundary_mode.fill_(K.RECORD)  # the model for the trials that follow
         self._density(self.x, self.fields, self.energy, self.x_pred)
-        if self.boundary_per_step:
+        if modelled:
             self.boundary_mode.fill_(K.MODEL)
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy().sum()))
         tol = cfg.tolerance * self.scene.spacing
-        for _ in range(cfg.max_iterations):
+        for it in range(cfg.max_iterations):
+            if self.boundary_refresh > 1 and it > 0 and it % self.boundary_refresh == 0:
+                self._anchor_boundary_model()
             self.sums.zero_()
             self.energy_trial.zero_()
             self._gradient(self.done)
@@ -250,8 +255,18 @@ class Simulation:
             if self.device == "cpu" and self.done.numpy()[0]:
                 break
         self._final_residual()
-        if self.boundary_per_step:
+        if modelled:
             self.boundary_mode.fill_(K.EXACT)  # outside the descent
+
+    def _anchor_boundary_model(self) -> None:
+        """Integrate the triangles exactly at the current iterate and model them around it from now on.
+        The energy there becomes the exact one, and the conjugate direction restarts (beta = 0), as
+        the gradient changes with the model. Nothing happens once the descent is done."""
+        self.boundary_mode.fill_(K.RECORD)
+        self.energy.zero_()
+        self._density(self.x, self.fields, self.energy, self.x_pred)
+        self.boundary_mode.fill_(K.MODEL)
+        self.zg_old.zero_()
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""

@@ -149,3 +149,31 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
     assert exact.solids.device_triangles == 1280 and motion > 0.05  # the drop is moving, against the ball
     assert gap.max() < 0.01 and np.median(gap) < 0.002, (gap.max(), np.median(gap))
     assert np.all(np.diff(model.energy_trace) <= 0.0)
+
+
+
+def drop_falling_on_ball(update: str | int) -> Simulation:
+    """A drop thrown at 0.3 m/s under full gravity onto a 1280-triangle ball with adhesion."""
+    return Simulation(Scene.from_dict({
+        "simulation": {"particle_spacing": 0.002, "gravity": [0.0, 0.0, -9.81]},
+        "surface_tension": {"cohesion": 0.05},
+        "solver": {"boundary_update": update},
+        "fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0285], "velocity": [0.0, 0.0, -0.3]}],
+        "solid": [{"shape": "sphere", "radius": 0.02, "segments": 1, "adhesion": 0.08}],
+    }), threads=1)
+
+
+def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
+    """solver.boundary_update = K integrates the triangles exactly every K iterations and models
+    them to first order in between. After 20 steps of a drop hitting a curved mesh, the largest
+    density (integrated exactly) is what the exact descent gives, while one model for the whole
+    step lets particles press into the wall (the teardrops scene: 0.27% against 6.7%, VALIDATION.md)."""
+    errors = {}
+    for update in ("every_iteration", 4, "every_step"):
+        sim = drop_falling_on_ball(update)
+        for _ in range(20):
+            sim.step()
+        errors[update] = sim.densities().max() / 1000.0 - 1.0
+    assert errors["every_iteration"] > 0.003  # the drop is pressed against the ball
+    assert abs(errors[4] - errors["every_iteration"]) < 0.1 * errors["every_iteration"], errors
+    assert errors["every_step"] > 2.0 * errors["every_iteration"], errors  # what the anchoring prevents

@@ -6,7 +6,10 @@ Usage: python -m validation.teardrops RUN_DIR [EVERY]
 Per frame: particles alive, the share of them attached to the skin (in a connected body of liquid,
 neighbours closer than 1.5 d0, of which some particle is within 2 d0 of the skin: not falling),
 how far below the eyes the lowest attached particle has run, the wet skin area (vertex areas with
-wetness > 0.5) and the frame's compute time from summary.json.
+wetness > 0.5) and the frame's compute time from summary.json. Then the largest density error at
+the run's latest checkpoint, with the triangles integrated exactly (whatever
+`solver.boundary_update` the run used), which is how far a boundary model let particles press
+into the skin.
 """
 
 from __future__ import annotations
@@ -22,10 +25,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from meniscus.io.checkpoint import latest_checkpoint
 from meniscus.io.ply import read_mesh, read_positions
 from meniscus.io.run_folder import load_run
 from meniscus.scene import Scene
-from meniscus.simulation import _distance_to_mesh, init_warp
+from meniscus.simulation import Simulation, _distance_to_mesh, init_warp
 
 
 def skin_distance(mesh: wp.Mesh, x: np.ndarray) -> np.ndarray:
@@ -76,12 +80,27 @@ def report(run: Path, every: int = 10) -> list[dict]:
     return rows
 
 
+def exact_density_error(run: Path) -> tuple[int, float] | None:
+    """(frame, largest rho/rho0 - 1) at the latest checkpoint, the triangles integrated exactly."""
+    path = latest_checkpoint(run / "checkpoints")
+    if path is None:
+        return None
+    with np.load(path) as data:
+        state = {key: data[key] for key in data.files}
+    sim = Simulation(Scene.load(run / "scene.toml", ['solver.boundary_update="every_iteration"']), threads=1)
+    sim.restore(state)
+    return int(state["frame"]), float(sim.densities().max() / sim.scene.model.simulation.rest_density - 1.0)
+
+
 def main() -> None:
     run = Path(sys.argv[1])
     rows = report(run, int(sys.argv[2]) if len(sys.argv) > 2 else 10)
     print(" ".join(f"{k:>18}" for k in rows[0]))
     for row in rows:
         print(" ".join(f"{str(v):>18}" for v in row.values()))
+    error = exact_density_error(run)
+    if error:
+        print(f"largest density error at frame {error[0]} (triangles integrated exactly): {100 * error[1]:.2f}%")
 
 
 if __name__ == "__main__":
