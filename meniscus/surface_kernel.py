@@ -14,48 +14,47 @@ from __future__ import annotations
 
 import warp as wp
 
-from meniscus.surface_tables import COLUMNS, DPSI, ETA_PSI, PF_PSI, PSI
+from meniscus.surface_tables import DPSI, ETA_PSI, PF_PSI, PSI
 
-HALF = (COLUMNS + 1) // 2  # coefficients per even/odd chain
-_Table = wp.types.matrix(shape=(4, 2 * HALF), dtype=wp.float32)
-
-
-def _table(rows: tuple) -> _Table:
-    """Rows padded to an even width, stored as [even coefficients..., odd coefficients...]."""
+def _piecewise(rows: tuple) -> wp.Function:
+    """A Warp function evaluating the piecewise polynomial `rows` (one row of coefficients per
+    quarter of [0, 1], trailing zeros dropped) at q, as E(t^2) + t O(t^2): two independent Horner
+    chains of half the length, which the CPU overlaps (about twice as fast as one long chain)."""
+    width = 1 + max(k for row in rows for k, c in enumerate(row) if c != 0)
+    half = (width + 1) // 2
     flat = []
     for row in rows:
-        padded = list(row) + [0.0] * (2 * HALF - len(row))
+        padded = list(row[:width]) + [0.0] * (2 * half - width)
         flat += padded[0::2] + padded[1::2]
-    return wp.constant(_Table(*flat))
+    table = wp.constant(wp.types.matrix(shape=(4, 2 * half), dtype=wp.float32)(*flat))
+
+    @wp.func
+    def piecewise(q: float) -> float:
+        x = wp.clamp(q, 0.0, 1.0) * 4.0
+        k = wp.min(int(x), 3)
+        t = x - float(k)
+        t2 = t * t
+        even = float(0.0)
+        odd = float(0.0)
+        for m in range(half):
+            even = even * t2 + table[k, half - 1 - m]
+            odd = odd * t2 + table[k, 2 * half - 1 - m]
+        return even + t * odd
+
+    return piecewise
 
 
-PSI_T = _table(PSI)
-DPSI_T = _table(DPSI)
-PF_PSI_T = _table(PF_PSI)
-ETA_PSI_T = _table(ETA_PSI)
-
-
-@wp.func
-def piecewise(table: _Table, q: float) -> float:
-    """Evaluate the piece holding q (q in [0, 1]) as E(t^2) + t O(t^2): two independent Horner
-    chains of half the length, which the CPU overlaps (about twice as fast as one long chain)."""
-    x = wp.clamp(q, 0.0, 1.0) * 4.0
-    k = wp.min(int(x), 3)
-    t = x - float(k)
-    t2 = t * t
-    even = float(0.0)
-    odd = float(0.0)
-    for m in range(HALF):
-        even = even * t2 + table[k, HALF - 1 - m]
-        odd = odd * t2 + table[k, 2 * HALF - 1 - m]
-    return even + t * odd
+_psi = _piecewise(PSI)
+_dpsi = _piecewise(DPSI)
+_pf_psi = _piecewise(PF_PSI)
+_eta_psi = _piecewise(ETA_PSI)
 
 
 @wp.func
 def psi_of_q(q: float) -> float:
     if q >= 1.0:
         return 0.0
-    return piecewise(PSI_T, q)
+    return _psi(q)
 
 
 @wp.func
@@ -63,19 +62,19 @@ def dpsi_of_q(q: float) -> float:
     """d psi / dq."""
     if q >= 1.0:
         return 0.0
-    return piecewise(DPSI_T, q)
+    return _dpsi(q)
 
 
 @wp.func
 def pf_psi_of_q(q: float) -> float:
     """q int_0^q g_psi / t^2 dt (clamped at q = 1, like pf_of_q for W)."""
-    return piecewise(PF_PSI_T, q)
+    return _pf_psi(q)
 
 
 @wp.func
 def eta_psi_of_q(q: float) -> float:
     """int_0^q psi t dt (clamped at q = 1)."""
-    return piecewise(ETA_PSI_T, q)
+    return _eta_psi(q)
 
 
 @wp.func
