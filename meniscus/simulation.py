@@ -194,6 +194,7 @@ class Simulation:
         self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.gradient_current = i32()
+        self.keep_gradient = i32()  # 1 after a rejected trial: x did not move (solver.line_search_decide)
         self.boundary_mode = i32()  # solver.py EXACT, RECORD or MODEL
         self.model_x = vec()
         self.model = wp.zeros(n, dtype=BoundaryTerms, device=dev)
@@ -224,6 +225,7 @@ class Simulation:
         self.residual.zero_()
         self.energy.zero_()
         self.zg_old.zero_()
+        self.keep_gradient.zero_()
         self.alpha.fill_(1.0)
         modelled = self.boundary_refresh != 1
         if modelled:
@@ -237,17 +239,21 @@ class Simulation:
         for it in range(cfg.max_iterations):
             if self.boundary_refresh > 1 and it > 0 and it % self.boundary_refresh == 0:
                 self._anchor_boundary_model()
-            self.sums.zero_()
+            self.launch.single(K.start_iteration, [self.sums, self.keep_gradient])
             self.energy_trial.zero_()
-            self._gradient(self.done)
+            self._gradient(self.keep_gradient)
+            self.launch.single(K.check_converged, [self.sums, n, tol, self.done, self.status, self.iterations,
+                                                   self.residual])
+            if self.device == "cpu" and self.done.numpy()[0]:
+                break
             self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
             self.launch(K.trial_positions, n,
                         [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
                          self.solid_params, self.gap, self.done, self.x_trial, self.sums], light=True)
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             self.launch.single(K.line_search_decide,
-                               [self.energy, self.energy_trial, self.sums, n, tol, cfg.max_iterations,
-                                self.alpha, self.accept, self.done, self.status, self.iterations, self.residual])
+                               [self.energy, self.energy_trial, self.sums, cfg.max_iterations,
+                                self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])
             self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
                         light=True)
             if self.energy_trace is not None and self.accept.numpy()[0]:
@@ -267,6 +273,7 @@ class Simulation:
         self._density(self.x, self.fields, self.energy, self.x_pred)
         self.boundary_mode.fill_(K.MODEL)
         self.zg_old.zero_()
+        self.keep_gradient.zero_()  # the fields at x changed
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""

@@ -324,37 +324,64 @@ def trial_positions(
 
 
 @wp.kernel
+def start_iteration(sums: wp.array2d(dtype=wp.float64), keep_gradient: wp.array(dtype=wp.int32)):
+    """Clear the per-iteration sums; after a rejected trial x has not moved, so the gradient and its
+    sums are kept (not evaluated again), with z.g_prev = z.g, which restarts the conjugate direction."""
+    for r in range(sums.shape[0]):
+        if keep_gradient[0] == 0:
+            for slot in range(sums.shape[1]):
+                sums[r, slot] = wp.float64(0.0)
+        else:
+            sums[r, SUM_DECREASE] = wp.float64(0.0)
+            sums[r, SUM_ZG_PREV] = sums[r, SUM_ZG]
+
+
+@wp.kernel
+def check_converged(
+    sums: wp.array2d(dtype=wp.float64),
+    count: int,
+    tolerance: float,
+    done: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+    iterations: wp.array(dtype=wp.int32),
+    residual: wp.array(dtype=wp.float64),
+):
+    """After each gradient: stop (status 1, converged) when the RMS preconditioned step is below
+    tolerance, before a trial is made and evaluated for nothing; the iteration counts as one.
+
+    residual keeps the net unbalanced force of the latest gradient (see remove_momentum_residual)."""
+    if done[0] != 0:
+        return
+    for c in range(3):
+        residual[c] = slot_total(sums, SUM_FORCE + c)
+    if wp.sqrt(slot_total(sums, SUM_STEP_SQ) / wp.float64(count)) < wp.float64(tolerance):
+        done[0] = 1
+        status[0] = 1
+        iterations[0] = iterations[0] + 1
+
+
+@wp.kernel
 def line_search_decide(
     energy: wp.array2d(dtype=wp.float64),
     energy_trial: wp.array2d(dtype=wp.float64),
     sums: wp.array2d(dtype=wp.float64),
-    count: int,
-    tolerance: float,
     max_iterations: int,
     alpha: wp.array(dtype=float),
     accept: wp.array(dtype=wp.int32),
     done: wp.array(dtype=wp.int32),
     status: wp.array(dtype=wp.int32),
     iterations: wp.array(dtype=wp.int32),
-    residual: wp.array(dtype=wp.float64),
+    keep_gradient: wp.array(dtype=wp.int32),
 ):
-    """Armijo accept/reject and the stopping rule. status: 1 converged, 2 stalled, 3 capped.
-
-    residual keeps the net unbalanced force of the latest gradient (see remove_momentum_residual)."""
+    """Armijo accept/reject and the other stopping rules. status: 2 stalled, 3 capped.
+    keep_gradient = 1 when x stays where it is (rejected, or done): its gradient need not be evaluated again."""
+    keep_gradient[0] = 1
     if done[0] != 0:
         accept[0] = 0
         return
-    for c in range(3):
-        residual[c] = slot_total(sums, SUM_FORCE + c)
     it = iterations[0] + 1
     iterations[0] = it
-    rms = wp.sqrt(slot_total(sums, SUM_STEP_SQ) / wp.float64(count))
     decrease = slot_total(sums, SUM_DECREASE)
-    if rms < wp.float64(tolerance):
-        accept[0] = 0
-        done[0] = 1
-        status[0] = 1
-        return
     e0 = slot_total(energy, 0)
     e_trial = slot_total(energy_trial, 0)
     # the parabola through E(0), its slope -decrease and E(trial), in units of the trial step
@@ -364,6 +391,7 @@ def line_search_decide(
         best = decrease / (wp.float64(2.0) * curvature)
     if e_trial <= e0 - wp.float64(ARMIJO_C) * wp.max(decrease, wp.float64(0.0)):
         accept[0] = 1
+        keep_gradient[0] = 0
         for r in range(energy.shape[0]):
             energy[r, 0] = wp.float64(0.0)
         energy[0, 0] = e_trial
