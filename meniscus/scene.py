@@ -366,7 +366,8 @@ class Scene:
         self.source = source
 
     @classmethod
-    def load(cls, path: str | Path, overrides: list[str] | None = None) -> "Scene":
+    def load(cls, path: str | Path, overrides: list[str] | None = None, check_files: bool = True) -> "Scene":
+        """check_files=False reads the settings of a run's scene.toml whose input meshes may have moved."""
         path = Path(path)
         try:
             text = path.read_text()
@@ -376,7 +377,7 @@ class Scene:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"{path}: not valid TOML: {exc}") from None
-        return cls.from_dict(data, base_dir=path.parent, source=str(path), overrides=overrides)
+        return cls.from_dict(data, base_dir=path.parent, source=str(path), overrides=overrides, check_files=check_files)
 
     @classmethod
     def from_dict(
@@ -385,6 +386,7 @@ class Scene:
         base_dir: str | Path = ".",
         source: str = "<scene>",
         overrides: list[str] | None = None,
+        check_files: bool = True,
     ) -> "Scene":
         data = _deep_copy(data)
         for text in overrides or []:
@@ -395,7 +397,8 @@ class Scene:
         except ValidationError as err:
             raise SceneError(format_validation_error(source, err)) from None
         scene = cls(model, Path(base_dir), source)
-        scene._check_paths()
+        if check_files:
+            scene._check_paths()
         scene._check_contact_angles()
         return scene
 

@@ -32,7 +32,9 @@ def run_dir(tmp_path: Path) -> Path:
     folder = tmp_path / "run"
     (folder / "particles").mkdir(parents=True)
     (folder / "solids" / "cup").mkdir(parents=True)
-    (folder / "scene.toml").write_text(f"[simulation]\nframe_rate = {RATE}\nparticle_spacing = {D0}\n")
+    # the scene's input mesh has since moved away: the run folder is all an export needs
+    (folder / "scene.toml").write_text(f"[simulation]\nframe_rate = {RATE}\nparticle_spacing = {D0}\n"
+                                       '[[fluid]]\nshape = "mesh"\nmesh = "moved_away.obj"\n')
     for frame, n in enumerate(COUNTS):
         write_particles(folder / "particles" / f"{frame:05d}.ply", _blob(n, rng), rng.normal(size=(n, 3)),
                         rng.uniform(900, 1100, n))

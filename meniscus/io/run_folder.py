@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from meniscus.scene import Scene, SceneError, SceneModel
 
 
 class ExportError(ValueError):
@@ -23,10 +24,17 @@ class SolidFiles:
 @dataclass(frozen=True)
 class RunFolder:
     path: Path
-    frame_rate: float
-    particle_spacing: float
+    settings: SceneModel  # the run's scene.toml, checked (its input meshes need not exist any more)
     frames: dict[int, Path]  # frame number -> particles/NNNNN.ply, in frame order
     solids: list[SolidFiles]
+
+    @property
+    def frame_rate(self) -> float:
+        return self.settings.simulation.frame_rate
+
+    @property
+    def particle_spacing(self) -> float:
+        return self.settings.simulation.particle_spacing
 
     def time(self, frame: int) -> float:
         return frame / self.frame_rate
@@ -38,13 +46,6 @@ def _numbered_plys(folder: Path) -> dict[int, Path]:
     return dict(sorted(found.items()))
 
 
-def _setting(simulation: dict, key: str, scene: Path) -> float:
-    value = simulation.get(key)
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or value <= 0:
-        raise ExportError(f"{scene}: simulation.{key}: expected a positive number, got {value!r}")
-    return float(value)
-
-
 def load_run(folder: str | Path) -> RunFolder:
     """Everything the exporters need from DIR; a folder that is not a run gets an ExportError."""
     path = Path(folder)
@@ -52,13 +53,12 @@ def load_run(folder: str | Path) -> RunFolder:
     if not scene.is_file():
         raise ExportError(f"{path}: not a run folder (no scene.toml)")
     try:
-        simulation = tomllib.loads(scene.read_text()).get("simulation", {})
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ExportError(f"{scene}: not a readable scene ({exc})") from None
+        settings = Scene.load(scene, check_files=False).model
+    except SceneError as exc:
+        raise ExportError(str(exc)) from None
     frames = _numbered_plys(path / "particles")
     if not frames:
         raise ExportError(f"{path}: not a run folder (no particles/NNNNN.ply frames)")
     solids = [SolidFiles(mesh.stem, mesh, _numbered_plys(path / "solids" / mesh.stem))
               for mesh in sorted((path / "solids").glob("*.ply"))]
-    return RunFolder(path, _setting(simulation, "frame_rate", scene), _setting(simulation, "particle_spacing", scene),
-                     frames, solids)
+    return RunFolder(path, settings, frames, solids)

@@ -19,7 +19,7 @@ from meniscus.render.frames import RenderError
 from meniscus.render.media import Movie, contact_sheet, sheet_frames, write_png
 from meniscus.render.picture import render_picture
 from meniscus.render.surface import reconstruct_surface
-from meniscus.scene import RenderSettings, Scene
+from meniscus.scene import RenderSettings
 
 FrameCallback = Callable[[int, float, float, int], None]  # pictures done, frame time, seconds, particles
 
@@ -40,7 +40,7 @@ def plan(run_dir: Path, frames: str | None = None, out: Path | None = None, vide
          sheet: int = 0, **options: int | None) -> RenderJob:
     """Check everything the command was given before anything is drawn; bad input is a one-line error."""
     run = load_run(run_dir)
-    settings = with_options(Scene.load(run_dir / "scene.toml").model.render, **options)
+    settings = with_options(run.settings.render, **options)
     chosen, step = run_frames.select_frames(frames, run)
     if not 0 <= sheet <= len(chosen):
         raise RenderError(f"--sheet {sheet}: expected 0 to {len(chosen)}, the number of frames to render")
