@@ -1,0 +1,676 @@
+"""Does the model's energy give a particle arrangement a static shear stiffness, and how large is it?
+
+The energy of a particle arrangement (docs/method.md) is, per particle i,
+    V0 f(rho_i) + K_f/2 V0^2 sum_j Psi(|x_i - x_j|),
+f = (lambda/4)(s^2 - 1)^2, s = max(rho/rho0, 1), rho_i = m sum_j W(r_ij) (cubic spline of support
+h = 2.4 d0, self term included, lattice-corrected mass), Psi the autocorrelation of grad W_c for a
+colour kernel W_c of support h/2 (meniscus/surface_tables.py), K_f = kappa_f rho0 d0^4 / (1 ms)^2.
+A liquid has no static shear modulus; this energy may: in the continuum limit both terms depend on
+the volume only (int Psi dV = 0), so any shear stiffness is the particle scale's lumpiness.
+
+What is computed (numpy, float64, one thread; about five minutes on one core, six with --large):
+1. Infinite simple cubic, BCC and FCC lattices at the same number density: the energy per particle
+   e(F) under an affine deformation F by direct lattice sums; the spacing that minimises e under
+   isotropic scaling; there C44 = (1/V) d2e/dgamma2 for the simple shear x += gamma y (and again
+   from the 45-degree pure shear), C' = (C11 - C12)/2 from the axis-aligned pure shear, the bulk
+   modulus, each split into the density term and the cohesion term, by central differences at
+   several steps (convergence); the isotropic (Voigt, Reuss, Hill) averages; the largest stress
+   along the simple-shear path (the ideal shear strength).
+2. The same with a colour kernel of support h instead of h/2, and a scan of supports 0.5-1 h
+   (Psi computed here by the radial convolution, exact Gauss-Legendre on each polynomial piece,
+   checked against the shipped table first), with kappa_f scaled to give the same sigma, at the
+   drop's Laplace pressure 2 sigma/R (with a wide colour kernel the lattice has no equilibrium
+   spacing of its own: the cohesion barely depends on the spacing and the density term is one-sided).
+3. Disordered packings: periodic boxes of 216 particles from random positions (four seeds), relaxed to a local
+   minimum at zero pressure, with G from the Born (affine) term minus the non-affine relaxation
+   (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), and its stress under a growing shear
+   (a yield stress); a box whose relaxation crystallises (q6 > 0.48, BCC-like) is reported but left
+   out of the mean. Also the unrelaxed affine G of a jittered simple cubic lattice.
+4. The capillary stresses sigma/R and 2 sigma/R, the strains sigma/(R G), and the l = 2 mode of an
+   elastic sphere with surface tension (Lamb 1882, with the capillary normal stress added),
+   against the measured 0.148 s and Rayleigh's period; the G that the measured period implies.
+5. If validation/out/fig2/run_000/particles/00060.ply exists (a settled 2196-particle droplet from
+   validation/fig2_sweep.py), the local bond order (Steinhardt q4, q6) of its interior.
+
+Run: .venv/bin/python validation/shear_rigidity.py   (prints the tables; --json for all numbers,
+--quick for one disordered packing instead of four, --large to add one of 512 particles)
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.linalg import expm
+from scipy.optimize import brentq, minimize, minimize_scalar
+from scipy.special import spherical_jn
+
+from meniscus.kernels import lattice_correction
+from meniscus.surface_tables import DPSI
+from meniscus.surface_units import REFERENCE_STEP, psi_numpy, sigma_per_kappa
+
+D0 = 0.005
+RATIO = 2.4
+H = RATIO * D0
+RHO0 = 1000.0
+STIFFNESS = 2.0e5  # lambda, Pa
+KAPPA_F = 0.05
+MASS = RHO0 * D0**3 * lattice_correction(D0, H)
+V0 = D0**3
+UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
+MEASURED_PERIOD = 0.148  # s, validation/rayleigh.py (VALIDATION.md)
+DROPLET_PARTICLES = 2196
+CUBE_PARTICLES = 1728
+
+
+# --- kernels ---------------------------------------------------------------------------------
+
+def w_q(q):
+    q = np.asarray(q, dtype=np.float64)
+    return np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
+
+
+def dw_q(q):
+    q = np.asarray(q, dtype=np.float64)
+    return np.where(q <= 0.5, 18 * q**2 - 12 * q, np.where(q < 1.0, -6 * (1 - q) ** 2, 0.0))
+
+
+def d2w_q(q):
+    q = np.asarray(q, dtype=np.float64)
+    return np.where(q <= 0.5, 36 * q - 12, np.where(q < 1.0, 12 * (1 - q), 0.0))
+
+
+def dpsi_table(q):
+    """d psi/dq from the shipped DPSI table (same piecewise Horner as meniscus.surface_kernel)."""
+    q = np.asarray(q, dtype=np.float64)
+    x = np.clip(q, 0.0, 1.0) * 4.0
+    k = np.minimum(x.astype(int), 3)
+    t = x - k
+    c = np.asarray(DPSI)[k]
+    out = np.zeros_like(q)
+    for m in range(c.shape[-1] - 1, -1, -1):
+        out = out * t + c[..., m]
+    return np.where(q < 1.0, out, 0.0)
+
+
+_GX, _GW = np.polynomial.legendre.leggauss(8)  # exact for the degree-7 integrand on each piece
+
+
+def psi_convolution(q, colour_support: float) -> np.ndarray:
+    """psi(q) = h^5 Psi(q h) for a colour cubic spline of support colour_support * h (h = 1):
+    Psi(d) = -(W_c * Lap W_c)(d) = -(2 pi/d) int_0^hc r W_c(r) [Q(r+d) - Q(|r-d|)] dr with
+    Q(s) = s W_c'(s) + W_c(s); each piece of the integrand is a polynomial of degree 7, so an
+    8-point Gauss-Legendre rule per piece is exact."""
+    hc = colour_support
+    s3, s4, s5 = 8 / (np.pi * hc**3), 8 / (np.pi * hc**4), 8 / (np.pi * hc**5)
+    W = lambda r: s3 * w_q(r / hc)
+    Q = lambda r: r * s4 * dw_q(r / hc) + W(r)
+    dQ = lambda r: r * s5 * d2w_q(r / hc) + 2 * s4 * dw_q(r / hc)  # r Lap W
+    out = []
+    for d in np.atleast_1d(np.asarray(q, dtype=np.float64)):
+        if d >= 2 * hc:
+            out.append(0.0)
+            continue
+        cuts = {0.0, hc / 2, hc, d, abs(d - hc / 2), d + hc / 2, abs(d - hc), hc / 2 - d, hc - d}
+        cuts = sorted(c for c in cuts if 0.0 <= c <= hc)
+        total = 0.0
+        for a, b in itertools.pairwise(cuts):
+            if b - a < 1e-15:
+                continue
+            r = (a + b) / 2 + (b - a) / 2 * _GX
+            if d < 1e-12:
+                f = r * W(r) * 2 * dQ(r) * r  # limit d -> 0 of (Q(r+d) - Q(r-d)) / d = 2 Q'(r)
+                total += -(2 * np.pi) * ((b - a) / 2 * _GW * f / r).sum()
+            else:
+                f = r * W(r) * (Q(r + d) - Q(np.abs(r - d)))
+                total += -(2 * np.pi / d) * ((b - a) / 2 * _GW * f).sum()
+        out.append(total)
+    return np.array(out)
+
+
+class Psi:
+    """psi(q), dpsi/dq for a colour support (in h): the shipped table at 1/2, a C2 spline of the
+    exact convolution otherwise (its support is 2 * colour_support)."""
+
+    def __init__(self, colour_support: float = 0.5):
+        self.colour_support = colour_support
+        self.support = 2 * colour_support
+        if colour_support == 0.5:
+            self.value, self.slope = psi_numpy, dpsi_table
+        else:
+            q = np.linspace(0.0, self.support, 4001)
+            spline = CubicSpline(q, psi_convolution(q, colour_support), bc_type=((1, 0.0), (1, 0.0)))
+            ds = spline.derivative()
+            self.value = lambda x: np.where(np.asarray(x) < self.support, spline(np.minimum(x, self.support)), 0.0)
+            self.slope = lambda x: np.where(np.asarray(x) < self.support, ds(np.minimum(x, self.support)), 0.0)
+
+
+def check_psi_table() -> dict:
+    """The numpy convolution against the shipped table (support h/2): values and slopes."""
+    q = np.linspace(0.0, 0.999, 1000)
+    exact = psi_convolution(q, 0.5)
+    scale = np.abs(exact).max()
+    err = np.abs(psi_numpy(q) - exact).max() / scale
+    fd = (psi_convolution(q + 1e-6, 0.5) - psi_convolution(q - 1e-6, 0.5)) / 2e-6
+    err_slope = np.abs(dpsi_table(q[1:-1]) - fd[1:-1]).max() / np.abs(fd).max()
+    zero_integral = float((4 * np.pi * q**2 * exact).sum() * (q[1] - q[0]) / (scale / 3))
+    assert err < 1e-5, f"psi table vs convolution: {err:.2e}"
+    assert err_slope < 1e-4, f"dpsi table vs convolution: {err_slope:.2e}"
+    return {"max_rel_error_psi": float(err), "max_rel_error_dpsi": float(err_slope),
+            "int_psi_dV_over_scale": zero_integral}
+
+
+def sigma_per_kappa_for(psi: Psi) -> float:
+    """surface_units.sigma_per_kappa for any psi (half-space sum on the cubic lattice at d0)."""
+    n = int(np.ceil(RATIO * psi.support)) + 1
+    k = np.arange(-n, n + 1)
+    g = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T * D0
+    r = np.linalg.norm(g, axis=1)
+    pair = psi.value(r / H) / H**5
+    pair[r == 0] = 0.0
+    missing = sum(pair[g[:, 2] / D0 > d].sum() for d in range(n + 1))
+    return float(-0.5 * UNIT * D0**6 * missing / D0**2)
+
+
+# --- the energy of one particle in an infinite lattice ----------------------------------------
+
+def lattice_offsets(kind: str, reach: float) -> np.ndarray:
+    """Offsets (units of the simple cubic spacing at the same number density) within `reach`."""
+    n = int(np.ceil(reach)) + 3
+    k = np.arange(-n, n + 1)
+    g = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T.astype(np.float64)
+    if kind == "sc":
+        pts = g
+    elif kind == "bcc":
+        pts = (g[:, None, :] + np.array([[0, 0, 0], [0.5, 0.5, 0.5]])[None]).reshape(-1, 3) * 2 ** (1 / 3)
+    elif kind == "fcc":
+        basis = np.array([[0, 0, 0], [0, 0.5, 0.5], [0.5, 0, 0.5], [0.5, 0.5, 0]])
+        pts = (g[:, None, :] + basis[None]).reshape(-1, 3) * 4 ** (1 / 3)
+    else:
+        raise ValueError(kind)
+    r = np.linalg.norm(pts, axis=1)
+    return pts[(r > 0) & (r < reach)]
+
+
+def bulk_f(rho):
+    s = np.maximum(rho / RHO0, 1.0)
+    return 0.25 * STIFFNESS * (s * s - 1.0) ** 2
+
+
+class Lattice:
+    def __init__(self, kind: str, psi: Psi, kappa: float):
+        self.kind, self.psi, self.weight = kind, psi, 0.5 * kappa * UNIT * V0**2
+        # reach: the longer of the two supports, with room for strains up to about 60 %
+        self.offsets = lattice_offsets(kind, 1.7 * RATIO * max(1.0, psi.support))
+
+    def energy(self, F: np.ndarray, a: float) -> np.ndarray:
+        """[density term, cohesion term] per particle (J) at spacing a and deformation F."""
+        r = np.linalg.norm(self.offsets @ F.T, axis=1) * a
+        rho = MASS * 8 / (np.pi * H**3) * (1.0 + w_q(r / H).sum())
+        coh = self.weight * (self.psi.value(r / H).sum() + self.psi.value(np.zeros(1))[0]) / H**5
+        return np.array([V0 * bulk_f(rho), coh])
+
+    def density(self, a: float) -> float:
+        r = np.linalg.norm(self.offsets, axis=1) * a
+        return float(MASS * 8 / (np.pi * H**3) * (1.0 + w_q(r / H).sum()))
+
+    def equilibrium(self, pressure: float = 0.0) -> float:
+        """The spacing that minimises e + pressure * a^3 under isotropic scaling."""
+        res = minimize_scalar(lambda a: self.energy(np.eye(3), a).sum() + pressure * a**3,
+                              bounds=(0.8 * D0, 1.25 * D0), method="bounded", options={"xatol": 1e-14})
+        assert 0.81 * D0 < res.x < 1.24 * D0, f"{self.kind}: no equilibrium spacing at {pressure} Pa"
+        return float(res.x)
+
+
+_R45 = np.array([[1, -1, 0], [1, 1, 0], [0, 0, math.sqrt(2)]]) / math.sqrt(2)
+PATHS = {  # F(t); each modulus is (1/V) d2e/dt2 at t = 0 (divided by 9 for the bulk modulus)
+    "C44 simple shear": lambda t: np.eye(3) + np.array([[0, t, 0], [0, 0, 0], [0, 0, 0]]),
+    "C44 45-deg pure shear": lambda t: _R45 @ expm(np.diag([t / 2, -t / 2, 0])) @ _R45.T,
+    "C' pure shear": lambda t: expm(np.diag([t / 2, -t / 2, 0.0])),
+    "bulk modulus": lambda t: math.exp(t) * np.eye(3),
+}
+STEPS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)
+
+
+def lattice_moduli(lat: Lattice, pressure: float = 0.0) -> dict:
+    """Moduli at the isotropic equilibrium under `pressure` (the shear paths keep the volume, so the
+    pressure does no work along them and (1/V) d2e/dgamma2 is the stiffness at that pressure)."""
+    a = lat.equilibrium(pressure)
+    V = a**3
+    e0 = lat.energy(np.eye(3), a)
+    out = {"kind": lat.kind, "pressure_Pa": pressure, "a/d0": a / D0, "rho/rho0": lat.density(a) / RHO0,
+           "e_density_J": e0[0], "e_cohesion_J": e0[1], "moduli_Pa": {}}
+    for name, F in PATHS.items():
+        scale = 1 / 9 if name == "bulk modulus" else 1.0
+        conv = []
+        for st in STEPS:
+            d2 = (lat.energy(F(st), a) - 2 * e0 + lat.energy(F(-st), a)) / st**2 / V * scale
+            conv.append([st, float(d2[0]), float(d2[1]), float(d2.sum())])
+        out["moduli_Pa"][name] = {"density": conv[-2][1], "cohesion": conv[-2][2], "total": conv[-2][3],
+                                  "convergence [step, density, cohesion, total]": conv}
+    c44, cp = out["moduli_Pa"]["C44 simple shear"]["total"], out["moduli_Pa"]["C' pure shear"]["total"]
+    out["G_voigt"] = (2 * cp + 3 * c44) / 5
+    out["G_reuss"] = 5 / (2 / cp + 3 / c44) if cp > 0 and c44 > 0 else float("nan")
+    out["G_hill"] = 0.5 * (out["G_voigt"] + out["G_reuss"])
+    for part in ("density", "cohesion"):
+        c44p = out["moduli_Pa"]["C44 simple shear"][part]
+        cpp = out["moduli_Pa"]["C' pure shear"][part]
+        out[f"G_voigt_{part}"] = (2 * cpp + 3 * c44p) / 5
+    # ideal shear strength: the first maximum of the stress (1/V) de/dgamma along x += gamma y
+    gam = np.linspace(0.0, 1.0, 1001)
+    e = np.array([lat.energy(PATHS["C44 simple shear"](g), a).sum() for g in gam])
+    tau = np.gradient(e, gam) / V
+    peaks = [k for k in range(1, len(gam) - 1) if tau[k] >= tau[k - 1] and tau[k] > tau[k + 1] and tau[k] > 0]
+    k = peaks[0] if peaks else int(np.argmax(tau))
+    out["ideal_strength_Pa"], out["ideal_strength_strain"] = float(tau[k]), float(gam[k])
+    return out
+
+
+
+# --- disordered packings: a periodic box ------------------------------------------------------
+
+class Box:
+    """n particles in a periodic cell (columns = cell vectors), minimum image (cell > 2 x cut-off)."""
+
+    def __init__(self, psi: Psi, kappa: float, n: int):
+        self.psi, self.K, self.n = psi, kappa * UNIT, n
+        self.cut = H * max(1.0, psi.support)
+        self.i, self.j = np.triu_indices(n, 1)
+
+    def pairs(self, X, cell):
+        S = X @ np.linalg.inv(cell).T
+        ds = S[self.i] - S[self.j]
+        ds -= np.round(ds)
+        d = ds @ cell.T
+        r = np.sqrt((d * d).sum(1))
+        k = r < self.cut
+        return self.i[k], self.j[k], d[k], r[k]
+
+    def energy(self, X, cell, grad: bool = False, parts: bool = False):
+        i, j, d, r = self.pairs(X, cell)
+        q = r / H
+        wv = w_q(q)
+        rho = MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, self.n) + np.bincount(j, wv, self.n))
+        eb = V0 * bulk_f(rho).sum()
+        ec = self.K * V0**2 * (self.psi.value(q).sum() + 0.5 * self.n * self.psi.value(np.zeros(1))[0]) / H**5
+        if parts:
+            return np.array([eb, ec])
+        if not grad:
+            return eb + ec
+        s = rho / RHO0
+        fp = np.where(s > 1, STIFFNESS * s * (s * s - 1) / RHO0, 0.0)
+        coef = V0 * (fp[i] + fp[j]) * MASS * 8 / (np.pi * H**4) * dw_q(q) + self.K * V0**2 * self.psi.slope(q) / H**6
+        f = d * (coef / np.maximum(r, 1e-30))[:, None]
+        g = np.zeros_like(X)
+        for c in range(3):
+            g[:, c] = np.bincount(i, f[:, c], self.n) - np.bincount(j, f[:, c], self.n)
+        return eb + ec, g
+
+    def relax(self, X, cell):
+        def fun(v):
+            e, g = self.energy(v.reshape(-1, 3), cell, grad=True)
+            return e, g.ravel()
+        res = minimize(fun, X.ravel(), jac=True, method="L-BFGS-B",
+                       options={"maxiter": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+        return res.x.reshape(-1, 3), float(res.fun)
+
+
+def simple_shear(t: float) -> np.ndarray:
+    return PATHS["C44 simple shear"](t)
+
+
+def disordered_packing(seed: int, n_side: int = 6, strain_steps: int = 40, d_gamma: float = 0.005,
+                       psi: Psi | None = None, kappa: float = KAPPA_F) -> dict:
+    """Random positions in a periodic cube, relaxed to a local minimum at the volume of least energy;
+    the Born and relaxed shear moduli (Hessian by central differences of the exact gradient); the
+    relaxed moduli again from energies at +-2e-3; the stress under a quasi-static simple shear."""
+    psi = psi or Psi(0.5)
+    n = n_side**3
+    box = Box(psi, kappa, n)
+    rng = np.random.default_rng(seed)
+    L = n_side * D0
+    X, _ = box.relax(rng.uniform(0, L, (n, 3)), np.eye(3) * L)
+    state = {"X": X}
+
+    def at_scale(sc):
+        Y, e = box.relax(state["X"] * sc, np.eye(3) * L * sc)
+        return e, Y
+
+    sc = minimize_scalar(lambda s: at_scale(s)[0], bounds=(0.96, 1.04), method="bounded",
+                         options={"xatol": 1e-6}).x
+    E0, X = at_scale(sc)
+    X, E0 = box.relax(X, np.eye(3) * L * sc)
+    cell = np.eye(3) * L * sc
+    V = float(np.linalg.det(cell))
+    born_parts = {}
+    for st in (1e-3, 1e-4, 1e-5):
+        born_parts[st] = (box.energy(X @ simple_shear(st).T, simple_shear(st) @ cell, parts=True)
+                          - 2 * box.energy(X, cell, parts=True)
+                          + box.energy(X @ simple_shear(-st).T, simple_shear(-st) @ cell, parts=True)) / st**2 / V
+    born = born_parts[1e-4]
+    st = 1e-6
+    xi = ((box.energy(X @ simple_shear(st).T, simple_shear(st) @ cell, grad=True)[1]
+           - box.energy(X @ simple_shear(-st).T, simple_shear(-st) @ cell, grad=True)[1]) / (2 * st)).ravel()
+    hs, x0 = 1e-9, X.ravel()
+    hess = np.empty((3 * n, 3 * n))
+    for k in range(3 * n):
+        dx = np.zeros(3 * n)
+        dx[k] = hs
+        hess[k] = (box.energy((x0 + dx).reshape(-1, 3), cell, grad=True)[1]
+                   - box.energy((x0 - dx).reshape(-1, 3), cell, grad=True)[1]).ravel() / (2 * hs)
+    hess = 0.5 * (hess + hess.T)
+    ev, U = np.linalg.eigh(hess)
+    keep = ev > 1e-6 * ev[-1]  # the three translations are the zero modes
+    c = U.T @ xi
+    nonaffine = float((c[keep] ** 2 / ev[keep]).sum() / V)
+    g_relaxed = float(born.sum() - nonaffine)
+    finite = []
+    for st in (2e-3, -2e-3):
+        Y, e = box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell)
+        finite.append(e)
+    g_finite = (finite[0] + finite[1] - 2 * E0) / (2e-3) ** 2 / V
+    assert abs(g_finite - g_relaxed) < 0.02 * abs(g_relaxed), (g_finite, g_relaxed)
+
+    def stress(Y, c_now):
+        d = 1e-6
+        Fp, Fm = simple_shear(d), simple_shear(-d)
+        return (box.energy(Y @ Fp.T, Fp @ c_now) - box.energy(Y @ Fm.T, Fm @ c_now)) / (2 * d) / V
+
+    curve, Y = [[0.0, float(stress(X, cell))]], X.copy()
+    for k in range(1, strain_steps + 1):
+        Y, _ = box.relax(Y @ simple_shear(d_gamma).T, simple_shear(k * d_gamma) @ cell)
+        curve.append([k * d_gamma, float(stress(Y, simple_shear(k * d_gamma) @ cell))])
+    taus = np.array(curve)
+    drop = next((k for k in range(1, len(taus)) if taus[k, 1] < taus[k - 1, 1] - 5.0), len(taus) - 1)
+    return {"seed": seed, "particles": n, "a/d0": float(L * sc / n_side / D0),
+            "rho_mean/rho0": float(box_density(box, X, cell).mean() / RHO0),
+            "energy_per_particle_J": float(E0 / n),
+            "born_G_density": float(born[0]), "born_G_cohesion": float(born[1]),
+            "born_G_convergence [step, density, cohesion]": [[k, float(v[0]), float(v[1])] for k, v in born_parts.items()],
+            "nonaffine_Pa": nonaffine, "G_relaxed": g_relaxed, "G_relaxed_finite_strain": float(g_finite),
+            "lowest_hessian_eigenvalues": [float(v) for v in ev[:5]],
+            "first_yield_stress_Pa": float(taus[drop - 1, 1] - taus[0, 1]),
+            "first_yield_strain": float(taus[drop - 1, 0]),
+            "mean_flow_stress_Pa": float(taus[len(taus) // 2:, 1].mean() - taus[0, 1]),
+            "stress_curve [gamma, tau]": curve, "q4_q6": bond_order(X, cell)}
+
+
+def box_density(box: Box, X, cell):
+    i, j, _, r = box.pairs(X, cell)
+    wv = w_q(r / H)
+    return MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, box.n) + np.bincount(j, wv, box.n))
+
+
+def jittered_lattice(amplitude: float, seeds=(0, 1, 2), n_side: int = 6) -> dict:
+    """Affine (unrelaxed) G of a simple cubic lattice with each particle moved by a uniform random
+    offset of up to +-amplitude*d0 per axis, at the lattice's equilibrium spacing."""
+    a = Lattice("sc", Psi(0.5), KAPPA_F).equilibrium()
+    box = Box(Psi(0.5), KAPPA_F, n_side**3)
+    k = np.arange(n_side)
+    base = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T * a
+    cell = np.eye(3) * n_side * a
+    V = n_side**3 * a**3
+    out = []
+    for seed in seeds:
+        X = base + np.random.default_rng(seed).uniform(-amplitude, amplitude, base.shape) * D0
+        st = 1e-4
+        d2 = (box.energy(X @ simple_shear(st).T, simple_shear(st) @ cell, parts=True) - 2 * box.energy(X, cell, parts=True)
+              + box.energy(X @ simple_shear(-st).T, simple_shear(-st) @ cell, parts=True)) / st**2 / V
+        out.append(d2)
+    out = np.array(out)
+    return {"amplitude/d0": amplitude, "G_affine_density": float(out[:, 0].mean()),
+            "G_affine_cohesion": float(out[:, 1].mean()), "G_affine": float(out.sum(1).mean()),
+            "G_affine_std": float(out.sum(1).std())}
+
+
+# --- local structure --------------------------------------------------------------------------
+
+def bond_order(X, cell=None, cutoff: float = 1.35 * D0, select=None) -> list[float]:
+    """Mean Steinhardt q4, q6 over particles (neighbours within `cutoff`; periodic if cell)."""
+    from scipy.special import sph_harm_y
+
+    n = len(X)
+    if cell is not None:
+        S = X @ np.linalg.inv(cell).T
+        ds = S[:, None, :] - S[None, :, :]
+        ds -= np.round(ds)
+        d = ds @ cell.T
+    else:
+        d = X[:, None, :] - X[None, :, :]
+    r = np.linalg.norm(d, axis=2)
+    nb = (r < cutoff) & (r > 0)
+    idx = np.arange(n) if select is None else np.nonzero(select)[0]
+    res = []
+    for l in (4, 6):
+        q = []
+        for i in idx:
+            v = d[i, nb[i]]
+            if len(v) == 0:
+                continue
+            theta = np.arccos(np.clip(v[:, 2] / np.linalg.norm(v, axis=1), -1, 1))
+            phi = np.arctan2(v[:, 1], v[:, 0])
+            qlm = np.array([sph_harm_y(l, m, theta, phi).mean() for m in range(-l, l + 1)])
+            q.append(math.sqrt(4 * math.pi / (2 * l + 1) * (np.abs(qlm) ** 2).sum()))
+        res.append(float(np.mean(q)))
+    return res
+
+
+def lattice_bond_order(kind: str) -> list[float]:
+    lat = Lattice(kind, Psi(0.5), KAPPA_F)
+    a = lat.equilibrium()
+    pts = np.vstack([np.zeros(3), lat.offsets * a])
+    return bond_order(pts, select=np.arange(len(pts)) == 0)
+
+
+def droplet_bond_order(path: Path) -> dict | None:
+    if not path.exists():
+        return None
+    from meniscus.io.ply import read_positions
+
+    X = read_positions(path).astype(np.float64)
+    c = X.mean(axis=0)
+    r = np.linalg.norm(X - c, axis=1)
+    # interior: at least 2.5 d0 inside the outermost particle in the same direction (roughly: the
+    # particles whose distance from the centroid is below the 60th percentile)
+    inner = r < np.quantile(r, 0.6)
+    return {"file": str(path), "interior_particles": int(inner.sum()), "q4_q6": bond_order(X, select=inner)}
+
+
+# --- l = 2 mode of an elastic sphere with surface tension -------------------------------------
+
+def _jl(l, x, order=0):
+    j = spherical_jn(l, x)
+    if order == 0:
+        return j
+    jp = spherical_jn(l, x, derivative=True)
+    return jp if order == 1 else -2 / x * jp - (1 - l * (l + 1) / x**2) * j
+
+
+def sphere_determinant(omega, l, G, rho, R, sigma, bulk=None):
+    """Lamb's (1882) frequency equation for the spheroidal modes of a homogeneous sphere, with the
+    capillary normal stress of the surface added to the free-surface condition:
+    sigma_rr + sigma (l-1)(l+2) u_r / R^2 = 0, sigma_r_theta = 0 at r = R. The displacement is
+    A grad(phi) + B curl curl (r j_l(k_T r) Y_l); phi = j_l(k_L r) Y_l (compressible, bulk modulus
+    `bulk`) or r^l Y_l with the pressure rho omega^2 phi (incompressible, bulk=None). With G = 0
+    the first row alone gives Rayleigh's omega^2 = l(l-1)(l+2) sigma/(rho R^3)."""
+    omega = np.asarray(omega, dtype=np.float64)
+    kT = omega * math.sqrt(rho / G)
+    xT = kT * R
+    cap = sigma * (l - 1) * (l + 2) / R**2
+    L1 = l * (l + 1)
+    b1 = 2 * G * L1 * (kT * _jl(l, xT, 1) / R - _jl(l, xT) / R**2) + cap * L1 * _jl(l, xT) / R
+    b2 = kT**2 * _jl(l, xT, 2) + (L1 - 2) * _jl(l, xT) / R**2
+    if bulk is None:
+        a1 = -rho * omega**2 * R**l + 2 * G * l * (l - 1) * R ** (l - 2) + cap * l * R ** (l - 1)
+        a2 = 2 * (l - 1) * R ** (l - 2)
+    else:
+        lam = bulk - 2 * G / 3
+        kL = omega * math.sqrt(rho / (lam + 2 * G))
+        xL = kL * R
+        a1 = -lam * kL**2 * _jl(l, xL) + 2 * G * kL**2 * _jl(l, xL, 2) + cap * kL * _jl(l, xL, 1)
+        a2 = 2 * kL * _jl(l, xL, 1) / R - 2 * _jl(l, xL) / R**2
+    return a1 * b2 - a2 * b1
+
+
+def lowest_mode(l, G, rho, R, sigma, bulk=None) -> float:
+    """The lowest omega (rad/s) of the l mode."""
+    top = 8 * math.sqrt(G / rho) / R + 2 * math.sqrt(max(l * (l - 1) * (l + 2), 1) * sigma / (rho * R**3))
+    w = np.linspace(1e-6 * top, top, 40001)
+    d = sphere_determinant(w, l, G, rho, R, sigma, bulk)
+    k = int(np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0][0])
+    return brentq(lambda x: float(sphere_determinant(x, l, G, rho, R, sigma, bulk)), w[k], w[k + 1], xtol=1e-12)
+
+
+def check_sphere_modes() -> dict:
+    """Lamb's l = 2 gravest mode at Poisson ratio 1/4 (omega R / c_T = 2.640) and the incompressible
+    limit; Rayleigh from the capillary row at G = 0."""
+    G, rho, R = 1000.0, 1000.0, 0.04
+    cT = math.sqrt(G / rho)
+    eta_quarter = lowest_mode(2, G, rho, R, 0.0, bulk=2 * G * 1.25 / (3 * 0.5)) * R / cT
+    eta_inc = lowest_mode(2, G, rho, R, 0.0) * R / cT
+    eta_near = lowest_mode(2, G, rho, R, 0.0, bulk=2 * G * 1.4999 / (3 * 0.0002)) * R / cT
+    assert abs(eta_quarter - 2.640) < 2e-3, eta_quarter
+    assert abs(eta_near - eta_inc) < 1e-3 * eta_inc, (eta_near, eta_inc)
+    return {"eta_l2_poisson_0.25": eta_quarter, "eta_l2_incompressible": eta_inc}
+
+
+def rayleigh_omega(sigma, rho, R, l=2) -> float:
+    return math.sqrt(l * (l - 1) * (l + 2) * sigma / (rho * R**3))
+
+
+def g_for_period(period, sigma, rho, R, bulk=None) -> float:
+    """The G at which the lowest l = 2 mode with surface tension has this period."""
+    target = 2 * math.pi / period
+    return brentq(lambda g: lowest_mode(2, g, rho, R, sigma, bulk) - target, 1.0, 1e5, xtol=1e-6)
+
+
+# --- the report -------------------------------------------------------------------------------
+
+def main(argv: list[str] | None = None) -> dict:
+    argv = sys.argv[1:] if argv is None else argv
+    out: dict = {"psi_check": check_psi_table(), "sphere_mode_check": check_sphere_modes()}
+    psi_half = Psi(0.5)
+    sig_per_kappa = sigma_per_kappa_for(psi_half)
+    assert abs(sig_per_kappa - sigma_per_kappa(D0, RATIO, RHO0)) < 1e-9 * sig_per_kappa
+    sigma = sig_per_kappa * KAPPA_F
+    r_drop = (3 * DROPLET_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
+    r_cube = (3 * CUBE_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
+    laplace = 2 * sigma / r_drop
+    out["sigma_N_per_m"], out["R_droplet"], out["R_cube_ball"] = sigma, r_drop, r_cube
+
+    lattices = {}
+    for kind in ("sc", "bcc", "fcc"):
+        lattices[kind] = lattice_moduli(Lattice(kind, psi_half, KAPPA_F))
+        lattices[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, psi_half, KAPPA_F), laplace)
+    for kind in ("sc", "bcc", "fcc"):
+        m = lattices[kind]["moduli_Pa"]
+        assert abs(m["C44 simple shear"]["total"] - m["C44 45-deg pure shear"]["total"]) < 1e-3 * abs(m["C44 simple shear"]["total"]) + 1e-3
+    out["lattices colour support h/2"] = lattices
+
+    psi_full = Psi(1.0)
+    sig_full = sigma_per_kappa_for(psi_full)
+    kappa_full = sigma / sig_full  # the same sigma as kappa_f = 0.05 with support h/2
+    wide = {"sigma_per_kappa": sig_full, "kappa_f for the same sigma": kappa_full}
+    for kind in ("sc", "bcc", "fcc"):
+        wide[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, psi_full, kappa_full), laplace)
+    out["lattices colour support h"] = wide
+
+    scan = {}
+    for beta in (0.5, 0.625, 0.75, 0.875, 1.0):
+        psi_b = psi_half if beta == 0.5 else (psi_full if beta == 1.0 else Psi(beta))
+        kap = sigma / sigma_per_kappa_for(psi_b)
+        row = {"kappa_f": kap}
+        for kind in ("sc", "bcc"):
+            r = lattice_moduli(Lattice(kind, psi_b, kap), laplace)
+            row[kind] = {"C44": r["moduli_Pa"]["C44 simple shear"]["total"], "Cprime": r["moduli_Pa"]["C' pure shear"]["total"],
+                         "C44 cohesion": r["moduli_Pa"]["C44 simple shear"]["cohesion"], "G_voigt": r["G_voigt"]}
+        scan[beta] = row
+    out["colour support scan (same sigma, at 2 sigma/R)"] = scan
+
+    out["jittered sc (affine)"] = [jittered_lattice(a) for a in (0.05, 0.1)]
+    seeds = (1, 2, 3, 4) if "--quick" not in argv else (1,)
+    out["disordered"] = [disordered_packing(s) for s in seeds]
+    for d in out["disordered"]:  # a relaxation from random positions sometimes crystallises (BCC q6 = 0.51)
+        d["crystallised"] = bool(d["q4_q6"][1] > 0.48)
+    if "--large" in argv:  # the size check: 512 particles
+        out["disordered 512"] = disordered_packing(1, n_side=8)
+    out["bond_order reference (q4, q6)"] = {k: lattice_bond_order(k) for k in ("sc", "bcc", "fcc")}
+    out["droplet bond order"] = droplet_bond_order(Path("validation/out/fig2/run_000/particles/00060.ply"))
+
+    # stresses, strains, periods
+    bcc = lattices["bcc"]
+    amorphous = [d for d in out["disordered"] if not d["crystallised"]] or out["disordered"]
+    if "disordered 512" in out:
+        amorphous = [*amorphous, out["disordered 512"]]
+    out["disordered mean (not crystallised)"] = {k: float(np.mean([d[k] for d in amorphous])) for k in (
+        "G_relaxed", "born_G_density", "born_G_cohesion", "first_yield_stress_Pa", "first_yield_strain", "mean_flow_stress_Pa")}
+    g_values = {"BCC Hill": bcc["G_hill"], "disordered relaxed": out["disordered mean (not crystallised)"]["G_relaxed"],
+                "colour support h, BCC Voigt": wide["bcc at 2 sigma/R"]["G_voigt"]}
+    stresses = {"sigma/R (R = 0.040)": sigma / 0.040, "2 sigma/R (R = 0.040)": 2 * sigma / 0.040,
+                "sigma/R droplet": sigma / r_drop, "sigma/R cube ball": sigma / r_cube}
+    out["capillary_stress_Pa"] = stresses
+    out["strain sigma/(R G), R = 0.040"] = {k: sigma / (0.040 * g) if g > 0 else float("nan") for k, g in g_values.items()}
+    periods = {"Rayleigh": 2 * math.pi / rayleigh_omega(sigma, RHO0, 0.040), "measured": MEASURED_PERIOD}
+    for k, g in g_values.items():
+        if g <= 0:
+            continue
+        periods[f"elastic only, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, 0.0)
+        if g * 0.040 / sigma < 1:  # capillary-dominated: the lowest root is then a slow shear mode, not
+            continue  # the drop's capillary oscillation, which stays near Rayleigh's period
+        periods[f"elastic only, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, 0.0)
+        periods[f"elastic + capillary, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, sigma)
+        periods[f"elastic + capillary, compressible K, {k}"] = 2 * math.pi / lowest_mode(
+            2, g, RHO0, 0.040, sigma, bulk=bcc["moduli_Pa"]["bulk modulus"]["total"])
+    out["l2_period_s (R = 0.040)"] = periods
+    out["G that gives the measured period (with sigma)"] = g_for_period(MEASURED_PERIOD, sigma, RHO0, 0.040)
+    if "--json" in argv:
+        print(json.dumps(out, indent=1, default=float))
+    else:
+        report(out)
+    return out
+
+
+def report(out: dict) -> None:
+    print(f"psi table vs convolution: {out['psi_check']['max_rel_error_psi']:.1e} (values), "
+          f"{out['psi_check']['max_rel_error_dpsi']:.1e} (slopes); Lamb check: {out['sphere_mode_check']}")
+    print(f"sigma = {out['sigma_N_per_m']:.4f} N/m; R droplet {out['R_droplet']:.4f} m, cube ball {out['R_cube_ball']:.4f} m")
+    for title in ("lattices colour support h/2", "lattices colour support h"):
+        print(f"\n{title}")
+        for kind, r in out[title].items():
+            if not isinstance(r, dict):
+                print(f"  {kind}: {r:.4g}")
+                continue
+            m = r["moduli_Pa"]
+            print(f"  {kind:14s} a/d0 {r['a/d0']:.5f} rho/rho0 {r['rho/rho0']:.5f}  "
+                  + "  ".join(f"{n} {v['total']:.1f} ({v['density']:.1f} + {v['cohesion']:.1f})" for n, v in m.items())
+                  + f"  G_V {r['G_voigt']:.1f} G_H {r['G_hill']:.1f}  "
+                  + f"  ideal strength {r['ideal_strength_Pa']:.0f} Pa at gamma {r['ideal_strength_strain']:.3f}")
+        conv = out[title][next(k for k in out[title] if isinstance(out[title][k], dict))]
+        print("  convergence (first lattice, C44 total by step):",
+              [(c[0], round(c[3], 3)) for c in conv["moduli_Pa"]["C44 simple shear"]["convergence [step, density, cohesion, total]"]])
+    print("\ncolour support scan (kappa_f for the same sigma; moduli at 2 sigma/R):")
+    for beta, row in out["colour support scan (same sigma, at 2 sigma/R)"].items():
+        print(f"  support {beta} h: kappa_f {row['kappa_f']:.4f}  " + "  ".join(
+            f"{k}: C44 {v['C44']:.1f} (cohesion {v['C44 cohesion']:.1f}) C' {v['Cprime']:.1f} G_V {v['G_voigt']:.1f}"
+            for k, v in row.items() if k != "kappa_f"))
+    print("\njittered sc, affine:", out["jittered sc (affine)"])
+    print("\ndisordered packings:")
+    for d in out["disordered"] + ([out["disordered 512"]] if "disordered 512" in out else []):
+        print({k: v for k, v in d.items() if k != "stress_curve [gamma, tau]"})
+        print("  stress curve:", " ".join(f"{g:.3f}:{t:.0f}" for g, t in d["stress_curve [gamma, tau]"]))
+    print("\ndisordered mean (not crystallised):", out["disordered mean (not crystallised)"])
+    print("\nbond order (q4, q6):", out["bond_order reference (q4, q6)"], out["droplet bond order"])
+    for key in ("capillary_stress_Pa", "strain sigma/(R G), R = 0.040", "l2_period_s (R = 0.040)"):
+        print(f"\n{key}:")
+        for k, v in out[key].items():
+            print(f"  {k}: {v:.4g}")
+    print(f"\nG that gives the measured period with sigma: {out['G that gives the measured period (with sigma)']:.1f} Pa")
+
+
+if __name__ == "__main__":
+    main()
