@@ -444,6 +444,10 @@ def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp
 
     x0 is on the allowed side (by induction from the seeding: predictions and every descent
     move go through here), so a particle never ends inside a closed solid or behind a shell.
+    The stop is taken back along the path (by gap / cos of the incidence, at most to where the
+    segment started), never off the hit point along its normal: the part of the path before the
+    hit crosses nothing, whereas a point pushed off one face can land on or behind another where
+    two meet (a particle in a box's corner left it that way).
     """
     if S.triangles == 0:
         return x1
@@ -463,7 +467,8 @@ def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp
         if cos_in > 0.0:
             nrm = -nrm
             cos_in = -cos_in
-        contact = a + direction * hit.t + gap * nrm  # on the particle's side, gap off the surface
+        back = wp.min(hit.t, gap / wp.max(-cos_in, 1.0e-6))  # a gap off the face, on the free path
+        contact = a + direction * (hit.t - back)
         rest = b - contact
         a = contact
         b = contact + rest - wp.min(wp.dot(rest, nrm), 0.0) * nrm
