@@ -202,7 +202,7 @@ class Simulation:
         # descent iterations between exact integrations of the triangles: 1 exact throughout, 0 once a step
         self.boundary_refresh = {"every_iteration": 1, "every_step": 0}.get(update, update)
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
-        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.launch)
+        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.scene.support, self.launch)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
