@@ -1,9 +1,11 @@
 """Non-penetration (METHOD.md section 5): no tunnelling through thin shells, nothing leaves a box."""
 
 import numpy as np
+import warp as wp
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
+from meniscus.solver import SolidParams, constrained_move
 
 
 def test_fast_particles_stay_on_their_side_of_a_two_triangle_shell():
@@ -37,3 +39,34 @@ def test_block_dropped_into_closed_box_never_leaves():
         x = sim.positions()
         assert np.all(np.abs(x[:, :2]) < 0.025) and np.all(x[:, 2] > 0.0) and np.all(x[:, 2] < 0.1)
     assert sim.min_distance_to_solids() > 0.0
+
+
+@wp.kernel
+def _moves_in_corner(solids: SolidParams, starts: wp.array(dtype=wp.vec3), ends: wp.array(dtype=wp.vec3), gap: float,
+                     out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    out[i] = constrained_move(starts[i], ends[i], solids, gap)
+
+
+def test_moves_into_a_box_corner_stay_inside():
+    """Particles within the gap of a box's floor and just inside its wall, moved into the corner
+    from many directions: none ends outside (a stop pushed off the floor along its normal once
+    landed on the wall, and the next ray, starting on the wall, let the particle through)."""
+    scene = Scene.from_dict({
+        "fluid": [{"shape": "box", "center": [0.0, 0.0, 0.05], "size": [0.02, 0.02, 0.02]}],
+        "solid": [{"shape": "box", "size": [0.05, 0.05, 0.1], "translation": [0.0, 0.0, 0.05], "container": True}],
+    })
+    sim = Simulation(scene, threads=1)
+    gap = sim.gap
+    rng = np.random.default_rng(3)
+    n = 20000
+    starts = np.column_stack([-0.025 + rng.uniform(1e-8, 2 * gap, n), rng.uniform(-0.02, 0.02, n),
+                              rng.uniform(1e-8, 2 * gap, n)]).astype(np.float32)
+    ends = starts + rng.normal(0.0, 2 * gap, (n, 3)).astype(np.float32) - [gap, 0.0, gap]
+    # the move that escaped in a run: it hits the floor exactly on the edge with the wall
+    starts[0], ends[0] = [-2.4999782e-02, 1.7010424e-02, 4.9999999e-06], [-2.4999965e-02, 1.7010411e-02, 8.1030794e-07]
+    out = wp.zeros(n, dtype=wp.vec3, device="cpu")
+    wp.launch(_moves_in_corner, n, [sim.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
+                                    wp.array(ends, dtype=wp.vec3, device="cpu"), gap, out], device="cpu")
+    x = out.numpy()
+    assert np.all(x[:, 0] > -0.025) and np.all(x[:, 2] > 0.0), (x[:, 0].min(), x[:, 2].min())
