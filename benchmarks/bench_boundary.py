@@ -30,7 +30,7 @@ def evaluate(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, points: wp.array(dtype
              two_sided: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), adhesion: wp.array(dtype=float),
              h: float, out: wp.array(dtype=BoundaryTerms)):
     i = wp.tid()
-    out[i] = boundary_integrals(x[i], mesh, points, indices, two_sided, skip, adhesion, h)
+    out[i] = boundary_integrals(x[i], mesh, points, indices, two_sided, skip, adhesion, h, h)
 
 
 @wp.kernel

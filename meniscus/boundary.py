@@ -23,7 +23,9 @@ particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_
 
 Adhesion needs the same two integrals for the surface-energy pair kernel Psi instead of W
 (meniscus.surface_kernel): Phi_Psi = int over the solid of Psi dV, whose gradient is -N_Psi.
-They come from the same rays, so one pass over the triangles gives all four.
+Psi has its own support (h at the default colour kernel, wider with
+`surface_tension.colour_support`), so its arcs are cut at its own circle; one pass over the
+triangles near a particle gives all four, and Psi is integrated only for triangles with adhesion.
 """
 
 from __future__ import annotations
@@ -60,27 +62,36 @@ class TriangleTerms:
     n_psi: wp.vec3  # n_facing int_T Psi dA
 
 
+W_ONLY = wp.constant(1)  # which kernels an arc integrates: the density kernel W (support h),
+PSI_ONLY = wp.constant(2)  # the surface pair kernel Psi (its own support: h at the default colour kernel),
+BOTH = wp.constant(3)  # or both, when their supports are the same and so are the arcs
+
+
 @wp.func
-def ray_part(rho: float, z: float, zeta: float, h: float) -> wp.vec4:
-    """The part of the (Phi, A) integrands per radian, for W and for Psi, that depends on where the
-    ray leaves the triangle (at rho in the plane); the rest depends on the height alone (far_integrands)."""
-    q_r = wp.min(wp.sqrt(rho * rho + z * z) / h, 1.0)
+def ray_part(rho: float, z: float, zeta: float, support: float, psi: bool) -> wp.vec2:
+    """The part of the (Phi, A) integrands per radian, of W or of Psi, that depends on where the ray
+    leaves the triangle (at rho in the plane); the rest depends on the height alone (far_integrands)."""
+    q_r = wp.min(wp.sqrt(rho * rho + z * z) / support, 1.0)
     ratio = 1.0
     if q_r > 0.0:
         ratio = wp.min(zeta / q_r, 1.0)
-    return wp.vec4(-ratio * pf_of_q(q_r), eta_of_q(q_r), -ratio * pf_psi_of_q(q_r), eta_psi_of_q(q_r))
+    if psi:
+        return wp.vec2(-ratio * pf_psi_of_q(q_r), eta_psi_of_q(q_r))
+    return wp.vec2(-ratio * pf_of_q(q_r), eta_of_q(q_r))
 
 
 @wp.func
-def far_ray_part(zeta: float) -> wp.vec4:
-    """ray_part for rays that leave the support before the triangle ends (q_r = 1)."""
-    return wp.vec4(-zeta * pf_of_q(1.0), eta_of_q(1.0), -zeta * pf_psi_of_q(1.0), eta_psi_of_q(1.0))
+def far_ray_part(zeta: float, zeta_psi: float) -> wp.vec4:
+    """ray_part of W and of Psi for rays that leave the support before the triangle ends (q_r = 1)."""
+    return wp.vec4(-zeta * pf_of_q(1.0), eta_of_q(1.0), -zeta_psi * pf_psi_of_q(1.0), eta_psi_of_q(1.0))
 
 
 @wp.func
-def far_integrands(zeta: float) -> wp.vec4:
-    """The whole integrands for rays that leave the support before the triangle ends."""
-    return far_ray_part(zeta) + wp.vec4(pf_of_q(zeta), -eta_of_q(zeta), pf_psi_of_q(zeta), -eta_psi_of_q(zeta))
+def far_integrands(zeta: float, zeta_psi: float) -> wp.vec4:
+    """The whole integrands of W and of Psi for rays that leave the support before the triangle ends
+    (zero once the height reaches the support: zeta = 1)."""
+    return far_ray_part(zeta, zeta_psi) + wp.vec4(pf_of_q(zeta), -eta_of_q(zeta), pf_psi_of_q(zeta_psi),
+                                                  -eta_psi_of_q(zeta_psi))
 
 
 @wp.func
@@ -96,26 +107,46 @@ def edge_chord(u: wp.vec3, e: wp.vec3, r2: float) -> wp.vec2:
 
 
 @wp.func
-def arc_correction(c: float, phi0: float, phi1: float, z: float, zeta: float, h: float, far: wp.vec4) -> wp.vec4:
-    """Gauss rule over [phi0, phi1] of (integrands - their value for rays beyond the support), for an
-    edge at in-plane distance c > 0 from the foot point, with phi the ray's angle from the
-    perpendicular to the edge (so the ray meets the edge at rho = c / cos phi); `far` is
-    far_ray_part(zeta), as the height's own terms cancel in the difference."""
+def arc_correction(c: float, phi0: float, phi1: float, z: float, h: float, h_psi: float, kernels: int,
+                   far: wp.vec4) -> wp.vec4:
+    """Gauss rule over [phi0, phi1] of (integrands - their value for rays beyond the support), of
+    the `kernels` chosen, for an edge at in-plane distance c > 0 from the foot point, with phi the
+    ray's angle from the perpendicular to the edge (so the ray meets the edge at rho = c / cos phi);
+    `far` is far_ray_part, as the height's own terms cancel in the difference."""
     mid = 0.5 * (phi0 + phi1)
     half = 0.5 * (phi1 - phi0)
-    acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    zeta = wp.min(wp.abs(z) / h, 1.0)
+    zeta_psi = wp.min(wp.abs(z) / h_psi, 1.0)
+    acc_w = wp.vec2(0.0, 0.0)
+    acc_psi = wp.vec2(0.0, 0.0)
     for k in range(4):
         for s in range(2):
             sgn = 1.0 - 2.0 * float(s)
             rho = c / wp.cos(mid + sgn * half * GAUSS_X[k])
-            acc += GAUSS_W[k] * (ray_part(rho, z, zeta, h) - far)
-    return acc * half
+            if (kernels & W_ONLY) != 0:
+                acc_w += GAUSS_W[k] * (ray_part(rho, z, zeta, h, False) - wp.vec2(far[0], far[1]))
+            if (kernels & PSI_ONLY) != 0:
+                acc_psi += GAUSS_W[k] * (ray_part(rho, z, zeta_psi, h_psi, True) - wp.vec2(far[2], far[3]))
+    return wp.vec4(acc_w[0], acc_w[1], acc_psi[0], acc_psi[1]) * half
 
 
 @wp.func
-def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far: wp.vec4) -> wp.vec4:
-    """Where the edge u -> v (relative to the foot point) passes inside the support circle, the
-    integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference."""
+def edge_arc(u: wp.vec3, e: wp.vec3, length: float, along: float, c: float, z: float, support: float, h: float,
+             h_psi: float, kernels: int, far: wp.vec4) -> wp.vec4:
+    """The Gauss sum over the part of the edge u + t e within the circle of `support` around the foot."""
+    t = edge_chord(u, e, support * support - z * z)
+    if t[1] <= t[0]:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
+    return arc_correction(c, wp.atan2(along + t[0] * length, c), wp.atan2(along + t[1] * length, c), z, h, h_psi,
+                          kernels, far)
+
+
+@wp.func
+def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, h_psi: float, with_psi: bool,
+                    far: wp.vec4) -> wp.vec4:
+    """Where the edge u -> v (relative to the foot point) passes inside a support circle, the
+    integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference,
+    for W and (with_psi) for Psi, on one set of arcs when their supports are equal."""
     e = v - u
     length = wp.length(e)
     if length <= 0.0:
@@ -124,25 +155,27 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, far:
     c = wp.dot(wp.cross(u, e_hat), n)  # signed distance from the foot point to the edge's line
     if wp.abs(c) * length <= 1.0e-7 * wp.length(u) * wp.length(v):
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the foot point is on the edge's line: no area
-    zeta = wp.abs(z) / h
-    t = edge_chord(u, e, h * h - z * z)
-    if t[1] <= t[0]:
-        return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
     along = wp.dot(u, e_hat)  # where u lies along the edge's line, from the perpendicular foot
     c_abs = wp.abs(c)
-    arc = arc_correction(c_abs, wp.atan2(along + t[0] * length, c_abs), wp.atan2(along + t[1] * length, c_abs),
-                         z, zeta, h, far)
+    if with_psi and h_psi == h:
+        arc = edge_arc(u, e, length, along, c_abs, z, h, h, h_psi, BOTH, far)
+    else:
+        arc = edge_arc(u, e, length, along, c_abs, z, h, h, h_psi, W_ONLY, far)
+        if with_psi:
+            arc += edge_arc(u, e, length, along, c_abs, z, h_psi, h, h_psi, PSI_ONLY, far)
     if c < 0.0:
         return -arc  # the edge turns clockwise about n as seen from the foot point
     return arc
 
 
 @wp.func
-def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float) -> TriangleTerms:
-    """Phi_T and N_T of one triangle for a particle at x, for W and for Psi.
+def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float,
+                       h_psi: float, with_psi: bool) -> TriangleTerms:
+    """Phi_T and N_T of one triangle for a particle at x, for W (support h) and, when `with_psi`,
+    for Psi (support h_psi).
 
     The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
-    outside) plus a correction along each edge that enters the support circle. Bits of `skip` drop
+    outside) plus a correction along each edge that enters a support circle. Bits of `skip` drop
     the edge terms of edges shared with a coplanar neighbour, where the two cancel exactly.
     """
     out = TriangleTerms()
@@ -152,7 +185,10 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
         return out
     n = nn / area2
     z = wp.dot(x - a, n)
-    if wp.abs(z) >= h:
+    reach = h
+    if with_psi:
+        reach = wp.max(h, h_psi)
+    if wp.abs(z) >= reach:
         return out
     foot = x - z * n
     ua = a - foot
@@ -162,28 +198,28 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
         lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
         if lowest < -1.0e-7 * area2:
             return out
-    zeta = wp.abs(z) / h
+    zeta = wp.min(wp.abs(z) / h, 1.0)
+    zeta_psi = wp.min(wp.abs(z) / h_psi, 1.0)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
-    s = sweep * far_integrands(zeta)
-    far = far_ray_part(zeta)
+    s = sweep * far_integrands(zeta, zeta_psi)
+    far = far_ray_part(zeta, zeta_psi)
     if (skip & 1) == 0:
-        s += edge_correction(ua, ub, n, z, h, far)
+        s += edge_correction(ua, ub, n, z, h, h_psi, with_psi, far)
     if (skip & 2) == 0:
-        s += edge_correction(ub, uc, n, z, h, far)
+        s += edge_correction(ub, uc, n, z, h, h_psi, with_psi, far)
     if (skip & 4) == 0:
-        s += edge_correction(uc, ua, n, z, h, far)
-    side = 1.0
-    if z < 0.0:
-        side = -1.0
+        s += edge_correction(uc, ua, n, z, h, h_psi, with_psi, far)
     nf = n
-    if two_sided == 0:
-        s = wp.vec4(side * s[0], s[1], side * s[2], s[3])
-    else:
-        nf = side * n
+    if z < 0.0:
+        if two_sided == 0:
+            s = wp.vec4(-s[0], s[1], -s[2], s[3])
+        else:
+            nf = -n
     out.phi = s[0]
     out.n_w = nf * (s[1] / h)
-    out.phi_psi = s[2] / (h * h)
-    out.n_psi = nf * (s[3] / (h * h * h))
+    if with_psi:
+        out.phi_psi = s[2] / (h_psi * h_psi)
+        out.n_psi = nf * (s[3] / (h_psi * h_psi * h_psi))
     return out
 
 
@@ -205,18 +241,21 @@ def boundary_integrals(
     skip_edges: wp.array(dtype=wp.int32),
     adhesion: wp.array(dtype=float),
     h: float,
+    h_psi: float,
 ) -> BoundaryTerms:
-    """Phi, N and the adhesion-weighted Psi integrals over every triangle within the support of x."""
+    """Phi and N over every triangle within h of x, and the adhesion-weighted Psi integrals over
+    those within h_psi (only for triangles with adhesion: the others add nothing)."""
     acc = BoundaryTerms()
-    ext = wp.vec3(h, h, h)
+    r = wp.max(h, h_psi)
+    ext = wp.vec3(r, r, r)
     query = wp.mesh_query_aabb(mesh, x - ext, x + ext)
     f = int(0)
     while wp.mesh_query_aabb_next(query, f):
+        k = adhesion[f]
         t = triangle_integrals(x, points[indices[3 * f + 0]], points[indices[3 * f + 1]], points[indices[3 * f + 2]],
-                               two_sided[f], skip_edges[f], h)
+                               two_sided[f], skip_edges[f], h, h_psi, k != 0.0)
         acc.phi += t.phi
         acc.n_w += t.n_w
-        k = adhesion[f]
         acc.adhesion += k * t.phi_psi
         acc.adhesion_n += k * t.n_psi
     return acc

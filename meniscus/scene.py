@@ -121,6 +121,11 @@ class SurfaceTension(_Table):
 
     cohesion: NonNegative | None = None
     sigma: NonNegative | None = None
+    # support of the colour kernel W_c, in units of h; the pair kernel Psi of cohesion and adhesion
+    # reaches twice it. Wider than h/2 the particle arrangement stops acting as a solid (a cube
+    # rounds to 1.5% instead of 4.5%); beyond 0.625 Psi's repulsive core passes the particle
+    # spacing and the liquid swells (VALIDATION.md)
+    colour_support: Annotated[float, Strict(), Field(ge=0.5, le=0.625)] = 0.5
 
     @model_validator(mode="after")
     def _one_of(self) -> "SurfaceTension":
@@ -411,6 +416,9 @@ class Scene:
         spec = self.model.solid[index]
         if spec.contact_angle is None:
             return spec.adhesion or 0.0
+        if self.model.surface_tension.colour_support != 0.5:
+            raise SceneError(f"{self.source}: solid[{index}].contact_angle: calibrated for surface_tension."
+                             f"colour_support = 0.5 only; give the solid's adhesion instead")
         cohesion = self.cohesion
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
@@ -459,8 +467,13 @@ class Scene:
         """kappa_f: as given, or from sigma (N/m) through meniscus.surface_units."""
         st, sim = self.model.surface_tension, self.model.simulation
         if st.sigma is not None:
-            return st.sigma / sigma_per_kappa(self.spacing, sim.smoothing_ratio, sim.rest_density)
+            return st.sigma / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
         return st.cohesion or 0.0
+
+    @property
+    def psi_support(self) -> float:
+        """Support of the cohesion pair kernel Psi: twice the colour kernel's (h at the default h/2)."""
+        return 2.0 * self.model.surface_tension.colour_support * self.support
 
     @property
     def surface_unit(self) -> float:

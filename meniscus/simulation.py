@@ -23,7 +23,7 @@ from meniscus.emitters import ParticleSources
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.motion import SolidMotion, follow_solids
-from meniscus.neighbors import NeighborLists
+from meniscus.neighbors import MAX_NEIGHBORS, NeighborLists
 from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
@@ -147,6 +147,7 @@ class Simulation:
         s.friction = self.solids.friction
         s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
+        s.psi_support = self.scene.psi_support
         return s
 
     def _fluid_params(self) -> K.FluidParams:
@@ -156,6 +157,7 @@ class Simulation:
         mass = rho0 * d0**3
         p = K.FluidParams()
         p.h = h
+        p.h_psi = sc.psi_support
         p.trust = 0.5 * SKIN * h
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
@@ -202,7 +204,11 @@ class Simulation:
         # descent iterations between exact integrations of the triangles: 1 exact throughout, 0 once a step
         self.boundary_refresh = {"every_iteration": 1, "every_step": 0}.get(update, update)
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
-        self.neighbors = NeighborLists(n, self.scene.support * (1.0 + SKIN), self.scene.support, self.launch)
+        # the trust region keeps pair distances within SKIN h of the lists' (2 x 0.5 SKIN h): reach + SKIN h covers both
+        reach = max(self.scene.support, self.scene.psi_support)
+        radius = reach + SKIN * self.scene.support
+        capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (self.scene.support * (1.0 + SKIN))) ** 3)))
+        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health

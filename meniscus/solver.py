@@ -40,6 +40,7 @@ SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
 @wp.struct
 class FluidParams:
     h: float  # kernel support
+    h_psi: float  # support of the cohesion pair kernel Psi (h at colour support h/2)
     trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
     max_neighbors: int
     cohesion_weight: float  # K_f V0^2 / 2 (J m^5)
@@ -60,6 +61,7 @@ class SolidParams:
     skip_edges: wp.array(dtype=wp.int32)
     adhesion: wp.array(dtype=float)  # K_T of each triangle's solid, J/m
     friction: wp.array(dtype=float)  # of each triangle's solid
+    psi_support: float  # support of the surface pair kernel Psi, for the adhesion integrals
     displacement: wp.array(dtype=wp.vec3)  # of each vertex over the step being taken (moving solids)
     triangles: int  # 0 when the scene has no solids
 
@@ -68,7 +70,7 @@ class SolidParams:
 def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
     if S.triangles == 0:
         return BoundaryTerms()
-    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h)
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h, S.psi_support)
 
 
 EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
@@ -167,15 +169,17 @@ def density_energy(
     e_coh = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
+    cut2 = wp.max(h2, P.h_psi * P.h_psi)
     for k in range(nbr_count[i]):
         d = xi - x[nbr_index[base + k]]
         r2 = wp.dot(d, d)
-        if r2 >= h2:  # in the list's skin: every term below is zero
+        if r2 >= cut2:  # in the list's skin: every term below is zero
             continue
         r = wp.sqrt(r2)
-        acc += kernel_w(r, P.h)
+        if r2 < h2:
+            acc += kernel_w(r, P.h)
         if P.surface != 0:
-            e_coh += cohesion_pair_energy(r, P.h, P.cohesion_weight)
+            e_coh += cohesion_pair_energy(r, P.h_psi, P.cohesion_weight)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r = P.mass * acc + P.rho0 * b.phi
     rho[i] = r
@@ -224,20 +228,22 @@ def energy_gradient(
     surf = wp.vec3(0.0, 0.0, 0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
+    cut2 = wp.max(h2, P.h_psi * P.h_psi)
     fp_i = fp[i]
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
         d = xi - x[j]
         r2 = wp.dot(d, d)
-        if r2 >= h2:  # in the list's skin: every term below is zero
+        if r2 >= cut2:  # in the list's skin: every term below is zero
             continue
         r = wp.sqrt(r2)
-        gw = kernel_grad(d, r, P.h)
-        pair += (fp_i + fp[j]) * gw
-        self_grad += gw
-        cross_curv += fpp[j] * wp.dot(gw, gw)
+        if r2 < h2:
+            gw = kernel_grad(d, r, P.h)
+            pair += (fp_i + fp[j]) * gw
+            self_grad += gw
+            cross_curv += fpp[j] * wp.dot(gw, gw)
         if P.surface != 0:
-            surf += cohesion_pair_gradient(d, r, P.h, P.cohesion_weight)
+            surf += cohesion_pair_gradient(d, r, P.h_psi, P.cohesion_weight)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp[i] * P.rho0 * normal_integral[i]

@@ -33,7 +33,10 @@ def psi_numpy(q: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float) -> float:
-    """Surface tension (N/m) per unit kappa_f for a cubic lattice at `spacing`."""
+    """Surface tension (N/m) per unit kappa_f for a cubic lattice at `spacing`.
+
+    `smoothing_ratio` is Psi's support over the spacing: h/d0 at the default colour support h/2,
+    2 colour_support h/d0 in general (Psi(r) = psi(r/h_psi)/h_psi^5 for every colour support)."""
     h = smoothing_ratio * spacing
     n = int(np.ceil(smoothing_ratio)) + 1
     k = np.arange(-n, n + 1)

@@ -22,9 +22,9 @@ MAX_HITS = 8
 @wp.kernel
 def _integrals(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, pts: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
                two: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), adh: wp.array(dtype=float), h: float,
-               out: wp.array(dtype=wp.vec4), psi_out: wp.array(dtype=wp.vec4)):
+               h_psi: float, out: wp.array(dtype=wp.vec4), psi_out: wp.array(dtype=wp.vec4)):
     i = wp.tid()
-    b = boundary_integrals(x[i], mesh, pts, idx, two, skip, adh, h)
+    b = boundary_integrals(x[i], mesh, pts, idx, two, skip, adh, h, h_psi)
     out[i] = wp.vec4(b.n_w[0], b.n_w[1], b.n_w[2], b.phi)
     psi_out[i] = wp.vec4(b.adhesion_n[0], b.adhesion_n[1], b.adhesion_n[2], b.adhesion)
 
@@ -51,14 +51,15 @@ def solid_set(solids: list[dict], merge_flat: bool = False) -> SolidSet:
     return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu", merge_flat)
 
 
-def integrals(ss: SolidSet, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(N, Phi) for W and (N_Psi, Phi_Psi) for Psi, each (P, 4), adhesion weight 1 on every triangle."""
+def integrals(ss: SolidSet, points: np.ndarray, h_psi: float = H) -> tuple[np.ndarray, np.ndarray]:
+    """(N, Phi) for W and (N_Psi, Phi_Psi) for Psi (support h_psi), each (P, 4), adhesion weight 1
+    on every triangle."""
     out = wp.zeros(len(points), dtype=wp.vec4)
     jac = wp.zeros(len(points), dtype=wp.vec4)
     xs = wp.array(points.astype(np.float32), dtype=wp.vec3)
     ones = wp.array(np.ones(ss.triangle_count, np.float32), dtype=float)
     wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, ss.skip_edges, ones, H,
-                                        out, jac])
+                                        h_psi, out, jac])
     return out.numpy().astype(np.float64), jac.numpy().astype(np.float64)
 
 
@@ -216,3 +217,24 @@ def test_gradient_of_phi_is_minus_n(solid):
         e[k] = eps
         fd = (phi_and_n(ss, base + e)[:, 3] - phi_and_n(ss, base - e)[:, 3]) / (2 * eps)
         assert np.allclose(-n[:, k], fd, atol=0.02 / H, rtol=2e-2)
+
+
+def test_psi_integrals_with_a_wider_support_follow_the_scaling_law():
+    """With Psi's support widened to h_psi (surface_tension.colour_support), the adhesion integrals
+    of a curved mesh equal those of the mesh shrunk by h/h_psi, at support h, scaled back:
+    Phi_Psi(x; M, h_psi) = (h/h_psi)^2 Phi_Psi(x h/h_psi; M h/h_psi, h), N_Psi with (h/h_psi)^3.
+    Psi's circles differ from W's here, so its arcs are cut where W's are not."""
+    wide = 1.25 * H
+    scale = H / wide
+    big = solid_set([{"shape": "sphere", "radius": 0.02, "segments": 2}])
+    small = solid_set([{"shape": "sphere", "radius": 0.02 * scale, "segments": 2}])
+    rng = np.random.default_rng(5)
+    dirs = rng.normal(size=(40, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    pts = dirs * (0.02 + rng.uniform(0.0, wide, 40))[:, None]
+    _, psi_wide = integrals(big, pts, wide)
+    _, psi_small = integrals(small, pts * scale, H)
+    assert np.abs(psi_wide[:, 3]).max() > 0.0
+    np.testing.assert_allclose(psi_wide[:, 3], scale**2 * psi_small[:, 3], rtol=1e-4, atol=1e-4 * np.abs(psi_wide[:, 3]).max())
+    np.testing.assert_allclose(psi_wide[:, :3], scale**3 * psi_small[:, :3], rtol=1e-4,
+                               atol=1e-4 * np.abs(psi_wide[:, :3]).max())

@@ -54,3 +54,17 @@ def test_contact_angles_in_a_wetting_transition_are_refused():
             assert not gentle and "wetting transition" in str(exc)
         else:
             assert gentle and ratio[k - 1] <= kappa / 0.05 <= ratio[k]
+
+
+def test_contact_angle_is_refused_for_a_colour_kernel_it_was_not_calibrated_for():
+    from meniscus.scene import Scene, SceneError
+
+    scene = {"surface_tension": {"cohesion": 0.05}, "fluid": [{"shape": "sphere", "radius": 0.01}],
+             "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": 120.0}]}
+    assert Scene.from_dict(scene).solid_adhesion(0) > 0.0
+    scene["surface_tension"]["colour_support"] = 0.625
+    with pytest.raises(SceneError, match=r"solid\[0\].contact_angle: calibrated for surface_tension.colour_support = 0.5"):
+        Scene.from_dict(scene)
+    scene["surface_tension"]["colour_support"] = 0.75
+    with pytest.raises(SceneError, match="colour_support"):
+        Scene.from_dict(scene)

@@ -12,9 +12,9 @@ BLOCK = {"shape": "box", "center": [0.0, 0.0, 0.01], "size": [0.02, 0.02, 0.02]}
 TANK = {"shape": "box", "size": [0.05, 0.05, 0.2], "translation": [0.0, 0.0, 0.1], "container": True}
 
 
-def make_sim(solids=(TANK,), cohesion: float = 0.0, **solver) -> Simulation:
+def make_sim(solids=(TANK,), cohesion: float = 0.0, colour_support: float = 0.5, **solver) -> Simulation:
     return Simulation(Scene.from_dict({"fluid": [BLOCK], "solid": list(solids), "solver": solver,
-                                       "surface_tension": {"cohesion": cohesion}}))
+                                       "surface_tension": {"cohesion": cohesion, "colour_support": colour_support}}))
 
 
 def energy_at(sim: Simulation, x: np.ndarray) -> float:
@@ -42,13 +42,17 @@ FLOOR = {"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.08}
 CEILING = {"shape": "plane", "size": [0.1, 0.1], "translation": [0.0, 0.0, 0.028], "adhesion": 0.05}
 
 
-@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion under a shell"])
+@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion under a shell",
+                                  "cohesion and adhesion on a floor, colour support 0.625 h",
+                                  "adhesion under a shell, colour support 0.625 h"])
 def test_gradient_matches_finite_differences_of_total_energy(case):
     if case == "bulk in a tank":
         sim = make_sim()
         x, _ = perturbed(sim)
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
-        sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05)
+        wide = 0.625 if "colour support" in case else 0.5  # Psi (pairs and the solid's) out to 1.25 h; W still h
+        sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05, colour_support=wide)
+        assert sim.params.h_psi == pytest.approx(2 * wide * 0.012) == sim.solid_params.psi_support
         x, _ = perturbed(sim, stretch=1.25)
         sim.x_pred.assign(x.astype(np.float32))
         assert sim.params.surface == 1

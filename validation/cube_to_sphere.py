@@ -1,6 +1,8 @@
 """Cube to sphere in zero gravity: the radial spread of the surface particles, and the objective.
 
-Run: .venv/bin/python validation/cube_to_sphere.py [frames]
+Run: .venv/bin/python -m validation.cube_to_sphere [frames] [KEY=VALUE ...]
+(KEY=VALUE as `meniscus run --set`, e.g. surface_tension.colour_support=0.625
+surface_tension.cohesion=0.07102: the wider colour kernel at the same sigma, VALIDATION.md).
 Prints, every 10 frames, the radial spread (std/mean of the surface radius) measured two ways:
 the outermost particle in each of 48 equal solid-angle bins (sensitive to the particles' own
 disorder at the surface, about d0/3, which alone is 4% of this drop's radius), and the vertices of
@@ -55,8 +57,8 @@ def lattice_ball(count: int, spacing: float) -> np.ndarray:
     return pts[np.argsort(np.linalg.norm(pts, axis=1), kind="stable")[:count]]
 
 
-def main(frames: int = 60) -> dict:
-    scene = Scene.load("scenes/cube_to_sphere.toml", ['simulation.device="cpu"'])
+def main(frames: int = 60, settings: tuple[str, ...] = ()) -> dict:
+    scene = Scene.load("scenes/cube_to_sphere.toml", ['simulation.device="cpu"', *settings])
     sim = Simulation(scene)
     d0 = scene.spacing
     measure = lambda x: (round(spread(x, scene.support), 4), round(surface_spread(x, d0), 4))  # noqa: E731
@@ -77,4 +79,5 @@ def main(frames: int = 60) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(int(sys.argv[1]) if len(sys.argv) > 1 else 60)))
+    numbers = [a for a in sys.argv[1:] if "=" not in a]
+    print(json.dumps(main(int(numbers[0]) if numbers else 60, tuple(a for a in sys.argv[1:] if "=" in a))))
