@@ -7,13 +7,16 @@ value of meniscus.surface_units (what `sigma = ...` in a scene uses). W_adh: min
 energy per contact area of a slab resting on a plane of 2 triangles. Young-Dupre then predicts
 cos(theta) = W_adh / sigma - 1 (with this energy the solid-air term is 0 and the liquid-solid
 interface keeps its cohesive surface energy, so W_adh is the adhesion energy alone).
-Run: .venv/bin/python validation/surface_energy.py
+Run: .venv/bin/python -m validation.surface_energy [COLOUR_SUPPORT]
+(default 0.5; another colour support in h takes the kappa_f that gives the same sigma as kappa_f =
+0.05 at 0.5, and the adhesion ratios are kappa_s / that kappa_f.)
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 
@@ -26,11 +29,11 @@ SIDE = 24  # particles along x and y
 
 
 def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool,
-                   side: int = SIDE) -> tuple[float, int]:
+                   side: int = SIDE, colour_support: float = 0.5) -> tuple[float, int]:
     size = [side * D0, side * D0, n_layers * D0]
     data = {
         "simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
-        "surface_tension": {"cohesion": cohesion},
+        "surface_tension": {"cohesion": cohesion, "colour_support": colour_support},
         "fluid": [{"shape": "box", "center": [0.0, 0.0, size[2] / 2], "size": size}],
         "solid": [{"shape": "plane", "size": [1.0, 1.0], "adhesion": adhesion}] if with_plane else [],
     }
@@ -47,32 +50,36 @@ def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: 
     return energy(on) - energy(off), on.count
 
 
-def sigma(cohesion: float) -> float:
+def sigma(cohesion: float, colour_support: float = 0.5) -> float:
     rows, rhs = [], []
     for side in (16, 28):
         for layers in (6, 10):
-            e, n = surface_energy(layers, cohesion, 0.0, False, side)
+            e, n = surface_energy(layers, cohesion, 0.0, False, side, colour_support)
             a, c = side * D0, layers * D0
             rows.append([n, 2 * a * a + 4 * a * c, 8 * a + 4 * c, 1.0])
             rhs.append(e)
     return float(np.linalg.solve(np.array(rows), np.array(rhs))[1])
 
 
-def adhesion_energy(adhesion: float) -> float:
-    e, _ = surface_energy(6, 0.0, adhesion, True)
+def adhesion_energy(adhesion: float, colour_support: float = 0.5) -> float:
+    e, _ = surface_energy(6, 0.0, adhesion, True, SIDE, colour_support)
     return -e / (SIDE * D0) ** 2
 
 
-if __name__ == "__main__":
+def main(colour_support: float = 0.5) -> dict:
     from meniscus.surface_units import sigma_per_kappa
 
-    cohesion = 0.05
-    s = sigma(cohesion)
-    exact = cohesion * sigma_per_kappa(D0, 2.4, 1000.0)
+    per_kappa = sigma_per_kappa(D0, 2.0 * colour_support * 2.4, 1000.0)  # Psi's support over d0
+    cohesion = 0.05 * sigma_per_kappa(D0, 2.4, 1000.0) / per_kappa  # the sigma of kappa_f = 0.05 at 0.5
+    s = sigma(cohesion, colour_support)
     rows = []
     for ratio in (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0):
-        w = adhesion_energy(ratio * cohesion)
+        w = adhesion_energy(ratio * cohesion, colour_support)
         c = w / s - 1.0
         rows.append({"ratio": ratio, "W_adh": w, "predicted_angle": math.degrees(math.acos(max(-1.0, min(1.0, c))))})
-    print(json.dumps({"cohesion": cohesion, "sigma": s, "sigma_half_space": exact, "sigma_per_kappa": s / cohesion,
-                      "rows": rows}, indent=2))
+    return {"colour_support": colour_support, "cohesion": cohesion, "sigma": s, "sigma_half_space": cohesion * per_kappa,
+            "sigma_per_kappa": s / cohesion, "rows": rows}
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else 0.5), indent=2))
