@@ -1,9 +1,13 @@
 """A drop's l = 2 oscillation period against Rayleigh's omega^2 = 8 sigma / (rho R^3).
 
-The 2196-particle drop, in zero gravity with cohesion 0.05, starts stretched (a volume-preserving
-10% elongation along z) and at rest; the period is read from the zero crossings of the second
-moment difference I_zz - (I_xx + I_yy)/2. sigma comes from validation/surface_energy.py.
-Run: .venv/bin/python validation/rayleigh.py [frames]
+The 2196-particle drop settles in zero gravity for SETTLE frames, then gets the l = 2 velocity
+field v = (u/R) (-x/2, -y/2, z) (divergence-free; u = KICK_FRACTION omega R, a few percent of
+deformation), and the period is read from the zero crossings of the second-moment difference
+I_zz - (I_xx + I_yy)/2 about its mean. (A drop started stretched instead compresses the particle
+arrangement across the stretch: its first swing is an elastic recoil, not the capillary mode.)
+sigma comes from validation/surface_energy.py.
+Run: .venv/bin/python -m validation.rayleigh [frames] [colour_support]
+(another colour support takes the kappa_f of the same sigma, validation/surface_energy.py).
 """
 
 from __future__ import annotations
@@ -16,36 +20,40 @@ import numpy as np
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
-from validation.surface_energy import sigma
+from validation.surface_energy import same_sigma_cohesion, sigma
 
-COHESION = 0.05
-STRETCH = 0.10
+SETTLE = 30  # frames
+KICK_FRACTION = 0.05
 
 
-def main(frames: int = 60) -> dict:
+def main(frames: int = 60, colour_support: float = 0.5) -> dict:
+    cohesion = same_sigma_cohesion(colour_support)
     scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
-                                               f"surface_tension.cohesion={COHESION}", "solid=[]"])
+                                               f"surface_tension.cohesion={cohesion}",
+                                               f"surface_tension.colour_support={colour_support}", "solid=[]"])
     sim = Simulation(scene)
-    x = sim.positions()
-    c = x.mean(axis=0)
-    s = np.array([1 / math.sqrt(1 + STRETCH)] * 2 + [1 + STRETCH])
-    sim.x.assign(((x - c) * s + c).astype(np.float32))
+    st = sigma(cohesion, colour_support)
+    radius = (3 * sim.count * scene.spacing**3 / (4 * math.pi)) ** (1 / 3)
+    omega = math.sqrt(8 * st / (1000.0 * radius**3))
+    sim.advance(SETTLE)
+    d = sim.positions() - sim.positions().mean(axis=0)
+    kick = KICK_FRACTION * omega * d * np.array([-0.5, -0.5, 1.0])
+    sim.v[: sim.count].assign((sim.velocities() + kick).astype(np.float32))
     signal, times = [], []
     for _ in range(frames):
         sim.advance(1)
         d = sim.positions() - sim.positions().mean(axis=0)
         signal.append(float((d[:, 2] ** 2).mean() - 0.5 * ((d[:, 0] ** 2).mean() + (d[:, 1] ** 2).mean())))
         times.append(sim.time)
-    sig = np.array(signal) - np.mean(signal[len(signal) // 4:])
+    sig = np.array(signal) - np.mean(signal)
     crossings = [times[k] - sig[k] * (times[k + 1] - times[k]) / (sig[k + 1] - sig[k])
                  for k in range(len(sig) - 1) if sig[k] * sig[k + 1] < 0]
     period = 2 * float(np.mean(np.diff(crossings))) if len(crossings) >= 2 else float("nan")
-    st = sigma(COHESION)
-    radius = (3 * sim.count * scene.spacing**3 / (4 * math.pi)) ** (1 / 3)
-    predicted = 2 * math.pi / math.sqrt(8 * st / (1000.0 * radius**3))
+    predicted = 2 * math.pi / omega
     return {"sigma": st, "radius": radius, "period_measured": period, "period_rayleigh": predicted,
-            "ratio": period / predicted, "crossings": crossings}
+            "ratio": period / predicted, "crossings": crossings, "signal": signal[::3]}
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(int(sys.argv[1]) if len(sys.argv) > 1 else 60), indent=2))
+    args = sys.argv[1:]
+    print(json.dumps(main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else 0.5), indent=2))

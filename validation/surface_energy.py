@@ -23,6 +23,7 @@ import numpy as np
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
+from meniscus.surface_units import sigma_per_kappa
 
 D0 = 0.005
 SIDE = 24  # particles along x and y
@@ -66,11 +67,14 @@ def adhesion_energy(adhesion: float, colour_support: float = 0.5) -> float:
     return -e / (SIDE * D0) ** 2
 
 
-def main(colour_support: float = 0.5) -> dict:
-    from meniscus.surface_units import sigma_per_kappa
+def same_sigma_cohesion(colour_support: float) -> float:
+    """kappa_f that gives, at this colour support, the sigma of kappa_f = 0.05 at 0.5 (4.268 N/m)."""
+    return 0.05 * sigma_per_kappa(D0, 2.4, 1000.0) / sigma_per_kappa(D0, 2.0 * colour_support * 2.4, 1000.0)
 
+
+def main(colour_support: float = 0.5) -> dict:
+    cohesion = same_sigma_cohesion(colour_support)
     per_kappa = sigma_per_kappa(D0, 2.0 * colour_support * 2.4, 1000.0)  # Psi's support over d0
-    cohesion = 0.05 * sigma_per_kappa(D0, 2.4, 1000.0) / per_kappa  # the sigma of kappa_f = 0.05 at 0.5
     s = sigma(cohesion, colour_support)
     rows = []
     for ratio in (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0):
