@@ -2,7 +2,9 @@
 
 The table (meniscus/data/contact_angle_calibration.json) holds the static contact angle of the
 2196-particle droplet against kappa_s / kappa_f at kappa_f = 0.05 and d0 = 0.005 m; regenerate it
-with `validation/fig2_sweep.py`. The angle falls monotonically with the ratio, so it is inverted
+with `validation/fig2_sweep.py`. Each colour support (`surface_tension.colour_support`) has its
+own table (contact_angle_calibration_colour_C.json beside it, from `validation/fig2_sweep.py
+--colour-support C`), as the kernel changes the curve. The angle falls monotonically with the ratio, so it is inverted
 by linear interpolation. At other cohesions and spacings the ratio is kept (both terms scale
 alike), which is an approximation that VALIDATION.md quantifies where measured.
 """
@@ -15,15 +17,26 @@ from pathlib import Path
 
 import numpy as np
 
-TABLE = Path(__file__).parent / "data" / "contact_angle_calibration.json"
+DATA = Path(__file__).parent / "data"
 
 
-@lru_cache(maxsize=1)
-def calibration() -> tuple[np.ndarray, np.ndarray]:
-    data = json.loads(TABLE.read_text())
+def table_path(colour_support: float = 0.5) -> Path:
+    name = "contact_angle_calibration" + ("" if colour_support == 0.5 else f"_colour_{colour_support:g}")
+    return DATA / f"{name}.json"
+
+
+@lru_cache(maxsize=4)
+def calibration(colour_support: float = 0.5) -> tuple[np.ndarray, np.ndarray, float]:
+    """(ratio, angle, floor): the strictly falling part of the table, and the angle below which
+    requests are refused (the film at the table's end excepted)."""
+    path = table_path(colour_support)
+    if not path.is_file():
+        raise ValueError(f"no contact-angle calibration for surface_tension.colour_support = {colour_support:g} "
+                         "(calibrated: 0.5 and 0.625); give the solid's adhesion instead")
+    data = json.loads(path.read_text())
     ratio, angle = np.asarray(data["ratio"], float), np.asarray(data["angle_degrees"], float)
     keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
-    return ratio[keep], angle[keep]
+    return ratio[keep], angle[keep], float(data.get("floor_degrees", 0.0))
 
 
 GAP_DEGREES = 30.0  # neighbouring table points further apart than this bracket a wetting transition
@@ -33,19 +46,19 @@ STEEP_MIN_DEGREES = 10.0  # change in adhesion moves the angle by several degree
 # such a stretch is refused like a jump; smaller steps are within the runs' own scatter
 
 
-FLOOR_DEGREES = 80.0  # below this a request was measured far off (70 -> 48.6 degrees at ratio 2.05,
-# where the table says 66-74): the drop there ends where its spreading stops (VALIDATION.md)
+# Each table's floor_degrees: at colour support 0.5, 80 (a request below was measured far off: 70 ->
+# 48.6 degrees at ratio 2.05, where the table says 66-74; the drop ends where its spreading stops).
 
 
-def adhesion_for_angle(angle_degrees: float, cohesion: float) -> float:
+def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: float = 0.5) -> float:
     """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range
     or inside a jump of the table (a wetting transition: no drop of that angle is stable)."""
-    ratio, angle = calibration()
+    ratio, angle, floor = calibration(colour_support)
     lo, hi = float(angle.min()), float(angle.max())
     if not lo <= angle_degrees <= hi:
         raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")
-    if float(angle.min()) * 2.0 < angle_degrees < FLOOR_DEGREES:  # a film (the table's last points) stays allowed
-        raise ValueError(f"no reliably stable drop between {2.0 * float(angle.min()):.0f} and {FLOOR_DEGREES:.0f} "
+    if float(angle.min()) * 2.0 < angle_degrees < floor:  # a film (the table's last points) stays allowed
+        raise ValueError(f"no reliably stable drop between {2.0 * float(angle.min()):.0f} and {floor:.0f} "
                          "degrees (a wetting transition); choose an angle outside it or set 'adhesion' directly")
     for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
         steep = a - b > STEEP_MIN_DEGREES and (a - b) / (rb - ra) > STEEP

@@ -416,14 +416,11 @@ class Scene:
         spec = self.model.solid[index]
         if spec.contact_angle is None:
             return spec.adhesion or 0.0
-        if self.model.surface_tension.colour_support != 0.5:
-            raise SceneError(f"{self.source}: solid[{index}].contact_angle: calibrated for surface_tension."
-                             f"colour_support = 0.5 only; give the solid's adhesion instead")
         cohesion = self.cohesion
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
         try:
-            return adhesion_for_angle(spec.contact_angle, cohesion)
+            return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support)
         except ValueError as exc:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
 

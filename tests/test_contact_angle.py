@@ -36,20 +36,21 @@ def test_a_film_has_no_cap_but_a_height_angle():
     assert est.cap_degrees is None and est.height_degrees < 25.0
 
 
-def test_contact_angles_in_a_wetting_transition_are_refused():
+@pytest.mark.parametrize("colour_support", [0.5, 0.625])
+def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
 
-    from meniscus.calibration import FLOOR_DEGREES, GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
+    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
 
-    ratio, angle = calibration()
+    ratio, angle, floor = calibration(colour_support)
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
         k = int(np.searchsorted(-angle, -wanted))  # angle[k - 1] >= wanted > angle[k]
         step = angle[k - 1] - angle[k]
         gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or step / (ratio[k] - ratio[k - 1]) <= STEEP)
-        gentle &= not 2.0 * angle.min() < wanted < FLOOR_DEGREES
+        gentle &= not 2.0 * angle.min() < wanted < floor
         try:
-            kappa = adhesion_for_angle(wanted, 0.05)
+            kappa = adhesion_for_angle(wanted, 0.05, colour_support)
         except ValueError as exc:
             assert not gentle and "wetting transition" in str(exc)
         else:
@@ -61,9 +62,11 @@ def test_contact_angle_is_refused_for_a_colour_kernel_it_was_not_calibrated_for(
 
     scene = {"surface_tension": {"cohesion": 0.05}, "fluid": [{"shape": "sphere", "radius": 0.01}],
              "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": 120.0}]}
-    assert Scene.from_dict(scene).solid_adhesion(0) > 0.0
+    at_default = Scene.from_dict(scene).solid_adhesion(0)
     scene["surface_tension"]["colour_support"] = 0.625
-    with pytest.raises(SceneError, match=r"solid\[0\].contact_angle: calibrated for surface_tension.colour_support = 0.5"):
+    assert 0.0 < Scene.from_dict(scene).solid_adhesion(0) != at_default  # its own table
+    scene["surface_tension"]["colour_support"] = 0.6
+    with pytest.raises(SceneError, match=r"solid\[0\].contact_angle: no contact-angle calibration for .*0.6"):
         Scene.from_dict(scene)
     scene["surface_tension"]["colour_support"] = 0.75
     with pytest.raises(SceneError, match="colour_support"):

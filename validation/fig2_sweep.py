@@ -5,7 +5,10 @@ Runs (or, with --reuse, reads) a sweep of the plane's adhesion at cohesion 0.05,
   docs/images/contact_angle_sweep.png     angle against kappa_s / kappa_f,
   docs/images/droplets_side_by_side.png   the settled drops, side views,
   meniscus/data/contact_angle_calibration.json   the table `contact_angle = ...` uses.
-Run: .venv/bin/python validation/fig2_sweep.py [--reuse]
+Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support 0.625]
+With --colour-support 0.625 (the wider colour kernel, kappa_f of the same sigma) the sweep lives in
+validation/out/fig2_wide (and fig2_wide_extra*), its pictures stay there, and the table is
+meniscus/data/contact_angle_calibration_colour_0.625.json.
 """
 
 from __future__ import annotations
@@ -20,37 +23,42 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from meniscus.calibration import table_path  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
+from validation.surface_energy import same_sigma_cohesion  # noqa: E402
 
-COHESION = 0.05
-RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0]
-OUT = Path("validation/out/fig2")
-EXTRAS = "fig2_extra*"  # --reuse also reads further sweeps in validation/out/fig2_extra*, if present
+RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
+          0.625: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0]}
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
-SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0,-0.3]",
-            'simulation.device="cpu"']
+FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured far off (VALIDATION.md)
 
 
-def main(reuse: bool) -> None:
+def main(reuse: bool, colour_support: float = 0.5) -> None:
+    wide = colour_support != 0.5
+    cohesion = round(same_sigma_cohesion(colour_support), 5)  # 0.05 at the default
+    out = Path("validation/out/fig2_wide" if wide else "validation/out/fig2")
+    images = out if wide else Path("docs/images")
     if reuse:
-        rows = [{**r, "folder": str(OUT / r["run"])} for r in json.loads((OUT / "sweep.json").read_text())]
-        for extra in sorted(OUT.parent.glob(EXTRAS)):
-            if (extra / "sweep.json").is_file():
-                rows += [{**r, "folder": str(extra / r["run"])} for r in json.loads((extra / "sweep.json").read_text())]
+        rows = []
+        for folder in [out, *sorted(out.parent.glob(f"{out.name}_extra*"))]:  # further sweeps beside it
+            if (folder / "sweep.json").is_file():
+                rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
     else:
-        values = ",".join(str(r * COHESION) for r in RATIOS)
-        rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], OUT, frames=60, overrides=SETTINGS)
-        rows = [{**r, "folder": str(OUT / r["run"])} for r in rows]
+        settings = [f"surface_tension.cohesion={cohesion}", f"surface_tension.colour_support={colour_support}",
+                    "simulation.gravity=[0.0,0.0,-0.3]", 'simulation.device="cpu"']
+        values = ",".join(str(r * cohesion) for r in RATIOS[colour_support])
+        rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=60, overrides=settings)
+        rows = [{**r, "folder": str(out / r["run"])} for r in rows]
     table = []
     for row in rows:
-        ratio = float(row["solid[0].adhesion"]) / COHESION
+        ratio = float(row["solid[0].adhesion"]) / cohesion
         table.append((ratio, row["contact_angle"], row["contact_angle_std"], row["contact_angle_height_base"]))
     table.sort()
     lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) |", "|---|---|---|---|"]
     lines += [f"| {r:.2f} | {a:.1f} | {s:.1f} | {b:.1f} |" for r, a, s, b in table]
-    (OUT / "angles.md").write_text("\n".join(lines) + "\n")
+    (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
@@ -61,20 +69,21 @@ def main(reuse: bool) -> None:
     ax.set_ylim(0, 180)
     ax.grid(alpha=0.3)
     ax.legend()
-    ax.set_title("droplet.toml, 2196 particles, kappa_f = 0.05")
+    ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}, colour support {colour_support:g} h")
     fig.tight_layout()
-    fig.savefig("docs/images/contact_angle_sweep.png")
+    fig.savefig(images / "contact_angle_sweep.png")
     plt.close(fig)
-    side_by_side(rows)
+    side_by_side(rows, cohesion, images / "droplets_side_by_side.png")
     settled = np.array([t[2] <= SETTLED_STD for t in table])
-    calibration = {"cohesion": COHESION, "particle_spacing": 0.005, "smoothing_ratio": 2.4,
+    calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
+                   "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": "droplet.toml, gravity 0.3 m/s^2, runs settled within 5 degrees; regenerate with "
-                           "validation/fig2_sweep.py",
+                           f"validation/fig2_sweep.py --colour-support {colour_support}",
                    "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist()}
-    Path("meniscus/data/contact_angle_calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
+    table_path(colour_support).write_text(json.dumps(calibration, indent=2) + "\n")
 
 
-def side_by_side(rows: list[dict]) -> None:
+def side_by_side(rows: list[dict], cohesion: float, path: Path) -> None:
     rows = sorted(rows, key=lambda r: float(r["solid[0].adhesion"]))
     fig, axes = plt.subplots(1, len(rows), figsize=(2.1 * len(rows), 2.4), dpi=130, sharey=True)
     for ax, row in zip(axes, rows):
@@ -87,14 +96,15 @@ def side_by_side(rows: list[dict]) -> None:
         ax.set_xlim(-0.08, 0.08)
         ax.set_ylim(-0.005, 0.1)
         ax.set_xticks([])
-        ratio = float(row["solid[0].adhesion"]) / COHESION
+        ratio = float(row["solid[0].adhesion"]) / cohesion
         ax.set_title(f"{ratio:.3g}: {row['contact_angle']:.0f} deg", fontsize=8)
     axes[0].set_ylabel("z [m]")
     fig.suptitle("kappa_s/kappa_f: contact angle (slice through the drop)", fontsize=9)
     fig.tight_layout()
-    fig.savefig("docs/images/droplets_side_by_side.png")
+    fig.savefig(path)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    main("--reuse" in sys.argv)
+    args = sys.argv[1:]
+    main("--reuse" in args, float(args[args.index("--colour-support") + 1]) if "--colour-support" in args else 0.5)
