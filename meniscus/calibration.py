@@ -4,8 +4,8 @@ The table (meniscus/data/contact_angle_calibration.json) holds the static contac
 2196-particle droplet against kappa_s / kappa_f at kappa_f = 0.05 and d0 = 0.005 m; regenerate it
 with `validation/fig2_sweep.py`. Each colour support (`surface_tension.colour_support`) has its
 own table (contact_angle_calibration_colour_C.json beside it, from `validation/fig2_sweep.py
---colour-support C`), as the kernel changes the curve. The angle falls monotonically with the ratio, so it is inverted
-by linear interpolation. At other cohesions and spacings the ratio is kept (both terms scale
+--colour-support C`), as the kernel changes the curve. The angle falls monotonically with the
+ratio, so it is inverted by linear interpolation. At other cohesions and spacings the ratio is kept (both terms scale
 alike), which is an approximation that VALIDATION.md quantifies where measured.
 """
 

@@ -147,7 +147,7 @@ class Simulation:
         s.friction = self.solids.friction
         s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
-        s.psi_support = self.scene.psi_support
+        s.h_psi = self.scene.psi_support
         return s
 
     def _fluid_params(self) -> K.FluidParams:

@@ -61,7 +61,7 @@ class SolidParams:
     skip_edges: wp.array(dtype=wp.int32)
     adhesion: wp.array(dtype=float)  # K_T of each triangle's solid, J/m
     friction: wp.array(dtype=float)  # of each triangle's solid
-    psi_support: float  # support of the surface pair kernel Psi, for the adhesion integrals
+    h_psi: float  # support of the surface pair kernel Psi, for the adhesion integrals
     displacement: wp.array(dtype=wp.vec3)  # of each vertex over the step being taken (moving solids)
     triangles: int  # 0 when the scene has no solids
 
@@ -70,19 +70,19 @@ class SolidParams:
 def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
     if S.triangles == 0:
         return BoundaryTerms()
-    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h, S.psi_support)
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h, S.h_psi)
 
 
 EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
 RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
-MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update = "every_step")
+MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update "every_step" or K)
 
 
 @wp.func
 def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, model_x: wp.array(dtype=wp.vec3),
                    model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
     """The solid's terms at x: exact, or Phi and the adhesion energy to first order around the
-    point recorded at the step's start, with their gradients (-N, -N_Psi) held there (so the
+    point last recorded (the step's start, or the latest anchor), with their gradients (-N, -N_Psi) held there (so the
     energy and the gradient the descent uses stay consistent)."""
     if mode != MODEL:
         b = solid_integrals(x, S, h)
