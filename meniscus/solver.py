@@ -82,8 +82,8 @@ MODEL = wp.constant(2)  # first-order model around the recorded point (solver.bo
 def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, model_x: wp.array(dtype=wp.vec3),
                    model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
     """The solid's terms at x: exact, or Phi and the adhesion energy to first order around the
-    point last recorded (the step's start, or the latest anchor), with their gradients (-N, -N_Psi) held there (so the
-    energy and the gradient the descent uses stay consistent)."""
+    point last recorded (the step's start, or the latest anchor), with their gradients (-N, -N_Psi)
+    held there (so the energy and the gradient the descent uses stay consistent)."""
     if mode != MODEL:
         b = solid_integrals(x, S, h)
         if mode == RECORD:
