@@ -49,12 +49,12 @@ def build_lists(
             d2 = wp.dot(d, d)
             if d2 < r2:
                 if inner + skin < max_neighbors:
-                    if d2 < s2:
-                        indices[base + inner] = j
-                        inner += 1
-                    else:
-                        skin += 1
-                        indices[base + max_neighbors - skin] = j
+                    # written to both ends, kept at one: no branch on which (it would go either way)
+                    indices[base + inner] = j
+                    indices[base + max_neighbors - 1 - skin] = j
+                    within = wp.where(d2 < s2, 1, 0)
+                    inner += within
+                    skin += 1 - within
                 else:
                     wp.atomic_add(overflow, chunk, 1)
     for k in range(skin):  # forwards: each write lands below every entry still to be read
