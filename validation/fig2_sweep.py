@@ -61,20 +61,25 @@ def main(reuse: bool, colour_support: float = 0.5) -> None:
     (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
+    settled = np.array([t[2] <= SETTLED_STD for t in table])
+    film = ratios > ratios[np.argmin(np.where(settled, angles, np.inf))]  # beyond the flattest drop: a film
+    curve = settled & ~film
+    heights = np.array([t[3] for t in table])
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
-    ax.plot(ratios, angles, "o-", label="spherical cap (2 atan(h/r) where too flat)")
-    ax.plot(ratios, [t[3] for t in table], "s--", label="2 atan(height/base)")
+    ax.plot(ratios[curve], angles[curve], "o-", label="spherical cap (2 atan(h/r) where too flat)")
+    ax.plot(ratios[curve], heights[curve], "s--", label="2 atan(height/base)")
+    if not curve.all():
+        ax.plot(ratios[~curve], angles[~curve], "o", mfc="none", color="0.5", label="a film, or not settled")
     ax.set_xlabel("kappa_s / kappa_f")
     ax.set_ylabel("contact angle [deg]")
     ax.set_ylim(0, 180)
     ax.grid(alpha=0.3)
     ax.legend()
-    ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}, colour support {colour_support:g} h")
+    ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h", fontsize=9)
     fig.tight_layout()
     fig.savefig(images / "contact_angle_sweep.png")
     plt.close(fig)
     side_by_side(rows, cohesion, images / "droplets_side_by_side.png")
-    settled = np.array([t[2] <= SETTLED_STD for t in table])
     calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": "droplet.toml, gravity 0.3 m/s^2, runs settled within 5 degrees; regenerate with "
