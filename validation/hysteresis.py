@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from meniscus.calibration import table_path
 from meniscus.sweep import run_sweep
+from validation.surface_energy import adhesion_energy, sigma
 
 COHESION = 0.05
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0]
@@ -34,14 +36,12 @@ FRAMES = 90
 OUT = Path("validation/out/hysteresis")
 SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0,-0.3]",
             'simulation.device="cpu"', "simulation.threads=1"]
-# slab energies at kappa_f = 0.05, d0 = 0.005 (VALIDATION.md, validation/surface_energy.py)
-SIGMA = 4.268  # N/m
-W_ADH_PER_RATIO = 6.905  # N/m per unit kappa_s/kappa_f
 
 
-def young_dupre(ratio: float) -> float | None:
-    """acos(W_adh/sigma - 1) in degrees; None beyond complete wetting."""
-    c = W_ADH_PER_RATIO * ratio / SIGMA - 1.0
+def young_dupre(ratio: float, slab_sigma: float) -> float | None:
+    """acos(W_adh/sigma - 1) in degrees from the slab energies of validation/surface_energy.py; None
+    beyond complete wetting."""
+    c = adhesion_energy(ratio * COHESION) / slab_sigma - 1.0
     return math.degrees(math.acos(c)) if c <= 1.0 else None
 
 
@@ -105,16 +105,17 @@ def sweep(start: float, reuse: bool, jobs: int) -> dict[float, dict]:
 
 
 def calibration_angles() -> dict[float, float]:
-    data = json.loads(Path("meniscus/data/contact_angle_calibration.json").read_text())
+    data = json.loads(table_path().read_text())
     return {round(r, 3): a for r, a in zip(data["ratio"], data["angle_degrees"])}
 
 
 def main(reuse: bool = False, jobs: int = 2) -> list[dict]:
     runs = {start: sweep(start, reuse, jobs) for start in START_ANGLES}
     sphere = calibration_angles()
+    slab_sigma = sigma(COHESION)
     table = []
     for ratio in RATIOS:
-        row = {"ratio": ratio, "young_dupre": young_dupre(ratio), "sphere_start": sphere.get(round(ratio, 3))}
+        row = {"ratio": ratio, "young_dupre": young_dupre(ratio, slab_sigma), "sphere_start": sphere.get(round(ratio, 3))}
         for start in START_ANGLES:
             r = runs[start].get(round(ratio, 3), {})
             row[f"start_{start:.0f}"] = r.get("contact_angle")
