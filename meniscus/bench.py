@@ -86,7 +86,7 @@ def droplet_over_plane(triangles: int, jitter: bool, device: str, folder: Path) 
     trimesh.Trimesh(plane.vertices, plane.faces, process=False).export(path)
     scene = Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])
     data = scene.resolved_dict()
-    data["solid"] = [{"name": "plane", "mesh": str(path), "adhesion": 0.05}]
+    data["solid"] = [{"name": "plane", "mesh": str(path), "adhesion": data["solid"][0]["adhesion"]}]
     return Scene.from_dict(data, base_dir=folder)
 
 

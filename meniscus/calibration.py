@@ -1,12 +1,12 @@
 """Contact angle in degrees -> adhesion kappa_s, from the measured droplet sweep.
 
-The table (meniscus/data/contact_angle_calibration.json) holds the static contact angle of the
-2196-particle droplet against kappa_s / kappa_f at kappa_f = 0.05 and d0 = 0.005 m; regenerate it
-with `validation/fig2_sweep.py`. Each colour support (`surface_tension.colour_support`) has its
-own table (contact_angle_calibration_colour_C.json beside it, from `validation/fig2_sweep.py
---colour-support C`), as the kernel changes the curve. The angle falls monotonically with the
-ratio, so it is inverted by linear interpolation. At other cohesions and spacings the ratio is kept (both terms scale
-alike), which is an approximation that VALIDATION.md quantifies where measured.
+Each colour support (`surface_tension.colour_support`) has its own table, as the kernel changes
+the curve: meniscus/data/contact_angle_calibration_colour_C.json holds the static contact angle of
+the 2196-particle droplet against kappa_s / kappa_f at d0 = 0.005 m and the kappa_f of
+sigma = 4.268 N/m; regenerate it with `validation/fig2_sweep.py --colour-support C`. The angle
+falls monotonically with the ratio, so it is inverted by linear interpolation. At other cohesions
+and spacings the ratio is kept (both terms scale alike), which is an approximation that
+VALIDATION.md quantifies where measured.
 """
 
 from __future__ import annotations
@@ -20,13 +20,12 @@ import numpy as np
 DATA = Path(__file__).parent / "data"
 
 
-def table_path(colour_support: float = 0.5) -> Path:
-    name = "contact_angle_calibration" + ("" if colour_support == 0.5 else f"_colour_{colour_support:g}")
-    return DATA / f"{name}.json"
+def table_path(colour_support: float) -> Path:
+    return DATA / f"contact_angle_calibration_colour_{colour_support:g}.json"
 
 
 @lru_cache(maxsize=4)
-def calibration(colour_support: float = 0.5) -> tuple[np.ndarray, np.ndarray, float]:
+def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
     """(ratio, angle, floor): the strictly falling part of the table, and the angle below which
     requests are refused (the film at the table's end excepted)."""
     path = table_path(colour_support)
@@ -50,7 +49,7 @@ STEEP_MIN_DEGREES = 10.0  # change in adhesion moves the angle by several degree
 # 48.6 degrees at ratio 2.05, where the table says 66-74; the drop ends where its spreading stops).
 
 
-def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: float = 0.5) -> float:
+def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: float) -> float:
     """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range
     or inside a jump of the table (a wetting transition: no drop of that angle is stable)."""
     ratio, angle, floor = calibration(colour_support)

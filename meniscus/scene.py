@@ -115,6 +115,9 @@ class RenderSettings(_Table):
     wet_darkening: Fraction = 0.5  # share of the albedo lost where wetness is 1
 
 
+COLOUR_SUPPORT = 0.625  # default colour kernel support in h: the widest before the liquid swells (VALIDATION.md)
+
+
 class SurfaceTension(_Table):
     """kappa_f of paper Eq. 8 (dimensionless; K_f = kappa_f rho0 d0^4 / (1 ms)^2, docs/method.md),
     or sigma in N/m, turned into kappa_f by the flat-surface energy at the scene's resolution."""
@@ -122,10 +125,10 @@ class SurfaceTension(_Table):
     cohesion: NonNegative | None = None
     sigma: NonNegative | None = None
     # support of the colour kernel W_c, in units of h; the pair kernel Psi of cohesion and adhesion
-    # reaches twice it. Wider than h/2 the particle arrangement stops acting as a solid (a cube
-    # rounds to 1.5% instead of 4.5%); beyond 0.625 Psi's repulsive core passes the particle
-    # spacing and the liquid swells (VALIDATION.md)
-    colour_support: Annotated[float, Strict(), Field(ge=0.5, le=0.625)] = 0.5
+    # reaches twice it. At h/2 the particle arrangement acts as a soft solid (a cube rounds only to
+    # 4.5%, contact lines pin); beyond 0.625 Psi's repulsive core passes the particle spacing and
+    # the liquid swells (VALIDATION.md)
+    colour_support: Annotated[float, Strict(), Field(ge=0.5, le=0.625)] = COLOUR_SUPPORT
 
     @model_validator(mode="after")
     def _one_of(self) -> "SurfaceTension":

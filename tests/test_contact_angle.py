@@ -64,6 +64,8 @@ def test_contact_angle_is_refused_for_a_colour_kernel_it_was_not_calibrated_for(
              "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": 120.0}]}
     at_default = Scene.from_dict(scene).solid_adhesion(0)
     scene["surface_tension"]["colour_support"] = 0.625
+    assert Scene.from_dict(scene).solid_adhesion(0) == at_default  # 0.625 is the default
+    scene["surface_tension"]["colour_support"] = 0.5
     assert 0.0 < Scene.from_dict(scene).solid_adhesion(0) != at_default  # its own table
     scene["surface_tension"]["colour_support"] = 0.6
     with pytest.raises(SceneError, match=r"solid\[0\].contact_angle: no contact-angle calibration for .*0.6"):

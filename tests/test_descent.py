@@ -157,10 +157,12 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
 
 
 def drop_falling_on_ball(update: str | int) -> Simulation:
-    """A drop thrown at 0.3 m/s under full gravity onto a 1280-triangle ball with adhesion."""
+    """A drop thrown at 0.3 m/s under full gravity onto a 1280-triangle ball with adhesion. With the
+    colour kernel of support h/2: at the wider default the looser packing keeps this small drop
+    within 0.15% of rho0 with every model, too little compression to tell them apart."""
     return Simulation(Scene.from_dict({
         "simulation": {"particle_spacing": 0.002, "gravity": [0.0, 0.0, -9.81]},
-        "surface_tension": {"cohesion": 0.05},
+        "surface_tension": {"cohesion": 0.05, "colour_support": 0.5},
         "solver": {"boundary_update": update},
         "fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0285], "velocity": [0.0, 0.0, -0.3]}],
         "solid": [{"shape": "sphere", "radius": 0.02, "segments": 1, "adhesion": 0.08}],

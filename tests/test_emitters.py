@@ -35,7 +35,9 @@ def test_disc_lattice_is_the_square_lattice_inside_the_disc():
 
 
 def test_rate_is_one_layer_per_spacing_travelled():
-    sim = Simulation(scene({"start": 0.01}))
+    # without cohesion, so that the layers leave at the nozzle's speed: surface tension pulls the
+    # column's head back, and points of a new layer within OVERLAP of it are left out (tested below)
+    sim = Simulation(scene({"start": 0.01}, surface_tension={"cohesion": 0.0}))
     per_layer = len(disc_lattice(0.003, D0))
     period = D0 / 0.2
     counts = []

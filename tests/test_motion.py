@@ -12,14 +12,17 @@ from meniscus.scene import Keyframe, Scene, SceneError
 from meniscus.simulation import Simulation
 
 D0 = 0.002
+# sigma 4.27 N/m; kappa_s/kappa_f near 1: the drop wets the plate (a 20-degree cap at this colour
+# support), so it has spread before the plate moves and holds on when tilted
+COHESION, ADHESION = 0.07102, 0.07
 
 
 def drop_on_plate(plate: dict, frames: int = 20, **simulation) -> Scene:
     return Scene.from_dict({
         "simulation": {"particle_spacing": D0, "frames": frames, **simulation},
-        "surface_tension": {"cohesion": 0.05},
+        "surface_tension": {"cohesion": COHESION},
         "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0062], "radius": 0.006}],
-        "solid": [{"shape": "plane", "size": [0.08, 0.08], "adhesion": 0.09, **plate}],
+        "solid": [{"shape": "plane", "size": [0.08, 0.08], "adhesion": ADHESION, **plate}],
     })
 
 
@@ -82,9 +85,9 @@ def test_a_mesh_sequence_moves_by_its_files_and_is_written_per_frame(tmp_path):
     write_plane_sequence(tmp_path, [0.0, 0.0, 0.005, 0.01])
     scene = Scene.from_dict({
         "simulation": {"particle_spacing": D0, "frames": 12},
-        "surface_tension": {"cohesion": 0.05},
+        "surface_tension": {"cohesion": COHESION},
         "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0062], "radius": 0.006}],
-        "solid": [{"mesh_sequence": "plate_{frame:02d}.obj", "sequence_rate": 10.0, "adhesion": 0.09}],
+        "solid": [{"mesh_sequence": "plate_{frame:02d}.obj", "sequence_rate": 10.0, "adhesion": ADHESION}],
     }, base_dir=tmp_path)
     sim = Simulation(scene)
     run_to_folder(sim, tmp_path / "out", 12)

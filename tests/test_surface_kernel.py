@@ -80,22 +80,24 @@ def test_gradient_of_adhesion_integral_is_minus_n_psi():
         assert np.allclose(-psi_terms[:, k], fd, atol=2e-3 * np.abs(psi_terms[:, :3]).max(), rtol=2e-2)
 
 
-def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma():
-    """The half-space sum of meniscus.surface_units against a brute-force lattice slab energy."""
+@pytest.mark.parametrize("colour_support", [0.5, 0.625])
+def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma(colour_support):
+    """The half-space sum of meniscus.surface_units against a brute-force lattice slab energy, with
+    Psi of support h_psi = 2 colour_support h."""
     from scipy.spatial import cKDTree
 
     from meniscus.scene import Scene
     from meniscus.surface_units import psi_numpy, sigma_per_kappa
 
-    d0, h = 0.005, 0.012
-    per_kappa = sigma_per_kappa(d0, 2.4, 1000.0)
+    d0, h_psi = 0.005, 2.0 * colour_support * 0.012
+    per_kappa = sigma_per_kappa(d0, h_psi / d0, 1000.0)
     weight = 0.5 * 1000.0 * d0**4 / 1e-6 * d0**6
 
     def slab(n: int, layers: int) -> tuple[float, int]:
         g = np.array(np.meshgrid(np.arange(n), np.arange(n), np.arange(layers), indexing="ij")).reshape(3, -1).T * d0
-        pairs = cKDTree(g).query_pairs(h, output_type="ndarray")
+        pairs = cKDTree(g).query_pairs(h_psi, output_type="ndarray")
         r = np.linalg.norm(g[pairs[:, 0]] - g[pairs[:, 1]], axis=1)
-        return 2 * weight * (psi_numpy(r / h) / h**5).sum(), len(g)
+        return 2 * weight * (psi_numpy(r / h_psi) / h_psi**5).sum(), len(g)
 
     rows, rhs = [], []
     for n in (14, 24):
@@ -105,5 +107,6 @@ def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma():
             rows.append([count, 2 * a * a + 4 * a * c, 8 * a + 4 * c, 1.0])
             rhs.append(e)
     assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(per_kappa, rel=1e-3)
-    scene = Scene.from_dict({"surface_tension": {"sigma": 0.5}, "fluid": [{"shape": "sphere", "radius": 0.01}]})
+    scene = Scene.from_dict({"surface_tension": {"sigma": 0.5, "colour_support": colour_support},
+                             "fluid": [{"shape": "sphere", "radius": 0.01}]})
     assert scene.cohesion == pytest.approx(0.5 / per_kappa)

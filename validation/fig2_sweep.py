@@ -1,14 +1,12 @@
 """Paper Fig. 2 reproduced: contact angle against kappa_s / kappa_f for scenes/droplet.toml.
 
-Runs (or, with --reuse, reads) a sweep of the plane's adhesion at cohesion 0.05, then writes
-  validation/out/fig2/angles.md           the table,
-  docs/images/contact_angle_sweep.png     angle against kappa_s / kappa_f,
-  docs/images/droplets_side_by_side.png   the settled drops, side views,
-  meniscus/data/contact_angle_calibration.json   the table `contact_angle = ...` uses.
-Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support 0.625]
-With --colour-support 0.625 (the wider colour kernel, kappa_f of the same sigma) the sweep lives in
-validation/out/fig2_wide (and fig2_wide_extra*), its pictures stay there, and the table is
-meniscus/data/contact_angle_calibration_colour_0.625.json.
+Runs (or, with --reuse, reads) a sweep of the plane's adhesion at the kappa_f of sigma = 4.268 N/m
+for one colour support C (default: the scene default, 0.625), then writes
+  validation/out/fig2_colour_C/angles.md  the table (further sweeps in fig2_colour_C_extra* are read too),
+  docs/images/contact_angle_sweep.png     angle against kappa_s / kappa_f (_colour_C.png for another C),
+  docs/images/droplets_side_by_side.png   the settled drops, side views (in the out folder for another C),
+  meniscus/data/contact_angle_calibration_colour_C.json   the table `contact_angle = ...` uses.
+Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support C]
 """
 
 from __future__ import annotations
@@ -24,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from meniscus.calibration import table_path  # noqa: E402
+from meniscus.scene import COLOUR_SUPPORT  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
 from validation.surface_energy import same_sigma_cohesion  # noqa: E402
@@ -35,11 +34,12 @@ SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over 
 FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured far off (VALIDATION.md)
 
 
-def main(reuse: bool, colour_support: float = 0.5) -> None:
-    wide = colour_support != 0.5
-    cohesion = round(same_sigma_cohesion(colour_support), 5)  # 0.05 at the default
-    out = Path("validation/out/fig2_wide" if wide else "validation/out/fig2")
-    images = out if wide else Path("docs/images")
+def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
+    cohesion = round(same_sigma_cohesion(colour_support), 5)  # 0.05 at 0.5, 0.07102 at 0.625
+    out = Path(f"validation/out/fig2_colour_{colour_support:g}")
+    default = colour_support == COLOUR_SUPPORT
+    plot = Path("docs/images") / ("contact_angle_sweep.png" if default else f"contact_angle_sweep_colour_{colour_support:g}.png")
+    drops = Path("docs/images" if default else out) / "droplets_side_by_side.png"
     if reuse:
         rows = []
         for folder in [out, *sorted(out.parent.glob(f"{out.name}_extra*"))]:  # further sweeps beside it
@@ -62,7 +62,8 @@ def main(reuse: bool, colour_support: float = 0.5) -> None:
     print("\n".join(lines))
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
-    film = ratios > ratios[np.argmin(np.where(settled, angles, np.inf))]  # beyond the flattest drop: a film
+    flattest = ratios[np.argmin(np.where(settled, angles, np.inf))]
+    film = ratios > flattest  # beyond the flattest drop: a film
     curve = settled & ~film
     heights = np.array([t[3] for t in table])
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
@@ -77,9 +78,10 @@ def main(reuse: bool, colour_support: float = 0.5) -> None:
     ax.legend()
     ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h", fontsize=9)
     fig.tight_layout()
-    fig.savefig(images / "contact_angle_sweep.png")
+    fig.savefig(plot)
     plt.close(fig)
-    side_by_side(rows, cohesion, images / "droplets_side_by_side.png")
+    side_by_side([r for r in rows if Path(r["folder"]).parent == out  # the main sweep's drops, the films left out
+                  and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops)
     calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": "droplet.toml, gravity 0.3 m/s^2, runs settled within 5 degrees; regenerate with "
@@ -112,4 +114,4 @@ def side_by_side(rows: list[dict], cohesion: float, path: Path) -> None:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    main("--reuse" in args, float(args[args.index("--colour-support") + 1]) if "--colour-support" in args else 0.5)
+    main("--reuse" in args, float(args[args.index("--colour-support") + 1]) if "--colour-support" in args else COLOUR_SUPPORT)

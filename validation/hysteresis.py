@@ -2,15 +2,15 @@
 
 The calibration (validation/fig2_sweep.py) drops a sphere onto the plane, so its contact line only
 ever advances. Here the same drop (scenes/droplet.toml's volume, 2196 particles, gravity 0.3,
-cohesion 0.05) starts as a spherical cap already on the plane, at START_ANGLES, for each
+the kappa_f of sigma = 4.268 N/m at the colour support given) starts as a spherical cap already on the plane, at START_ANGLES, for each
 kappa_s/kappa_f in RATIOS. A drop that starts flatter than its equilibrium must recede; one that
 starts steeper must advance. If the final angle depends on the start, the contact line is pinned
 (contact-angle hysteresis), and the equilibrium (Young) angle lies between the two. The table
 puts beside them the sphere-start angle of the shipped calibration and the Young-Dupre
 prediction acos(W_adh/sigma - 1) from the slab energies of validation/surface_energy.py.
 
-Run: .venv/bin/python -m validation.hysteresis [--reuse] [--jobs N]
-Writes validation/out/hysteresis/{angles.md, angles.json} and prints the table.
+Run: .venv/bin/python -m validation.hysteresis [--reuse] [--jobs N] [--colour-support C]
+Writes validation/out/hysteresis_colour_C/{angles.md, angles.json} and prints the table.
 """
 
 from __future__ import annotations
@@ -24,24 +24,32 @@ import numpy as np
 import trimesh
 
 from meniscus.calibration import table_path
+from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
-from validation.surface_energy import adhesion_energy, sigma
+from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma
 
-COHESION = 0.05
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0]
 START_ANGLES = [30.0, 90.0]
 D0 = 0.005
 VOLUME = 2196 * D0**3  # the droplet's
 FRAMES = 90
-OUT = Path("validation/out/hysteresis")
-SETTINGS = [f"surface_tension.cohesion={COHESION}", "simulation.gravity=[0.0,0.0,-0.3]",
-            'simulation.device="cpu"', "simulation.threads=1"]
 
 
-def young_dupre(ratio: float, slab_sigma: float) -> float | None:
+class Study:
+    """Where one colour support's runs live and what they are run with."""
+
+    def __init__(self, colour_support: float):
+        self.colour_support = colour_support
+        self.cohesion = round(same_sigma_cohesion(colour_support), 5)
+        self.out = Path(f"validation/out/hysteresis_colour_{colour_support:g}")
+        self.settings = [f"surface_tension.cohesion={self.cohesion}", f"surface_tension.colour_support={colour_support}",
+                         "simulation.gravity=[0.0,0.0,-0.3]", 'simulation.device="cpu"', "simulation.threads=1"]
+
+
+def young_dupre(ratio: float, slab_sigma: float, study: Study) -> float | None:
     """acos(W_adh/sigma - 1) in degrees from the slab energies of validation/surface_energy.py; None
     beyond complete wetting."""
-    c = adhesion_energy(ratio * COHESION) / slab_sigma - 1.0
+    c = adhesion_energy(ratio * study.cohesion, study.colour_support) / slab_sigma - 1.0
     return math.degrees(math.acos(c)) if c <= 1.0 else None
 
 
@@ -80,42 +88,43 @@ def cap_mesh(angle_deg: float, volume: float, lift: float) -> trimesh.Trimesh:
     return mesh
 
 
-def scene_for(start: float) -> Path:
+def scene_for(start: float, out: Path) -> Path:
     """validation/droplet_by_angle.toml with the drop replaced by a cap at `start` degrees."""
-    OUT.mkdir(parents=True, exist_ok=True)
-    mesh_path = OUT / f"cap_{start:.0f}.obj"
+    out.mkdir(parents=True, exist_ok=True)
+    mesh_path = out / f"cap_{start:.0f}.obj"
     cap_mesh(start, VOLUME, 0.5 * D0).export(mesh_path)
     text = Path("validation/droplet_by_angle.toml").read_text()
     head, fluid = text.split("[[fluid]]", 1)
     rest = fluid[fluid.index("[[solid]]"):]
-    scene = OUT / f"cap_{start:.0f}.toml"
+    scene = out / f"cap_{start:.0f}.toml"
     scene.write_text(head + f'[[fluid]]\nshape = "mesh"\nmesh = "{mesh_path.name}"\n\n' + rest)
     return scene
 
 
-def sweep(start: float, reuse: bool, jobs: int) -> dict[float, dict]:
-    out = OUT / f"start_{start:.0f}"
+def sweep(start: float, reuse: bool, jobs: int, study: Study) -> dict[float, dict]:
+    out = study.out / f"start_{start:.0f}"
     if reuse:
         rows = json.loads((out / "sweep.json").read_text())
     else:
-        values = ",".join(str(r * COHESION) for r in RATIOS)
-        rows = run_sweep(scene_for(start), [f"solid[0].adhesion={values}"], out, frames=FRAMES,
-                         overrides=SETTINGS, jobs=jobs)
-    return {round(float(r["solid[0].adhesion"]) / COHESION, 3): r for r in rows}
+        values = ",".join(str(r * study.cohesion) for r in RATIOS)
+        rows = run_sweep(scene_for(start, study.out), [f"solid[0].adhesion={values}"], out, frames=FRAMES,
+                         overrides=study.settings, jobs=jobs)
+    return {round(float(r["solid[0].adhesion"]) / study.cohesion, 3): r for r in rows}
 
 
-def calibration_angles() -> dict[float, float]:
-    data = json.loads(table_path().read_text())
+def calibration_angles(colour_support: float) -> dict[float, float]:
+    data = json.loads(table_path(colour_support).read_text())
     return {round(r, 3): a for r, a in zip(data["ratio"], data["angle_degrees"])}
 
 
-def main(reuse: bool = False, jobs: int = 2) -> list[dict]:
-    runs = {start: sweep(start, reuse, jobs) for start in START_ANGLES}
-    sphere = calibration_angles()
-    slab_sigma = sigma(COHESION)
+def main(reuse: bool = False, jobs: int = 2, colour_support: float = COLOUR_SUPPORT) -> list[dict]:
+    study = Study(colour_support)
+    runs = {start: sweep(start, reuse, jobs, study) for start in START_ANGLES}
+    sphere = calibration_angles(colour_support)
+    slab_sigma = sigma(study.cohesion, colour_support)
     table = []
     for ratio in RATIOS:
-        row = {"ratio": ratio, "young_dupre": young_dupre(ratio, slab_sigma), "sphere_start": sphere.get(round(ratio, 3))}
+        row = {"ratio": ratio, "young_dupre": young_dupre(ratio, slab_sigma, study), "sphere_start": sphere.get(round(ratio, 3))}
         for start in START_ANGLES:
             r = runs[start].get(round(ratio, 3), {})
             row[f"start_{start:.0f}"] = r.get("contact_angle")
@@ -128,13 +137,14 @@ def main(reuse: bool = False, jobs: int = 2) -> list[dict]:
     for row in table:
         cells = " | ".join(f"{fmt(row[f'start_{s:.0f}'])} (+-{fmt(row[f'start_{s:.0f}_std'])})" for s in START_ANGLES)
         lines.append(f"| {row['ratio']:.2f} | {fmt(row['young_dupre'])} | {fmt(row['sphere_start'])} | {cells} |")
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "angles.md").write_text("\n".join(lines) + "\n")
-    (OUT / "angles.json").write_text(json.dumps(table, indent=2) + "\n")
+    study.out.mkdir(parents=True, exist_ok=True)
+    (study.out / "angles.md").write_text("\n".join(lines) + "\n")
+    (study.out / "angles.json").write_text(json.dumps(table, indent=2) + "\n")
     print("\n".join(lines))
     return table
 
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    main("--reuse" in args, int(args[args.index("--jobs") + 1]) if "--jobs" in args else 2)
+    main("--reuse" in args, int(args[args.index("--jobs") + 1]) if "--jobs" in args else 2,
+         float(args[args.index("--colour-support") + 1]) if "--colour-support" in args else COLOUR_SUPPORT)

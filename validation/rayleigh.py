@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from meniscus.scene import Scene
+from meniscus.scene import COLOUR_SUPPORT, Scene
 from meniscus.simulation import Simulation
 from validation.surface_energy import same_sigma_cohesion, sigma
 
@@ -26,7 +26,7 @@ SETTLE = 30  # frames
 KICK_FRACTION = 0.05
 
 
-def main(frames: int = 60, colour_support: float = 0.5) -> dict:
+def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT) -> dict:
     cohesion = same_sigma_cohesion(colour_support)
     scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
                                                f"surface_tension.cohesion={cohesion}",
@@ -56,4 +56,4 @@ def main(frames: int = 60, colour_support: float = 0.5) -> dict:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    print(json.dumps(main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else 0.5), indent=2))
+    print(json.dumps(main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else COLOUR_SUPPORT), indent=2))

@@ -8,8 +8,8 @@ energy per contact area of a slab resting on a plane of 2 triangles. Young-Dupre
 cos(theta) = W_adh / sigma - 1 (with this energy the solid-air term is 0 and the liquid-solid
 interface keeps its cohesive surface energy, so W_adh is the adhesion energy alone).
 Run: .venv/bin/python -m validation.surface_energy [COLOUR_SUPPORT]
-(default 0.5; another colour support in h takes the kappa_f that gives the same sigma as kappa_f =
-0.05 at 0.5, and the adhesion ratios are kappa_s / that kappa_f.)
+(default: the scene default, 0.625; each colour support in h takes the kappa_f that gives the same
+sigma as kappa_f = 0.05 at 0.5, 4.268 N/m, and the adhesion ratios are kappa_s / that kappa_f.)
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 
-from meniscus.scene import Scene
+from meniscus.scene import COLOUR_SUPPORT, Scene
 from meniscus.simulation import Simulation
 from meniscus.surface_units import sigma_per_kappa
 
@@ -30,7 +30,7 @@ SIDE = 24  # particles along x and y
 
 
 def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool,
-                   side: int = SIDE, colour_support: float = 0.5) -> tuple[float, int]:
+                   side: int = SIDE, colour_support: float = COLOUR_SUPPORT) -> tuple[float, int]:
     size = [side * D0, side * D0, n_layers * D0]
     data = {
         "simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
@@ -51,7 +51,7 @@ def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: 
     return energy(on) - energy(off), on.count
 
 
-def sigma(cohesion: float, colour_support: float = 0.5) -> float:
+def sigma(cohesion: float, colour_support: float = COLOUR_SUPPORT) -> float:
     rows, rhs = [], []
     for side in (16, 28):
         for layers in (6, 10):
@@ -62,7 +62,7 @@ def sigma(cohesion: float, colour_support: float = 0.5) -> float:
     return float(np.linalg.solve(np.array(rows), np.array(rhs))[1])
 
 
-def adhesion_energy(adhesion: float, colour_support: float = 0.5) -> float:
+def adhesion_energy(adhesion: float, colour_support: float = COLOUR_SUPPORT) -> float:
     e, _ = surface_energy(6, 0.0, adhesion, True, SIDE, colour_support)
     return -e / (SIDE * D0) ** 2
 
@@ -72,7 +72,7 @@ def same_sigma_cohesion(colour_support: float) -> float:
     return 0.05 * sigma_per_kappa(D0, 2.4, 1000.0) / sigma_per_kappa(D0, 2.0 * colour_support * 2.4, 1000.0)
 
 
-def main(colour_support: float = 0.5) -> dict:
+def main(colour_support: float = COLOUR_SUPPORT) -> dict:
     cohesion = same_sigma_cohesion(colour_support)
     per_kappa = sigma_per_kappa(D0, 2.0 * colour_support * 2.4, 1000.0)  # Psi's support over d0
     s = sigma(cohesion, colour_support)
@@ -86,4 +86,4 @@ def main(colour_support: float = 0.5) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else 0.5), indent=2))
+    print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else COLOUR_SUPPORT), indent=2))

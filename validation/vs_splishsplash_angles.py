@@ -9,8 +9,8 @@ Each run saves the fluid's positions at two simulated times and meniscus's `drop
 both (cap fit and 2 atan(h/r), with meniscus's spacing and h) on the drop without the particles it
 shed. The wall is put d0/2 below the drop's lowest particle layer, where it is in meniscus's runs
 (the plane itself). A run is settled when its angle moved less than SETTLED degrees between the two
-times. meniscus is not re-run: its angle against kappa_s/kappa_f is
-meniscus/data/contact_angle_calibration.json.
+times. meniscus is not re-run: its angle against kappa_s/kappa_f is its calibration table for each
+colour support (meniscus/data/contact_angle_calibration_colour_*.json).
 Writes validation/out/vs_splishsplash_angles.json.
 Run: .venv/bin/python -m validation.vs_splishsplash_angles [boundary tension adhesion,adhesion,...]
 """
@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 
 from benchmarks.vs_splishsplash import ROOT, run_splishsplash, splishsplash_scene
 from meniscus.analysis.contact_angle import drop_angle
+from meniscus.calibration import table_path
 from meniscus.scene import Scene
 from meniscus.seeding import sample_block
 
@@ -44,7 +45,6 @@ VISCOSITY = 0.001  # its explicit standard viscosity; 0.01 blows the drop apart 
 MAX_STEP = 0.001  # s; capped at 5 ms, a drop of tension 3 blew up at rest (its CFL step sees speeds only)
 SETTLED = 5.0  # degrees between the two times
 OUT = ROOT / "validation" / "out" / "vs_splishsplash_angles.json"
-CALIBRATION = ROOT / "meniscus" / "data" / "contact_angle_calibration.json"
 
 
 def contact_layer(x: np.ndarray, spacing: float) -> float:
@@ -94,9 +94,14 @@ def run(boundary: int, tension: float, adhesion: float, scene: Scene, x0: np.nda
             "settled": abs(change) < SETTLED, "blew_up": False}
 
 
-def meniscus_curve() -> dict:
-    table = json.loads(CALIBRATION.read_text())
-    return {"kappa_s_over_kappa_f": table["ratio"], "angle_degrees": table["angle_degrees"], "note": table["note"]}
+def meniscus_curves() -> dict:
+    """The shipped calibration tables, by colour support."""
+    curves = {}
+    for colour_support in (0.5, 0.625):
+        table = json.loads(table_path(colour_support).read_text())
+        curves[f"colour_support_{colour_support:g}"] = {"kappa_s_over_kappa_f": table["ratio"],
+                                                        "angle_degrees": table["angle_degrees"], "note": table["note"]}
+    return curves
 
 
 def main(sweeps: list[tuple[int, float, list[float]]]) -> dict:
@@ -104,7 +109,7 @@ def main(sweeps: list[tuple[int, float, list[float]]]) -> dict:
     x0 = sample_block(scene.model.fluid[0], scene, 0)
     rows = [run(b, t, a, scene, x0) for b, t, adhesion in sweeps for a in adhesion]
     result = {"viscosity": VISCOSITY, "max_time_step": MAX_STEP, "times": list(TIMES), "splishsplash": rows,
-              "meniscus": meniscus_curve()}
+              "meniscus": meniscus_curves()}
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=1))
     return result
