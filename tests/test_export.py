@@ -121,8 +121,14 @@ def test_vtp_frames_and_pvd_times(run_dir: Path):
     np.testing.assert_array_equal(vtk_to_numpy(cup.GetPointData().GetArray("wetness")), fields["wetness"])
 
 
-def test_surfaces_change_topology_over_time(run_dir: Path):
+def test_surfaces_change_topology_over_time(run_dir: Path, monkeypatch):
+    import meniscus.render.surface
+
+    made = []
+    reconstruct = meniscus.render.surface.reconstruct_surface
+    monkeypatch.setattr(meniscus.render.surface, "reconstruct_surface", lambda x, d0: made.append(len(x)) or reconstruct(x, d0))
     export_run(run_dir, ["usd", "vtk"], surfaces=True)
+    assert made == list(COUNTS)  # once per frame for both formats
     stage = Usd.Stage.Open(str(run_dir / "meniscus.usdc"))
     surface = UsdGeom.Mesh(stage.GetPrimAtPath("/World/surface"))
     assert surface.GetPointsAttr().GetTimeSamples() == [0.0, 1.0, 2.0]

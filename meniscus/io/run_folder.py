@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from meniscus.io.ply import read_positions
 from meniscus.scene import Scene, SceneError, SceneModel
 
 
@@ -27,6 +30,7 @@ class RunFolder:
     settings: SceneModel  # the run's scene.toml, checked (its input meshes need not exist any more)
     frames: dict[int, Path]  # frame number -> particles/NNNNN.ply, in frame order
     solids: list[SolidFiles]
+    _surfaces: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def frame_rate(self) -> float:
@@ -38,6 +42,16 @@ class RunFolder:
 
     def time(self, frame: int) -> float:
         return frame / self.frame_rate
+
+    def surface(self, frame: int) -> tuple[np.ndarray, np.ndarray]:
+        """The liquid's reconstructed surface at `frame` (vertices, triangles). Reconstructed once per
+        frame and kept, so that every format of one export shares it (the reconstruction costs far
+        more than writing it)."""
+        if frame not in self._surfaces:
+            from meniscus.render.surface import reconstruct_surface  # pysplashsurf loads only when asked
+
+            self._surfaces[frame] = reconstruct_surface(read_positions(self.frames[frame]), self.particle_spacing)
+        return self._surfaces[frame]
 
 
 def _numbered_plys(folder: Path) -> dict[int, Path]:

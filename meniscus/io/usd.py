@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
-from meniscus.io.ply import columns, read_mesh, read_particles, read_positions
+from meniscus.io.ply import columns, read_mesh, read_particles
 from meniscus.io.run_folder import RunFolder, SolidFiles
 
 
@@ -112,11 +112,9 @@ def _write_surface(stage: Usd.Stage, run: RunFolder) -> None:
     Houdini (SOP Import, Solaris) and Blender (a Mesh Sequence Cache on import) read changing
     topology on one prim and play it as one object; one prim per frame with visibility switching
     would become hundreds of objects in Blender and a switch network in Houdini."""
-    from meniscus.render.surface import reconstruct_surface
-
     mesh = _define_mesh(stage, "/World/surface")
-    for frame, file in run.frames.items():
-        vertices, faces = reconstruct_surface(read_positions(file), run.particle_spacing)
+    for frame in run.frames:
+        vertices, faces = run.surface(frame)
         time = Usd.TimeCode(frame)
         _set_faces(mesh, faces, time)
         _set_points(mesh, vertices, {}, time)

@@ -21,7 +21,7 @@ from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
 from meniscus.io.files import write_atomically
-from meniscus.io.ply import columns, read_mesh, read_particles, read_positions
+from meniscus.io.ply import columns, read_mesh, read_particles
 from meniscus.io.run_folder import RunFolder, SolidFiles
 
 
@@ -112,12 +112,10 @@ def _write_solid(run: RunFolder, solid: SolidFiles, out: Path) -> Path:
 
 
 def _write_surface(run: RunFolder, out: Path) -> Path:
-    from meniscus.render.surface import reconstruct_surface
-
     _clear(out, "surface_*.vtp")
     files = {}
-    for frame, path in run.frames.items():
-        vertices, faces = reconstruct_surface(read_positions(path), run.particle_spacing)
+    for frame in run.frames:
+        vertices, faces = run.surface(frame)
         files[run.time(frame)] = _write_vtp(out / f"surface_{frame:05d}.vtp", _polydata(vertices, {}, faces))
     return write_pvd(out / "surface.pvd", files)
 
