@@ -5,8 +5,11 @@ every emitter's budget); particles [0, count) are alive. An emitter is a disc no
 one layer of lattice points every time the liquid behind it has advanced one spacing d0, so the
 inflow has the rest density and exactly the nozzle's rate (speed x area). A layer point is left
 out where a particle is already closer than OVERLAP d0 (a drop sitting on the nozzle is not
-overfilled). Sinks remove particles once a frame; the survivors are packed in their old order.
-Both read one integer back from the device per event (a layer or a frame), never per particle.
+overfilled). The layer points are made on the device from the nozzle's lattice (uploaded once),
+and the overlap test costs one pass over the particles per event: each particle finds the at
+most four lattice points near it by rounding. Sinks remove particles once a frame; the survivors
+are packed in their old order. Both read one integer back from the device per event (a layer or
+a frame), never per particle.
 """
 
 from __future__ import annotations
@@ -21,14 +24,27 @@ from meniscus.scene import Emitter, Scene, Sink
 OVERLAP = 0.8  # a layer point closer than this many d0 to a living particle is not emitted
 
 
+def disc_lattice_indices(radius: float, spacing: float) -> np.ndarray:
+    """Integer (a, b) of the square lattice points inside a disc: the point is (a, b) * spacing."""
+    k = int(math.floor(radius / spacing))
+    g = np.arange(-k, k + 1)
+    a, b = np.meshgrid(g, g, indexing="ij")
+    inside = (a * spacing) ** 2 + (b * spacing) ** 2 <= radius**2 + 1e-12 * spacing**2
+    ab = np.column_stack([a[inside], b[inside]])
+    return ab if len(ab) else np.zeros((1, 2), dtype=np.int64)  # a nozzle narrower than d0 still lets in one file
+
+
 def disc_lattice(radius: float, spacing: float) -> np.ndarray:
     """Points of a square lattice of pitch `spacing` inside a disc, in the disc's (u, v) plane."""
-    k = int(math.floor(radius / spacing))
-    g = np.arange(-k, k + 1) * spacing
-    u, v = np.meshgrid(g, g, indexing="ij")
-    inside = u**2 + v**2 <= radius**2 + 1e-12 * spacing**2
-    pts = np.column_stack([u[inside], v[inside]])
-    return pts if len(pts) else np.zeros((1, 2))  # a nozzle narrower than d0 still lets in one file
+    return disc_lattice_indices(radius, spacing) * spacing
+
+
+def lattice_lookup(ab: np.ndarray) -> tuple[np.ndarray, int]:
+    """(table, k): table[(a + k) * (2k + 1) + (b + k)] is the index of point (a, b) in `ab`, or -1."""
+    k = int(np.abs(ab).max())
+    table = np.full((2 * k + 1) ** 2, -1, dtype=np.int32)
+    table[(ab[:, 0] + k) * (2 * k + 1) + (ab[:, 1] + k)] = np.arange(len(ab), dtype=np.int32)
+    return table, k
 
 
 def disc_frame(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -45,9 +61,11 @@ class Nozzle:
 
     def __init__(self, spec: Emitter, spacing: float, end_time: float) -> None:
         u, v, n = disc_frame(np.asarray(spec.direction, dtype=np.float64))
-        self.offsets = disc_lattice(spec.radius, spacing) @ np.stack([u, v])  # (K, 3)
+        self.lattice = disc_lattice_indices(spec.radius, spacing)  # (K, 2) integers
+        self.offsets = (self.lattice * spacing) @ np.stack([u, v])  # (K, 3)
         self.center = np.asarray(spec.center, dtype=np.float64)
-        self.normal = n
+        self.u, self.v, self.normal = u, v, n
+        self.spacing = spacing
         self.speed = spec.speed
         self.start = spec.start
         self.period = spacing / spec.speed  # seconds between layers
@@ -57,28 +75,72 @@ class Nozzle:
         self.layers = 0  # layers let in so far
         self.emitted = 0  # particles let in so far
 
-    def due(self, time: float) -> np.ndarray:
-        """Points of every layer due by `time` (at most the budget left), each moved on since its time."""
+    def due(self, time: float) -> tuple[int, int]:
+        """(first, count): the layers due by `time` are first, first + 1, ...; `count` candidate points
+        of them (layer by layer, at most the budget left), 0 when none is due."""
         due = min(self.layers_total, math.floor((time - self.start) / self.period + 1e-9) + 1) if time >= self.start else 0
         if due <= self.layers or self.emitted >= self.budget:
-            return np.zeros((0, 3))
-        ages = time - (self.start + self.period * np.arange(self.layers, due))
-        self.layers = due
-        pts = self.center + (ages * self.speed)[:, None, None] * self.normal + self.offsets[None]
-        return pts.reshape(-1, 3)[: self.budget - self.emitted]
+            return self.layers, 0
+        first, self.layers = self.layers, due
+        return first, min((due - first) * len(self.offsets), self.budget - self.emitted)
+
+
+@wp.struct
+class NozzleDevice:
+    """A nozzle's geometry on the device, for making and testing its layer points."""
+
+    offsets: wp.array(dtype=wp.vec3)  # the lattice points in the disc, relative to its centre
+    lookup: wp.array(dtype=wp.int32)  # (a, b) -> point index or -1 (see lattice_lookup)
+    half: int  # k of the lookup
+    center: wp.vec3
+    u: wp.vec3
+    v: wp.vec3
+    normal: wp.vec3
+    spacing: float
+    speed: float
+    start: float
+    period: float
+
+
+@wp.func
+def layer_center(N: NozzleDevice, time: float, layer: int) -> wp.vec3:
+    """Where layer `layer` is at `time`: it left the disc at start + layer period and moves at speed."""
+    return N.center + (time - (N.start + N.period * float(layer))) * N.speed * N.normal
 
 
 @wp.kernel
-def clear_of_fluid(x: wp.array(dtype=wp.vec3), count: int, points: wp.array(dtype=wp.vec3), min_dist: float,
-                   free: wp.array(dtype=wp.int32)):
-    """free[c] = 1 when no living particle lies within min_dist of candidate c."""
+def layer_points(N: NozzleDevice, time: float, first: int, points: wp.array(dtype=wp.vec3),
+                 free: wp.array(dtype=wp.int32)):
+    """Candidate c: point c % K of layer first + c / K; free until a particle is found near it."""
     c = wp.tid()
-    p = points[c]
+    k = N.offsets.shape[0]
+    points[c] = layer_center(N, time, first + c / k) + N.offsets[c % k]
     free[c] = 1
-    for j in range(count):
-        if wp.length_sq(x[j] - p) < min_dist * min_dist:
-            free[c] = 0
-            return
+
+
+@wp.kernel
+def mark_taken(x: wp.array(dtype=wp.vec3), N: NozzleDevice, time: float, first: int, candidates: int,
+               min_dist: float, points: wp.array(dtype=wp.vec3), free: wp.array(dtype=wp.int32)):
+    """free[c] = 0 for every candidate within min_dist (< spacing) of particle i. In the disc's
+    lattice coordinates (a, b) only the four points around (a, b) can be that close."""
+    i = wp.tid()
+    k = N.offsets.shape[0]
+    side = 2 * N.half + 1
+    for layer in range((candidates + k - 1) / k):
+        d = x[i] - layer_center(N, time, first + layer)
+        if wp.abs(wp.dot(d, N.normal)) >= min_dist:
+            continue
+        a0 = int(wp.floor(wp.dot(d, N.u) / N.spacing))
+        b0 = int(wp.floor(wp.dot(d, N.v) / N.spacing))
+        for a in range(a0, a0 + 2):
+            for b in range(b0, b0 + 2):
+                if wp.abs(a) > N.half or wp.abs(b) > N.half:
+                    continue
+                p = N.lookup[(a + N.half) * side + (b + N.half)]
+                c = layer * k + p
+                if p >= 0 and c < candidates:
+                    if wp.length_sq(x[i] - points[c]) < min_dist * min_dist:
+                        free[c] = 0
 
 
 @wp.kernel
@@ -138,12 +200,24 @@ class ParticleSources:
         self.layer_most = layer_most
 
     def reserve(self, capacity: int) -> None:
-        """Allocate the work arrays for at most `capacity` particles (once, before the first step)."""
+        """Allocate the work arrays for at most `capacity` particles and upload the nozzles (once,
+        before the first step)."""
+        self.on_device = [self._upload(n) for n in self.nozzles]
         self.points = wp.zeros(self.layer_most, dtype=wp.vec3, device=self.device)
         self.free = wp.zeros(self.layer_most, dtype=wp.int32, device=self.device)
         self.slots = wp.zeros(max(self.layer_most, capacity), dtype=wp.int32, device=self.device)
         self.keep = wp.zeros(capacity, dtype=wp.int32, device=self.device)
         self.total = wp.zeros(1, dtype=wp.int32, device=self.device)
+
+    def _upload(self, nozzle: Nozzle) -> NozzleDevice:
+        lookup, half = lattice_lookup(nozzle.lattice)
+        N = NozzleDevice()
+        N.offsets = wp.array(nozzle.offsets.astype(np.float32), dtype=wp.vec3, device=self.device)
+        N.lookup = wp.array(lookup, dtype=wp.int32, device=self.device)
+        N.half = half
+        N.center, N.u, N.v, N.normal = (wp.vec3(*w) for w in (nozzle.center, nozzle.u, nozzle.v, nozzle.normal))
+        N.spacing, N.speed, N.start, N.period = nozzle.spacing, nozzle.speed, nozzle.start, nozzle.period
+        return N
 
     @property
     def budget(self) -> int:
@@ -152,18 +226,18 @@ class ParticleSources:
 
     def emit(self, time: float, count: int, x: wp.array, v: wp.array, correction: wp.array) -> int:
         """Let in every layer due by `time`; returns the new count."""
-        for nozzle, velocity in zip(self.nozzles, self.velocities):
-            pts = nozzle.due(time)
-            if not len(pts):
+        for nozzle, N, velocity in zip(self.nozzles, self.on_device, self.velocities):
+            first, k = nozzle.due(time)
+            if k == 0:
                 continue
-            k = len(pts)
             if k > self.points.shape[0]:  # a step longer than planned for (a resumed run with a new time step)
                 self.points = wp.zeros(k, dtype=wp.vec3, device=self.device)
                 self.free = wp.zeros(k, dtype=wp.int32, device=self.device)
                 self.slots = wp.zeros(max(k, self.keep.shape[0]), dtype=wp.int32, device=self.device)
             points = self.points[:k]
-            points.assign(pts.astype(np.float32))
-            wp.launch(clear_of_fluid, k, [x, count, points, self.min_dist, self.free], device=self.device)
+            wp.launch(layer_points, k, [N, time, first, points, self.free], device=self.device)
+            if count:
+                wp.launch(mark_taken, count, [x, N, time, first, k, self.min_dist, points, self.free], device=self.device)
             added = self._scan(self.free, k)
             wp.launch(append_free, k, [points, self.free, self.slots, velocity, count, x, v, correction],
                       device=self.device)

@@ -74,6 +74,32 @@ def test_emitted_particles_start_at_the_nozzle_with_its_velocity():
     assert np.allclose(x, [[0.2 * sim.dt, 0.0, 0.0]], atol=1e-5)
 
 
+def test_layer_points_and_the_overlap_test_match_brute_force():
+    """The device makes the layer points from the nozzle's lattice and tests them for liquid nearby
+    by rounding each particle into the lattice; against every point-particle distance."""
+    import warp as wp
+
+    from meniscus.emitters import layer_points, mark_taken
+
+    sim = Simulation(scene({"direction": [0.3, -0.2, -1.0], "radius": 0.005, "speed": 0.02}))
+    sources, nozzle = sim.sources, sim.sources.nozzles[0]
+    time, first = 0.31, 2  # layers 2 and 3 (the speed gives one layer per 0.1 s)
+    k = 2 * len(nozzle.offsets) - 3  # the second layer cut short, as by a budget
+    rng = np.random.default_rng(3)
+    layer = first + np.arange(k) // len(nozzle.offsets)
+    expected_points = (nozzle.center + ((time - nozzle.start - nozzle.period * layer) * nozzle.speed)[:, None] * nozzle.normal
+                       + nozzle.offsets[np.arange(k) % len(nozzle.offsets)])
+    x = expected_points[rng.integers(0, k, 25)] + rng.normal(0.0, 0.6 * D0, (25, 3))
+    points, free = wp.zeros(k, dtype=wp.vec3, device="cpu"), wp.zeros(k, dtype=wp.int32, device="cpu")
+    wp.launch(layer_points, k, [sources.on_device[0], time, first, points, free], device="cpu")
+    xs = wp.array(x.astype(np.float32), dtype=wp.vec3, device="cpu")
+    wp.launch(mark_taken, len(x), [xs, sources.on_device[0], time, first, k, sources.min_dist, points, free], device="cpu")
+    np.testing.assert_allclose(points.numpy(), expected_points, atol=1e-7)
+    near = (np.linalg.norm(x[:, None] - points.numpy()[None], axis=2) < sources.min_dist).any(axis=0)
+    assert 0 < near.sum() < k  # some points taken, some free
+    np.testing.assert_array_equal(free.numpy(), (~near).astype(np.int32))
+
+
 def test_a_nozzle_inside_liquid_lets_nothing_in():
     s = scene({"speed": 0.01}, fluid=[{"shape": "sphere", "center": [0.0, 0.0, 0.05], "radius": 0.01}],
               simulation={"particle_spacing": D0, "gravity": [0.0, 0.0, 0.0]})
