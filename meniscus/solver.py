@@ -445,6 +445,31 @@ def commit_trial(
 
 
 @wp.func
+def keep_gap(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp.vec3:
+    """A move that ends within `gap` of a triangle it approached is lifted back to `gap` from it.
+
+    The ray test stops a move a gap short of a face only along the move; a grazing move (along the
+    face, slightly towards it) passes the extended ray and may end closer. Repeated, such moves
+    crept to within float precision of the face (1e-9 m on a 0.3 m plane, measured), and the next
+    move went through it. The lift is along the face's normal, by at most `gap`; if that meets
+    another face (a corner) the particle does not move at all."""
+    q = wp.mesh_query_point_no_sign(S.mesh, x1, gap)
+    if not q.result:
+        return x1
+    p = wp.mesh_eval_position(S.mesh, q.face, q.u, q.v)
+    a = S.points[S.indices[3 * q.face]]
+    n = wp.normalize(wp.cross(S.points[S.indices[3 * q.face + 1]] - a, S.points[S.indices[3 * q.face + 2]] - a))
+    if wp.dot(x0 - p, n) < 0.0:  # the start's side
+        n = -n
+    depth = gap - wp.dot(x1 - p, n)
+    if depth <= 0.0 or wp.dot(x1 - x0, n) >= 0.0:  # far enough, or moving away from it
+        return x1
+    if wp.mesh_query_ray(S.mesh, x1, n, depth).result:
+        return x0
+    return x1 + depth * n
+
+
+@wp.func
 def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp.vec3:
     """Continuous collision along x0 -> x1: stop a gap off any triangle crossed, slide along it.
 
@@ -480,7 +505,7 @@ def constrained_move(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp
         b = contact + rest - wp.min(wp.dot(rest, nrm), 0.0) * nrm
         if it == 3:
             b = contact
-    return b
+    return keep_gap(x0, b, S, gap)
 
 
 @wp.kernel

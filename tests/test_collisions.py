@@ -70,3 +70,38 @@ def test_moves_into_a_box_corner_stay_inside():
                                     wp.array(ends, dtype=wp.vec3, device="cpu"), gap, out], device="cpu")
     x = out.numpy()
     assert np.all(x[:, 0] > -0.025) and np.all(x[:, 2] > 0.0), (x[:, 0].min(), x[:, 2].min())
+
+
+@wp.kernel
+def _grazing_walk(solids: SolidParams, starts: wp.array(dtype=wp.vec3), steps: wp.array2d(dtype=wp.vec3), gap: float,
+                  lowest: wp.array(dtype=float), out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    x = starts[i]
+    low = x[2]
+    for k in range(steps.shape[1]):
+        x = constrained_move(x, x + steps[i, k], solids, gap)
+        low = wp.min(low, x[2])
+    lowest[i] = low
+    out[i] = x
+
+
+def test_grazing_moves_keep_the_gap_and_a_steep_one_then_stays_out():
+    """Moves along a plane that sink a little each time (which the ray test, extended by the gap
+    along the move, lets through) once crept to 1e-9 m of a 2-triangle plane, and the next move went
+    through it (a drop at rest, run for 47 frames). They now end at least the gap above it."""
+    scene = Scene.from_dict({"fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.02], "radius": 0.005}],
+                             "solid": [{"shape": "plane", "size": [0.3, 0.3]}]})
+    sim = Simulation(scene, threads=1)
+    gap = sim.gap
+    rng = np.random.default_rng(5)
+    n, m = 200, 1000
+    starts = np.column_stack([rng.uniform(-0.05, 0.05, (n, 2)), np.full(n, 2 * gap)]).astype(np.float32)
+    angle = rng.uniform(0.0, 2 * np.pi, (n, m))
+    steps = np.stack([1e-5 * np.cos(angle), 1e-5 * np.sin(angle), np.full((n, m), -2e-8)], axis=-1)
+    steps[:, -1] = [0.0, 0.0, -1e-6]  # then straight down by 0.2 gap
+    lowest, out = wp.zeros(n, dtype=float, device="cpu"), wp.zeros(n, dtype=wp.vec3, device="cpu")
+    wp.launch(_grazing_walk, n, [sim.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
+                                 wp.array(steps.astype(np.float32), dtype=wp.vec3, device="cpu"), gap, lowest, out],
+              device="cpu")
+    assert lowest.numpy().min() > 0.99 * gap, lowest.numpy().min() / gap
+    assert out.numpy()[:, 2].min() > 0.99 * gap
