@@ -28,6 +28,7 @@ validate: $(STAMP)
 	$(BIN)/python validation/dam_break.py
 	$(BIN)/python validation/fig2_sweep.py
 	$(BIN)/python validation/surface_energy.py
+	$(BIN)/python -m validation.sessile_drop
 	$(BIN)/python validation/cube_to_sphere.py 60
 	$(BIN)/python -m validation.rayleigh 60
 

@@ -73,3 +73,20 @@ def test_contact_angle_is_refused_for_a_colour_kernel_it_was_not_calibrated_for(
     scene["surface_tension"]["colour_support"] = 0.75
     with pytest.raises(SceneError, match="colour_support"):
         Scene.from_dict(scene)
+
+
+@pytest.mark.parametrize("theta", [60.0, 120.0, 170.0])
+def test_young_laplace_drop_without_gravity_is_the_spherical_cap(theta):
+    """validation/sessile_drop.py integrates the sessile-drop profile to correct the Fig. 2 readings
+    for gravity; with no gravity its shape must be the cap of the same volume and angle."""
+    from validation.sessile_drop import VOLUME, drop_shape
+
+    r, height, phi = drop_shape(theta, 1e-9, 4.268)
+    t = math.radians(theta)
+    radius = (3 * VOLUME / (math.pi * (2 - 3 * math.cos(t) + math.cos(t) ** 3))) ** (1 / 3)
+    assert height.max() == pytest.approx(radius * (1 - math.cos(t)), rel=2e-3)
+    assert r[-1] == pytest.approx(radius * math.sin(t), rel=2e-3)
+    assert math.degrees(phi[-1]) == pytest.approx(theta, abs=1e-6)
+
+    sagging = drop_shape(theta, 0.3, 4.268)
+    assert sagging[1].max() < 0.995 * height.max() and sagging[0][-1] > r[-1]  # gravity flattens it and widens its base
