@@ -24,16 +24,16 @@ demo: $(STAMP)
 	cp out/droplet/render/00040.png docs/images/droplet_render.png
 
 validate: $(STAMP)
-	$(BIN)/python validation/resting_column.py 2.0
-	$(BIN)/python validation/dam_break.py
-	$(BIN)/python validation/fig2_sweep.py
-	$(BIN)/python validation/surface_energy.py
+	$(BIN)/python -m validation.resting_column 2.0
+	$(BIN)/python -m validation.dam_break
+	$(BIN)/python -m validation.fig2_sweep
+	$(BIN)/python -m validation.surface_energy
 	$(BIN)/python -m validation.sessile_drop
-	$(BIN)/python validation/cube_to_sphere.py 60
+	$(BIN)/python -m validation.cube_to_sphere 60
 	$(BIN)/python -m validation.rayleigh 60
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_droplet.py
+	$(BIN)/python -m benchmarks.bench_droplet
 	$(BIN)/meniscus bench --max-triangles 100000
 
 clean:
