@@ -1,17 +1,21 @@
 """Contact angle in degrees -> adhesion kappa_s, from the measured droplet sweep.
 
 Each colour support (`surface_tension.colour_support`) has its own table, as the kernel changes
-the curve: meniscus/data/contact_angle_calibration_colour_C.json holds the static contact angle of
-the 2196-particle droplet against kappa_s / kappa_f at d0 = 0.005 m and the kappa_f of
-sigma = 4.268 N/m; regenerate it with `validation/fig2_sweep.py --colour-support C`. The angle
-falls monotonically with the ratio, so it is inverted by linear interpolation. At other cohesions
-and spacings the ratio is kept (both terms scale alike), which is an approximation that
-VALIDATION.md quantifies where measured.
+the curve: meniscus/data/contact_angle_calibration_colour_C.json holds the contact angle of the
+2196-particle droplet landed on a plane at gravity 0.3 m/s^2, against kappa_s / kappa_f at d0 =
+0.005 m and the kappa_f of sigma = 4.268 N/m; regenerate it with `validation/fig2_sweep.py
+--colour-support C`. Where the table gives `true_angle_degrees` (colour support 0.625) those are
+used: the cap-fit readings read back through the Young-Laplace shape of the sagging drop
+(meniscus.analysis.sessile), so a requested angle is the liquid's own, not what a sphere fit of
+that drop shows. The angle falls monotonically with the ratio, so it is inverted by linear
+interpolation. At other cohesions and spacings the ratio is kept (both terms scale alike), which
+is an approximation that VALIDATION.md quantifies where measured.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from functools import lru_cache
 from pathlib import Path
 
@@ -33,16 +37,25 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
         raise ValueError(f"no contact-angle calibration for surface_tension.colour_support = {colour_support:g} "
                          "(calibrated: 0.5 and 0.625); give the solid's adhesion instead")
     data = json.loads(path.read_text())
-    ratio, angle = np.asarray(data["ratio"], float), np.asarray(data["angle_degrees"], float)
+    ratio = np.asarray(data["ratio"], float)
+    angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)  # true angles where given
     keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
     return ratio[keep], angle[keep], float(data.get("floor_degrees", 0.0))
 
 
 GAP_DEGREES = 30.0  # neighbouring table points further apart than this bracket a wetting transition
-STEEP = 150.0  # degrees per unit of kappa_s/kappa_f, over more than STEEP_MIN_DEGREES: there a 1%
-STEEP_MIN_DEGREES = 10.0  # change in adhesion moves the angle by several degrees, and the angle depends
-# on how the drop spread (measured: 60 -> 50 and 45 -> 56 degrees between table points at 2.1-2.25), so
-# such a stretch is refused like a jump; smaller steps are within the runs' own scatter
+STEEP = 150.0  # degrees per unit of ln(kappa_s) (from zero adhesion: per unit of kappa_s/kappa_f), over
+STEEP_MIN_DEGREES = 10.0  # more than STEEP_MIN_DEGREES: there a 1% change in adhesion moves the angle by
+# more than a degree, and the angle depends on how the drop spread (measured: 60 -> 50 and 45 -> 56
+# degrees between table points at 2.1-2.25), so such a stretch is refused like a jump; smaller steps
+# are within the runs' own scatter. Relative, because near 180 degrees the angle is steep in the ratio
+# itself (Young-Dupre) while a 1% change of a small kappa_s moves it by a fraction of a degree.
+
+
+def steepness(a: float, b: float, ra: float, rb: float) -> float:
+    """Degrees per unit of ln(kappa_s) between table points (ra, a) and (rb, b); per unit of the
+    ratio itself from ra = 0, where the logarithm has no meaning."""
+    return (a - b) / (math.log(rb / ra) if ra > 0.0 else rb - ra)
 
 
 # Each table's floor_degrees: at colour support 0.5, 80 (a request below was measured far off: 70 ->
@@ -60,7 +73,7 @@ def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: fl
         raise ValueError(f"no reliably stable drop between {2.0 * float(angle.min()):.0f} and {floor:.0f} "
                          "degrees (a wetting transition); choose an angle outside it or set 'adhesion' directly")
     for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
-        steep = a - b > STEEP_MIN_DEGREES and (a - b) / (rb - ra) > STEEP
+        steep = a - b > STEEP_MIN_DEGREES and steepness(a, b, ra, rb) > STEEP
         if (a - b > GAP_DEGREES or steep) and b < angle_degrees < a:
             raise ValueError(f"no reliably stable drop between {b:.0f} and {a:.0f} degrees (a wetting "
                              "transition); choose an angle outside it or set 'adhesion' directly")

@@ -189,8 +189,10 @@ def contact_angle(
     cap, hb = result["spherical_cap"], result["height_base"]
     typer.echo(f"{result['contact_angle']:.1f}")
     cap_text = f"spherical cap {cap['mean']:.1f} +- {cap['std']:.1f} deg" if cap else "too flat for a spherical cap"
+    corrected = result["gravity_corrected"]
+    gravity_text = f"; {corrected:.1f} deg corrected for gravity (Young-Laplace)" if corrected is not None else ""
     typer.echo(f"{cap_text}, 2 atan(height/base) {hb['mean']:.1f} +- {hb['std']:.1f} deg "
-               f"over {len(result['frames'])} frames", err=True)
+               f"over {len(result['frames'])} frames{gravity_text}", err=True)
 
 
 @app.command()

@@ -472,7 +472,7 @@ class Scene:
 
     @property
     def psi_support(self) -> float:
-        """Support of the cohesion pair kernel Psi: twice the colour kernel's (h at the default h/2)."""
+        """Support of the cohesion pair kernel Psi: twice the colour kernel's (h at colour support h/2)."""
         return 2.0 * self.model.surface_tension.colour_support * self.support
 
     @property

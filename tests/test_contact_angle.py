@@ -41,13 +41,13 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
 
-    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration
+    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration, steepness
 
     ratio, angle, floor = calibration(colour_support)
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
         k = int(np.searchsorted(-angle, -wanted))  # angle[k - 1] >= wanted > angle[k]
         step = angle[k - 1] - angle[k]
-        gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or step / (ratio[k] - ratio[k - 1]) <= STEEP)
+        gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or steepness(angle[k - 1], angle[k], ratio[k - 1], ratio[k]) <= STEEP)
         gentle &= not 2.0 * angle.min() < wanted < floor
         try:
             kappa = adhesion_for_angle(wanted, 0.05, colour_support)
@@ -77,16 +77,27 @@ def test_contact_angle_is_refused_for_a_colour_kernel_it_was_not_calibrated_for(
 
 @pytest.mark.parametrize("theta", [60.0, 120.0, 170.0])
 def test_young_laplace_drop_without_gravity_is_the_spherical_cap(theta):
-    """validation/sessile_drop.py integrates the sessile-drop profile to correct the Fig. 2 readings
-    for gravity; with no gravity its shape must be the cap of the same volume and angle."""
-    from validation.sessile_drop import VOLUME, drop_shape
+    """The gravity correction's sessile drop: with no gravity its shape is the cap of the same
+    volume and angle; gravity flattens it and widens its base."""
+    from meniscus.analysis.sessile import SessileDrop
 
-    r, height, phi = drop_shape(theta, 1e-9, 4.268)
+    volume = 2196 * 0.005**3
+    r, height, phi = SessileDrop(volume, 4.268, 1000.0, 1e-9, 0.005, 0.018).shape(theta)
     t = math.radians(theta)
-    radius = (3 * VOLUME / (math.pi * (2 - 3 * math.cos(t) + math.cos(t) ** 3))) ** (1 / 3)
+    radius = (3 * volume / (math.pi * (2 - 3 * math.cos(t) + math.cos(t) ** 3))) ** (1 / 3)
     assert height.max() == pytest.approx(radius * (1 - math.cos(t)), rel=2e-3)
     assert r[-1] == pytest.approx(radius * math.sin(t), rel=2e-3)
     assert math.degrees(phi[-1]) == pytest.approx(theta, abs=1e-6)
+    sagging = SessileDrop(volume, 4.268, 1000.0, 0.3, 0.005, 0.018).shape(theta)
+    assert sagging[1].max() < 0.995 * height.max() and sagging[0][-1] > r[-1]
 
-    sagging = drop_shape(theta, 0.3, 4.268)
-    assert sagging[1].max() < 0.995 * height.max() and sagging[0][-1] > r[-1]  # gravity flattens it and widens its base
+
+def test_gravity_correction_inverts_the_reading_and_vanishes_without_gravity():
+    from meniscus.analysis.sessile import SessileDrop
+
+    drop = SessileDrop(2196 * 0.005**3, 4.268, 1000.0, 0.3, 0.005, 0.018)
+    assert drop.reading(180.0) < 146.0  # a drop that does not wet reads far less at this gravity
+    for true in (60.0, 110.0, 150.0):
+        assert drop.true_angle(drop.reading(true)) == pytest.approx(true, abs=0.1)
+    assert drop.true_angle(150.0) == 180.0  # beyond what any drop reads
+    assert SessileDrop(2196 * 0.005**3, 4.268, 1000.0, 0.0, 0.005, 0.018).true_angle(123.0) == 123.0

@@ -6,6 +6,9 @@ for one colour support C (default: the scene default, 0.625), then writes
   docs/images/contact_angle_sweep.png     angle against kappa_s / kappa_f (_colour_C.png for another C),
   docs/images/droplets_side_by_side.png   the settled drops, side views (in the out folder for another C),
   meniscus/data/contact_angle_calibration_colour_C.json   the table `contact_angle = ...` uses.
+Each run's cap-fit angle is also read back as its true angle through the Young-Laplace shape of a
+drop sagging at the sweep's gravity (meniscus.analysis.sessile; drops too flat for a cap keep
+their reading), and the table maps kappa_s/kappa_f to that true angle.
 Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support C]
 """
 
@@ -21,17 +24,32 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from meniscus.analysis.sessile import SessileDrop  # noqa: E402
 from meniscus.calibration import table_path  # noqa: E402
 from meniscus.scene import COLOUR_SUPPORT  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
+from meniscus.surface_units import sigma_per_kappa  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
-from validation.surface_energy import same_sigma_cohesion  # noqa: E402
+from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
 
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
           0.625: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0]}
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
 FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured far off (VALIDATION.md)
+GRAVITY, D0, H = 0.3, 0.005, 0.012  # the sweep's gravity (Bond number 0.12), spacing and support
+SAGS = {0.5: False, 0.625: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
+# it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
+
+
+def true_angles(angles: np.ndarray, cohesion: float, colour_support: float) -> np.ndarray:
+    """Each reading as the true angle of a drop sagging at GRAVITY; a drop too flat to correct keeps its
+    reading; NaN for a reading at or beyond that of a drop that does not wet at all (its true angle is
+    anywhere near 180: not a measurement, so not a table point)."""
+    surface_tension = cohesion * sigma_per_kappa(D0, 2.0 * colour_support * H / D0, 1000.0)
+    drop = SessileDrop(2196 * D0**3, surface_tension, 1000.0, GRAVITY, D0, 1.5 * H)
+    top = drop.reading(180.0)
+    return np.array([np.nan if a >= top else a if (t := drop.true_angle(a)) is None else t for a in angles])
 
 
 def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
@@ -47,7 +65,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
                 rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
     else:
         settings = [f"surface_tension.cohesion={cohesion}", f"surface_tension.colour_support={colour_support}",
-                    "simulation.gravity=[0.0,0.0,-0.3]", 'simulation.device="cpu"']
+                    f"simulation.gravity=[0.0,0.0,-{GRAVITY}]", 'simulation.device="cpu"']
         values = ",".join(str(r * cohesion) for r in RATIOS[colour_support])
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=60, overrides=settings)
         rows = [{**r, "folder": str(out / r["run"])} for r in rows]
@@ -56,17 +74,26 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
         ratio = float(row["solid[0].adhesion"]) / cohesion
         table.append((ratio, row["contact_angle"], row["contact_angle_std"], row["contact_angle_height_base"]))
     table.sort()
-    lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) |", "|---|---|---|---|"]
-    lines += [f"| {r:.2f} | {a:.1f} | {s:.1f} | {b:.1f} |" for r, a, s, b in table]
-    (out / "angles.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
+    true = true_angles(angles, cohesion, colour_support) if SAGS[colour_support] else angles
+    lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r:.3g} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"
+              for (r, a, s, b), t in zip(table, true)]
+    (out / "angles.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
     flattest = ratios[np.argmin(np.where(settled, angles, np.inf))]
     film = ratios > flattest  # beyond the flattest drop: a film
     curve = settled & ~film
     heights = np.array([t[3] for t in table])
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
+    if SAGS[colour_support]:
+        ax.plot(ratios[curve], true[curve], "^-", label="true angle (the cap fit read through gravity)")
+        w_per_ratio = adhesion_energy(cohesion, colour_support) / sigma(cohesion, colour_support)  # W_adh / sigma at ratio 1
+        r = np.linspace(0.0, 1.0 / w_per_ratio * 2.0, 200)
+        ax.plot(r, np.degrees(np.arccos(np.clip(r * w_per_ratio - 1.0, -1.0, 1.0))), ":", color="0.3",
+                label="Young-Dupre from the slab energies")
     ax.plot(ratios[curve], angles[curve], "o-", label="spherical cap (2 atan(h/r) where too flat)")
     ax.plot(ratios[curve], heights[curve], "s--", label="2 atan(height/base)")
     if not curve.all():
@@ -75,7 +102,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     ax.set_ylabel("contact angle [deg]")
     ax.set_ylim(0, 180)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7)
     ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h", fontsize=9)
     fig.tight_layout()
     fig.savefig(plot)
@@ -84,9 +111,15 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
                   and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops)
     calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
-                   "note": "droplet.toml, gravity 0.3 m/s^2, runs settled within 5 degrees; regenerate with "
-                           f"validation/fig2_sweep.py --colour-support {colour_support}",
-                   "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist()}
+                   "note": f"droplet.toml, gravity {GRAVITY} m/s^2, runs settled within 5 degrees; angle_degrees as the "
+                           "cap fit reads them, true_angle_degrees read back through gravity (meniscus.analysis.sessile); "
+                           f"regenerate with validation/fig2_sweep.py --colour-support {colour_support}",
+                   "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist(),
+                   **({"true_angle_degrees": true[settled].tolist()} if SAGS[colour_support] else {})}
+    if SAGS[colour_support]:  # the rows beyond any drop's reading are left out
+        known = np.isfinite(true[settled])
+        for key in ("ratio", "angle_degrees", "true_angle_degrees"):
+            calibration[key] = np.asarray(calibration[key])[known].tolist()
     table_path(colour_support).write_text(json.dumps(calibration, indent=2) + "\n")
 
 

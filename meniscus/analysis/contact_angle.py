@@ -5,6 +5,8 @@ Two independent estimates (METHOD.md section 7):
   out those within `exclude` of the wall; cos(theta) = (z_wall - z_centre) / R;
 - 2 atan(height / base radius), with height and base radius taken from the particles (plus half
   a particle spacing for the particles' own extent).
+The cap fit is also read back through the Young-Laplace shape of a drop sagging under the run's
+gravity (meniscus.analysis.sessile): `gravity_corrected`, the true angle.
 """
 
 from __future__ import annotations
@@ -104,4 +106,23 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     else:  # too flat for a cap in some frames: the height/base estimate is the measurement
         result["spherical_cap"] = None
         result["contact_angle"] = result["height_base"]["mean"]
+    drop = sessile_drop(run_dir, len(x), spacing, h)
+    cap = result["spherical_cap"]
+    result["gravity_corrected"] = drop.true_angle(cap["mean"]) if drop is not None and cap else None
     return result
+
+
+def sessile_drop(run_dir: Path, particles: int, spacing: float, h: float):
+    """The run's drop for the gravity correction (meniscus.analysis.sessile), or None when there is
+    nothing to correct for or with: no cohesion, or gravity not straight down onto the wall."""
+    from meniscus.analysis.sessile import SessileDrop
+    from meniscus.scene import Scene
+    from meniscus.surface_units import sigma_per_kappa
+
+    scene = Scene.load(run_dir / "scene.toml", check_files=False)
+    gx, gy, gz = scene.model.simulation.gravity
+    rho0 = scene.model.simulation.rest_density
+    if scene.cohesion <= 0.0 or gz > 0.0 or math.hypot(gx, gy) > 1e-6 * abs(gz):
+        return None
+    sigma = scene.cohesion * sigma_per_kappa(spacing, scene.psi_support / spacing, rho0)
+    return SessileDrop(particles * spacing**3, sigma, rho0, -gz, spacing, 1.5 * h)
