@@ -101,3 +101,31 @@ def test_gravity_correction_inverts_the_reading_and_vanishes_without_gravity():
         assert drop.true_angle(drop.reading(true)) == pytest.approx(true, abs=0.1)
     assert drop.true_angle(150.0) == 180.0  # beyond what any drop reads
     assert SessileDrop(2196 * 0.005**3, 4.268, 1000.0, 0.0, 0.005, 0.018).true_angle(123.0) == 123.0
+
+
+def test_contact_angle_command_prints_the_cap_fit_and_writes_the_gravity_correction(tmp_path):
+    """`meniscus contact-angle DIR` on a run folder of a lattice cap of 120 degrees under gravity 0.3:
+    the first line is the cap fit, contact_angle.json holds both estimates and the true angle, which a
+    sagging drop's reading puts above the cap fit."""
+    import json
+
+    from meniscus.io.ply import write_mesh, write_particles
+    from tests.helpers import meniscus
+
+    folder = tmp_path / "run"
+    (folder / "particles").mkdir(parents=True)
+    (folder / "solids").mkdir()
+    (folder / "scene.toml").write_text('[simulation]\nparticle_spacing = 0.005\ngravity = [0.0, 0.0, -0.3]\n'
+                                       '[surface_tension]\ncohesion = 0.07102\n[[fluid]]\nshape = "sphere"\nradius = 0.04\n')
+    x = lattice_cap(120.0)
+    for frame in range(3):
+        write_particles(folder / "particles" / f"{frame:05d}.ply", x, np.zeros_like(x), np.full(len(x), 1000.0))
+    write_mesh(folder / "solids" / "floor.ply", np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0.0]]),
+               np.array([[0, 1, 2], [0, 2, 3]]))
+    res = meniscus("contact-angle", str(folder))
+    assert res.returncode == 0, res.stderr
+    result = json.loads((folder / "contact_angle.json").read_text())
+    assert float(res.stdout.splitlines()[0]) == pytest.approx(result["spherical_cap"]["mean"], abs=0.05)
+    assert result["spherical_cap"]["mean"] == pytest.approx(120.0, abs=6.0)
+    assert result["gravity_corrected"] > result["spherical_cap"]["mean"] + 3.0
+    assert "corrected for gravity" in res.stderr

@@ -12,7 +12,6 @@ gravity (meniscus.analysis.sessile): `gravity_corrected`, the true angle.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from meniscus.io.ply import read_positions
+from meniscus.scene import Scene
 
 
 @dataclass
@@ -84,9 +84,8 @@ def wall_height(run_dir: Path, x: np.ndarray, spacing: float) -> float:
 def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     """Mean and spread of both estimates over the settled frames of a run (default: its last third)."""
     run_dir = Path(run_dir)
-    scene = tomllib.loads((run_dir / "scene.toml").read_text())
-    spacing = scene["simulation"]["particle_spacing"]
-    h = spacing * scene["simulation"]["smoothing_ratio"]
+    scene = Scene.load(run_dir / "scene.toml", check_files=False)  # defaults filled in; SceneError is a ValueError
+    spacing, h = scene.spacing, scene.support
     frames = sorted((run_dir / "particles").glob("*.ply"))
     if len(frames) < 2:
         raise ValueError(f"{run_dir}: needs at least 2 frames")
@@ -106,23 +105,22 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     else:  # too flat for a cap in some frames: the height/base estimate is the measurement
         result["spherical_cap"] = None
         result["contact_angle"] = result["height_base"]["mean"]
-    drop = sessile_drop(run_dir, len(x), spacing, h)
+    drop = sessile_drop(scene, len(x))
     cap = result["spherical_cap"]
     result["gravity_corrected"] = drop.true_angle(cap["mean"]) if drop is not None and cap else None
     return result
 
 
-def sessile_drop(run_dir: Path, particles: int, spacing: float, h: float):
+def sessile_drop(scene: Scene, particles: int):
     """The run's drop for the gravity correction (meniscus.analysis.sessile), or None when there is
     nothing to correct for or with: no cohesion, or gravity not straight down onto the wall."""
     from meniscus.analysis.sessile import SessileDrop
-    from meniscus.scene import Scene
     from meniscus.surface_units import sigma_per_kappa
 
-    scene = Scene.load(run_dir / "scene.toml", check_files=False)
+    spacing = scene.spacing
     gx, gy, gz = scene.model.simulation.gravity
     rho0 = scene.model.simulation.rest_density
     if scene.cohesion <= 0.0 or gz > 0.0 or math.hypot(gx, gy) > 1e-6 * abs(gz):
         return None
     sigma = scene.cohesion * sigma_per_kappa(spacing, scene.psi_support / spacing, rho0)
-    return SessileDrop(particles * spacing**3, sigma, rho0, -gz, spacing, 1.5 * h)
+    return SessileDrop(particles * spacing**3, sigma, rho0, -gz, spacing, 1.5 * scene.support)
