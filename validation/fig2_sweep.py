@@ -24,11 +24,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from meniscus.analysis.sessile import SessileDrop  # noqa: E402
+from meniscus.analysis.contact_angle import sessile_drop  # noqa: E402
 from meniscus.calibration import table_path  # noqa: E402
-from meniscus.scene import COLOUR_SUPPORT  # noqa: E402
+from meniscus.scene import COLOUR_SUPPORT, Scene  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
-from meniscus.surface_units import sigma_per_kappa  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
 
@@ -37,17 +36,17 @@ RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
 FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured far off (VALIDATION.md)
-GRAVITY, D0, H = 0.3, 0.005, 0.012  # the sweep's gravity (Bond number 0.12), spacing and support
+GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
 SAGS = {0.5: False, 0.625: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
 
 
-def true_angles(angles: np.ndarray, cohesion: float, colour_support: float) -> np.ndarray:
-    """Each reading as the true angle of a drop sagging at GRAVITY; a drop too flat to correct keeps its
-    reading; NaN for a reading at or beyond that of a drop that does not wet at all (its true angle is
-    anywhere near 180: not a measurement, so not a table point)."""
-    surface_tension = cohesion * sigma_per_kappa(D0, 2.0 * colour_support * H / D0, 1000.0)
-    drop = SessileDrop(2196 * D0**3, surface_tension, 1000.0, GRAVITY, D0, 1.5 * H)
+def true_angles(angles: np.ndarray, scene: Scene) -> np.ndarray:
+    """Each reading as the true angle of the sweep's drop sagging at its gravity (the correction of
+    `meniscus contact-angle`); a drop too flat to correct keeps its reading; NaN for a reading at or
+    beyond that of a drop that does not wet at all (its true angle is anywhere near 180: not a
+    measurement, so not a table point)."""
+    drop = sessile_drop(scene, 2196)
     top = drop.reading(180.0)
     return np.array([np.nan if a >= top else a if (t := drop.true_angle(a)) is None else t for a in angles])
 
@@ -76,7 +75,10 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     table.sort()
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
-    true = true_angles(angles, cohesion, colour_support) if SAGS[colour_support] else angles
+    scene = Scene.load("scenes/droplet.toml", [f"surface_tension.cohesion={cohesion}",
+                                                f"surface_tension.colour_support={colour_support}",
+                                                f"simulation.gravity=[0.0,0.0,-{GRAVITY}]"])
+    true = true_angles(angles, scene) if SAGS[colour_support] else angles
     lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
              "|---|---|---|---|---|"]
     lines += [f"| {r:.3g} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"

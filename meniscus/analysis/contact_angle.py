@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
@@ -21,6 +22,9 @@ from scipy.spatial import cKDTree
 
 from meniscus.io.ply import read_positions
 from meniscus.scene import Scene
+
+if TYPE_CHECKING:
+    from meniscus.analysis.sessile import SessileDrop
 
 
 @dataclass
@@ -111,10 +115,10 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     return result
 
 
-def sessile_drop(scene: Scene, particles: int):
+def sessile_drop(scene: Scene, particles: int) -> SessileDrop | None:
     """The run's drop for the gravity correction (meniscus.analysis.sessile), or None when there is
     nothing to correct for or with: no cohesion, or gravity not straight down onto the wall."""
-    from meniscus.analysis.sessile import SessileDrop
+    from meniscus.analysis.sessile import SessileDrop  # here: sessile uses this module's sphere fit
     from meniscus.surface_units import sigma_per_kappa
 
     spacing = scene.spacing
