@@ -109,8 +109,9 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     fig.tight_layout()
     fig.savefig(plot)
     plt.close(fig)
+    true_of = {round(r, 6): t for r, t in zip(ratios, true)} if SAGS[colour_support] else {}
     side_by_side([r for r in rows if Path(r["folder"]).parent == out  # the main sweep's drops, the films left out
-                  and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops)
+                  and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops, true_of)
     calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": f"droplet.toml, gravity {GRAVITY} m/s^2, runs settled within 5 degrees; angle_degrees as the "
@@ -125,7 +126,9 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     table_path(colour_support).write_text(json.dumps(calibration, indent=2) + "\n")
 
 
-def side_by_side(rows: list[dict], cohesion: float, path: Path) -> None:
+def side_by_side(rows: list[dict], cohesion: float, path: Path, true_of: dict[float, float]) -> None:
+    """Slices through the settled drops, titled with the ratio, the cap fit's reading and, where
+    known, the true angle."""
     rows = sorted(rows, key=lambda r: float(r["solid[0].adhesion"]))
     fig, axes = plt.subplots(1, len(rows), figsize=(2.1 * len(rows), 2.4), dpi=130, sharey=True)
     for ax, row in zip(axes, rows):
@@ -139,9 +142,13 @@ def side_by_side(rows: list[dict], cohesion: float, path: Path) -> None:
         ax.set_ylim(-0.005, 0.1)
         ax.set_xticks([])
         ratio = float(row["solid[0].adhesion"]) / cohesion
-        ax.set_title(f"{ratio:.3g}: {row['contact_angle']:.0f} deg", fontsize=8)
+        true = true_of.get(round(ratio, 6))  # NaN: read beyond any drop, so the true angle is 175-180
+        true_text = ("" if true is None or abs(true - row["contact_angle"]) < 0.5
+                     else ", true 175-180" if np.isnan(true) else f", true {true:.0f}")
+        ax.set_title(f"{ratio:.3g}: {row['contact_angle']:.0f} deg{true_text}", fontsize=8)
     axes[0].set_ylabel("z [m]")
-    fig.suptitle("kappa_s/kappa_f: contact angle (slice through the drop)", fontsize=9)
+    fig.suptitle("kappa_s/kappa_f: contact angle as read (and the true angle, read through gravity; slices through the drops)",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
