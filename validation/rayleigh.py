@@ -6,7 +6,8 @@ deformation), and the period is read from the zero crossings of the second-momen
 I_zz - (I_xx + I_yy)/2 about its mean. (A drop started stretched instead compresses the particle
 arrangement across the stretch: its first swing is an elastic recoil, not the capillary mode.)
 sigma comes from validation/surface_energy.py.
-Run: .venv/bin/python -m validation.rayleigh [frames] [colour_support]
+Run: .venv/bin/python -m validation.rayleigh [frames] [colour_support] [kick=F] [KEY=VALUE ...]
+(kick: u / (omega R), default KICK_FRACTION; KEY=VALUE as `meniscus run --set`, e.g. solver.tolerance=1e-6)
 (another colour support takes the kappa_f of the same sigma, validation/surface_energy.py).
 """
 
@@ -26,18 +27,20 @@ SETTLE = 30  # frames
 KICK_FRACTION = 0.05
 
 
-def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT) -> dict:
+def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT, kick_fraction: float = KICK_FRACTION,
+         settings: tuple[str, ...] = ()) -> dict:
     cohesion = same_sigma_cohesion(colour_support)
     scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
                                                f"surface_tension.cohesion={cohesion}",
-                                               f"surface_tension.colour_support={colour_support}", "solid=[]"])
+                                               f"surface_tension.colour_support={colour_support}", "solid=[]",
+                                               *settings])
     sim = Simulation(scene)
     st = sigma(cohesion, colour_support)
     radius = (3 * sim.count * scene.spacing**3 / (4 * math.pi)) ** (1 / 3)
     omega = math.sqrt(8 * st / (1000.0 * radius**3))
     sim.advance(SETTLE)
     d = sim.positions() - sim.positions().mean(axis=0)
-    kick = KICK_FRACTION * omega * d * np.array([-0.5, -0.5, 1.0])
+    kick = kick_fraction * omega * d * np.array([-0.5, -0.5, 1.0])
     sim.v[: sim.count].assign((sim.velocities() + kick).astype(np.float32))
     signal, times = [], []
     for _ in range(frames):
@@ -55,5 +58,8 @@ def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT) -> dict:
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    print(json.dumps(main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else COLOUR_SUPPORT), indent=2))
+    kick = [float(a.split("=", 1)[1]) for a in sys.argv[1:] if a.startswith("kick=")]
+    settings = tuple(a for a in sys.argv[1:] if "=" in a and not a.startswith("kick="))
+    args = [a for a in sys.argv[1:] if "=" not in a]
+    print(json.dumps(main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else COLOUR_SUPPORT,
+                          kick[0] if kick else KICK_FRACTION, settings), indent=2))
