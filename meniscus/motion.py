@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from meniscus.parallel import chunk_item
 from meniscus.scene import Scene, SceneError
 from meniscus.solids import SolidSet, load_mesh_file, place, rotation_matrix
-from meniscus.solver import SolidParams
+from meniscus.solver import SolidParams, face_normal
 
 
 @wp.kernel
@@ -59,7 +59,7 @@ def follow_solids(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), S: Sol
     w = wp.vec3(q.u, q.v, 1.0 - q.u - q.v)
     moved = w[0] * S.displacement[a] + w[1] * S.displacement[b] + w[2] * S.displacement[c]
     pa, pb, pc = S.points[a], S.points[b], S.points[c]
-    n = wp.normalize(wp.cross(pb - pa, pc - pa))
+    n = face_normal(S, f)
     before = w[0] * pa + w[1] * pb + w[2] * pc - moved  # the nearest surface point where it was
     side = wp.dot(xi - before, n)
     if side < 0.0:

@@ -445,6 +445,13 @@ def commit_trial(
 
 
 @wp.func
+def face_normal(S: SolidParams, face: int) -> wp.vec3:
+    """Unit normal of triangle `face` as the solids are now (its winding's orientation)."""
+    a = S.points[S.indices[3 * face]]
+    return wp.normalize(wp.cross(S.points[S.indices[3 * face + 1]] - a, S.points[S.indices[3 * face + 2]] - a))
+
+
+@wp.func
 def keep_gap(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp.vec3:
     """A move that ends within `gap` of a triangle it approached is lifted back to `gap` from it.
 
@@ -457,8 +464,7 @@ def keep_gap(x0: wp.vec3, x1: wp.vec3, S: SolidParams, gap: float) -> wp.vec3:
     if not q.result:
         return x1
     p = wp.mesh_eval_position(S.mesh, q.face, q.u, q.v)
-    a = S.points[S.indices[3 * q.face]]
-    n = wp.normalize(wp.cross(S.points[S.indices[3 * q.face + 1]] - a, S.points[S.indices[3 * q.face + 2]] - a))
+    n = face_normal(S, q.face)
     if wp.dot(x0 - p, n) < 0.0:  # the start's side
         n = -n
     depth = gap - wp.dot(x1 - p, n)
