@@ -23,8 +23,8 @@ particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_
 
 Adhesion needs the same two integrals for the surface-energy pair kernel Psi instead of W
 (meniscus.surface_kernel): Phi_Psi = int over the solid of Psi dV, whose gradient is -N_Psi.
-Psi has its own support (h at the default colour kernel, wider with
-`surface_tension.colour_support`), so its arcs are cut at its own circle; one pass over the
+Psi has its own support (2 `surface_tension.colour_support` h: 1.25 h at the default, h at
+colour support h/2), so its arcs are cut at its own circle; one pass over the
 triangles near a particle gives all four, and Psi is integrated only for triangles with adhesion.
 """
 
@@ -63,7 +63,7 @@ class TriangleTerms:
 
 
 W_ONLY = wp.constant(1)  # which kernels an arc integrates: the density kernel W (support h),
-PSI_ONLY = wp.constant(2)  # the surface pair kernel Psi (its own support: h at the default colour kernel),
+PSI_ONLY = wp.constant(2)  # the surface pair kernel Psi (its own support, 2 colour_support h),
 BOTH = wp.constant(3)  # or both, when their supports are the same and so are the arcs
 
 

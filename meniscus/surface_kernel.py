@@ -4,7 +4,8 @@ For the colour field c(x) = sum_j V W_c(x - x_j), with W_c the cubic spline of s
 surface energy of paper Eq. 4 integrated exactly is a pair sum,
     int K/2 |grad c|^2 dV = K/2 V^2 sum_i sum_j Psi(|x_i - x_j|),
     Psi(d) = int grad W_c(y) . grad W_c(y - d) dy = psi(d/h) / h^5,
-with support h. Psi is positive at short range and negative further out (its integral is 0), so
+with support h. A wider colour kernel (`surface_tension.colour_support`, 0.625 h by default)
+scales it: Psi(d) = psi(d/h_psi)/h_psi^5 with h_psi = 2 colour_support h. Psi is positive at short range and negative further out (its integral is 0), so
 a particle that loses neighbours, at a free surface or alone, raises the energy: cohesion. The
 same energy with the solid's colour c_s = W_c * (solid) gives adhesion as a boundary integral
 of Psi over the solid, evaluated like Phi (meniscus.boundary). Tables: meniscus/surface_tables.py.

@@ -35,8 +35,8 @@ def psi_numpy(q: np.ndarray) -> np.ndarray:
 def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float) -> float:
     """Surface tension (N/m) per unit kappa_f for a cubic lattice at `spacing`.
 
-    `smoothing_ratio` is Psi's support over the spacing: h/d0 at the default colour support h/2,
-    2 colour_support h/d0 in general (Psi(r) = psi(r/h_psi)/h_psi^5 for every colour support)."""
+    `smoothing_ratio` is Psi's support over the spacing: 2 colour_support h/d0 (h/d0 at colour
+    support h/2) (Psi(r) = psi(r/h_psi)/h_psi^5 for every colour support)."""
     h = smoothing_ratio * spacing
     n = int(np.ceil(smoothing_ratio)) + 1
     k = np.arange(-n, n + 1)
