@@ -25,6 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from meniscus.analysis.contact_angle import sessile_drop  # noqa: E402
+from meniscus.analysis.sessile import SessileDrop  # noqa: E402
 from meniscus.calibration import table_path  # noqa: E402
 from meniscus.scene import COLOUR_SUPPORT, Scene  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
@@ -41,12 +42,21 @@ SAGS = {0.5: False, 0.625: True}  # does the drop sag as a liquid? At 0.5 it is 
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
 
 
-def true_angles(angles: np.ndarray, scene: Scene) -> np.ndarray:
-    """Each reading as the true angle of the sweep's drop sagging at its gravity (the correction of
-    `meniscus contact-angle`); a drop too flat to correct keeps its reading; NaN for a reading at or
-    beyond that of a drop that does not wet at all (its true angle is anywhere near 180: not a
-    measurement, so not a table point)."""
-    drop = sessile_drop(scene, 2196)
+def sweep_settings(colour_support: float) -> list[str]:
+    """The scene settings of the sweep at this colour support (the kappa_f of sigma 4.268 N/m, GRAVITY)."""
+    return [f"surface_tension.cohesion={round(same_sigma_cohesion(colour_support), 5)}",
+            f"surface_tension.colour_support={colour_support}", f"simulation.gravity=[0.0,0.0,-{GRAVITY}]"]
+
+
+def sweep_drop(colour_support: float) -> SessileDrop:
+    """The sweep's drop for the gravity correction, as `meniscus contact-angle` builds it for a run."""
+    return sessile_drop(Scene.load("scenes/droplet.toml", sweep_settings(colour_support)), 2196)
+
+
+def true_angles(angles: np.ndarray, drop: SessileDrop) -> np.ndarray:
+    """Each reading as the true angle of the sweep's drop sagging at its gravity; a drop too flat to
+    correct keeps its reading; NaN for a reading at or beyond that of a drop that does not wet at all
+    (its true angle is anywhere near 180: not a measurement, so not a table point)."""
     top = drop.reading(180.0)
     return np.array([np.nan if a >= top else a if (t := drop.true_angle(a)) is None else t for a in angles])
 
@@ -63,8 +73,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
             if (folder / "sweep.json").is_file():
                 rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
     else:
-        settings = [f"surface_tension.cohesion={cohesion}", f"surface_tension.colour_support={colour_support}",
-                    f"simulation.gravity=[0.0,0.0,-{GRAVITY}]", 'simulation.device="cpu"']
+        settings = [*sweep_settings(colour_support), 'simulation.device="cpu"']
         values = ",".join(str(r * cohesion) for r in RATIOS[colour_support])
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=60, overrides=settings)
         rows = [{**r, "folder": str(out / r["run"])} for r in rows]
@@ -75,10 +84,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     table.sort()
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
-    scene = Scene.load("scenes/droplet.toml", [f"surface_tension.cohesion={cohesion}",
-                                                f"surface_tension.colour_support={colour_support}",
-                                                f"simulation.gravity=[0.0,0.0,-{GRAVITY}]"])
-    true = true_angles(angles, scene) if SAGS[colour_support] else angles
+    true = true_angles(angles, sweep_drop(colour_support)) if SAGS[colour_support] else angles
     lines = ["| kappa_s/kappa_f | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
              "|---|---|---|---|---|"]
     lines += [f"| {r:.3g} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"
