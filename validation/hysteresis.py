@@ -26,6 +26,7 @@ import trimesh
 from meniscus.calibration import table_path
 from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
+from validation.fig2_sweep import sweep_settings
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma
 
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0]
@@ -42,8 +43,7 @@ class Study:
         self.colour_support = colour_support
         self.cohesion = round(same_sigma_cohesion(colour_support), 5)
         self.out = Path(f"validation/out/hysteresis_colour_{colour_support:g}")
-        self.settings = [f"surface_tension.cohesion={self.cohesion}", f"surface_tension.colour_support={colour_support}",
-                         "simulation.gravity=[0.0,0.0,-0.3]", 'simulation.device="cpu"', "simulation.threads=1"]
+        self.settings = [*sweep_settings(colour_support), 'simulation.device="cpu"', "simulation.threads=1"]  # the Fig. 2 sweep's
 
 
 def young_dupre(ratio: float, slab_sigma: float, study: Study) -> float | None:
