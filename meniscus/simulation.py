@@ -208,7 +208,8 @@ class Simulation:
         reach = max(self.scene.support, self.scene.psi_support)
         radius = reach + SKIN * self.scene.support
         capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (self.scene.support * (1.0 + SKIN))) ** 3)))
-        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity)
+        # the density pairs (within h) first, then the rest of the cohesion pairs, then the skin
+        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=self.scene.support)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health

@@ -118,6 +118,7 @@ def test_a_drop_in_zero_gravity_keeps_its_momentum():
     scene = Scene.from_dict({
         "simulation": {"device": "cpu", "gravity": [0.0, 0.0, 0.0]},
         "surface_tension": {"cohesion": 0.05},
+        "solver": {"max_iterations": 3},  # steps that stop short of convergence leave a residual
         "fluid": [{"shape": "sphere", "particles": 150, "center": [0.0, 0.0, 0.0]}],
     })
     sim = Simulation(scene)
