@@ -110,6 +110,7 @@ def run_splishsplash(scene_file: Path, folder: Path, threads: int = 2, save_at: 
 
 def main(seconds: float = 0.5) -> dict:
     scene = Scene.load(ROOT / "scenes" / "droplet.toml", ['simulation.device="cpu"', "simulation.threads=2"])
+    Simulation(scene).step()  # loads (or compiles) the kernels, which SPlisHSPlasH's set-up also leaves out
     t0 = time.perf_counter()
     sim = Simulation(scene)
     setup = time.perf_counter() - t0
