@@ -129,3 +129,15 @@ def test_contact_angle_command_prints_the_cap_fit_and_writes_the_gravity_correct
     assert result["spherical_cap"]["mean"] == pytest.approx(120.0, abs=6.0)
     assert result["gravity_corrected"] > result["spherical_cap"]["mean"] + 3.0
     assert "corrected for gravity" in res.stderr
+
+
+def test_a_larger_drop_is_corrected_down_to_flatter_angles():
+    """A drop stands higher at the same angle the larger it is, so more of its cap clears the band
+    left out of the fit: 6000 particles are read and corrected at 28 degrees, 2196 are not."""
+    from meniscus.analysis.sessile import SessileDrop
+
+    small = SessileDrop(2196 * 0.005**3, 4.268, 1000.0, 0.3, 0.005, 0.018)
+    large = SessileDrop(6000 * 0.005**3, 4.268, 1000.0, 0.3, 0.005, 0.018)
+    assert small.flattest_readable() > 28.0 > large.flattest_readable()
+    assert small.reading(28.0) is None
+    assert large.true_angle(large.reading(28.0)) == pytest.approx(28.0, abs=0.1)

@@ -22,7 +22,8 @@ from scipy.optimize import brentq
 
 from meniscus.analysis.contact_angle import fit_sphere
 
-SMALLEST = 35.0  # degrees: flatter drops have no cap above the excluded band to fit (at the sweep's size)
+SMALLEST = 35.0  # degrees: above it the 2196-particle drop of the sweep always shows a cap to fit
+FLATTEST = 20.0  # degrees: no correction is looked for below it
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ class SessileDrop:
             return float(np.trapezoid(np.pi * r**2, z))
 
         ball = (3.0 * self.volume / (4.0 * math.pi)) ** (1.0 / 3.0)
-        b = brentq(lambda b: volume_of(b) - self.volume, 0.3 * ball, 8.0 * ball, xtol=1e-4 * ball)
+        b = brentq(lambda b: volume_of(b) - self.volume, 0.3 * ball, 20.0 * ball, xtol=1e-4 * ball)
         r, z, phi = self.profile(b, angle)
         return np.stack([r, z[-1] - z, phi])
 
@@ -79,15 +80,30 @@ class SessileDrop:
         centre, radius = fit_sphere(points)
         return math.degrees(math.acos(float(np.clip(-centre[2] / radius, -1.0, 1.0))))
 
+    def flattest_readable(self) -> float:
+        """The smallest true angle (to 0.25 degree, from FLATTEST up) whose drop still shows a cap
+        above the band: a larger drop stands higher at the same angle, so it can be read flatter."""
+        lo, hi = FLATTEST, SMALLEST
+        if self.reading(lo) is not None:
+            return lo
+        while hi - lo > 0.25:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.reading(mid) is None else (lo, mid)
+        return hi
+
     def true_angle(self, measured_degrees: float) -> float | None:
         """The true angle whose drop reads `measured_degrees`; 180 when even a drop that does not wet
-        reads less, None below SMALLEST (no correction for drops too flat to fit)."""
+        reads less, None when it reads flatter than any drop of this size can be read (too flat to fit)."""
         if self.gravity <= 0.0:
             return measured_degrees
         top = self.reading(180.0)
         if measured_degrees >= top:
             return 180.0
         low = self.reading(SMALLEST)
+        if low is not None and measured_degrees >= low:
+            return brentq(lambda t: self.reading(t) - measured_degrees, SMALLEST, 180.0, xtol=0.05)
+        flattest = self.flattest_readable()
+        low = self.reading(flattest) if flattest < SMALLEST else None
         if low is None or measured_degrees < low:
             return None
-        return brentq(lambda t: self.reading(t) - measured_degrees, SMALLEST, 180.0, xtol=0.05)
+        return brentq(lambda t: self.reading(t) - measured_degrees, flattest, SMALLEST, xtol=0.05)
