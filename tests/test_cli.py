@@ -50,7 +50,7 @@ BAD_SCENES = {
     "contact angle without cohesion": (SMALL_SCENE + "contact_angle = 90.0\n", "solid[0].contact_angle", "cohesion"),
     "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 1.0\n",
                                    "solid[0].contact_angle", "calibrated range"),
-    "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 30.0\n",
+    "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 20.0\n",
                                          "solid[0].contact_angle", "wetting transition"),
     "adhesion and contact angle": (SMALL_SCENE + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
 }
