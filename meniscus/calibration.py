@@ -9,7 +9,9 @@ used: the cap-fit readings read back through the Young-Laplace shape of the sagg
 (meniscus.analysis.sessile), so a requested angle is the liquid's own, not what a sphere fit of
 that drop shows. The angle falls monotonically with the ratio, so it is inverted by linear
 interpolation. At other cohesions and spacings the ratio is kept (both terms scale alike), which
-is an approximation that VALIDATION.md quantifies where measured.
+is an approximation that VALIDATION.md quantifies where measured. Where the 2196-particle drop is
+only a few layers thick (at 0.625: below 45 degrees) the table holds a larger drop's angles
+(`large_drop`), and a request there warns that a smaller drop ends flatter.
 """
 
 from __future__ import annotations
@@ -41,6 +43,15 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
     angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)  # true angles where given
     keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
     return ratio[keep], angle[keep], float(data.get("floor_degrees", 0.0))
+
+
+def large_drop(colour_support: float) -> tuple[int, float] | None:
+    """(particles, degrees) when the table's flattest angles come from a larger drop than 2196
+    particles: requests below `degrees` hold for drops about that large (a smaller drop is too few
+    layers thick and ends flatter; VALIDATION.md)."""
+    path = table_path(colour_support)
+    large = json.loads(path.read_text()).get("large_drop") if path.is_file() else None
+    return (int(large["particles"]), float(large["below_degrees"])) if large else None
 
 
 GAP_DEGREES = 30.0  # neighbouring table points further apart than this bracket a wetting transition

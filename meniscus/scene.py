@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -23,7 +24,7 @@ from pydantic import (
     model_validator,
 )
 
-from meniscus.calibration import adhesion_for_angle
+from meniscus.calibration import adhesion_for_angle, large_drop
 from meniscus.surface_units import REFERENCE_STEP, sigma_per_kappa
 
 Vec3 = tuple[float, float, float]
@@ -426,6 +427,16 @@ class Scene:
             return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support)
         except ValueError as exc:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
+
+    def warn_about_contact_angles(self) -> None:
+        """A SceneWarning for each requested angle that the calibration took from a larger drop."""
+        large = large_drop(self.model.surface_tension.colour_support)
+        for i, spec in enumerate(self.model.solid):
+            if large and spec.contact_angle is not None and spec.contact_angle < large[1]:
+                warnings.warn(f"{self.source}: solid[{i}].contact_angle = {spec.contact_angle:g}: below {large[1]:.0f} "
+                              f"degrees the calibration holds for drops of about {large[0]} particles or more; "
+                              "smaller drops are too few particle layers thick and end flatter (VALIDATION.md)",
+                              SceneWarning, stacklevel=2)
 
     def _check_paths(self) -> None:
         for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):

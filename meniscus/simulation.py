@@ -111,6 +111,7 @@ class Simulation:
             wp.load_module(module, device=self.device)
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
+            scene.warn_about_contact_angles()
             self.solids = SolidSet.from_scene(scene, self.device)
             self.motion = SolidMotion(scene, self.solids)
             self.motion.move_to(0.0, None)

@@ -141,3 +141,24 @@ def test_a_larger_drop_is_corrected_down_to_flatter_angles():
     assert small.flattest_readable() > 28.0 > large.flattest_readable()
     assert small.reading(28.0) is None
     assert large.true_angle(large.reading(28.0)) == pytest.approx(28.0, abs=0.1)
+
+
+def test_a_request_calibrated_on_the_larger_drop_warns():
+    """Below the angles the 2196-particle drop resolves, the table holds a 6000-particle drop's: a
+    request there says so in the run's warnings; one above it does not."""
+    import warnings
+
+    from meniscus.scene import Scene
+    from meniscus.simulation import Simulation
+
+    def warnings_for(angle: float) -> list[str]:
+        scene = Scene.from_dict({"simulation": {"device": "cpu", "frames": 1},
+                                 "surface_tension": {"cohesion": 0.07102},
+                                 "fluid": [{"shape": "box", "size": [0.02, 0.02, 0.02], "center": [0.0, 0.0, 0.02]}],
+                                 "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": angle}]})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return Simulation(scene).warnings
+
+    assert any("6000 particles" in w and "contact_angle = 35" in w for w in warnings_for(35.0))
+    assert not any("contact_angle" in w for w in warnings_for(90.0))

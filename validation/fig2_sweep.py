@@ -163,6 +163,10 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
                            f"regenerate with validation/fig2_sweep.py --colour-support {colour_support}",
                    "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist(),
                    **({"true_angle_degrees": true[settled].tolist()} if SAGS[colour_support] else {})}
+    if is_large.any():  # requests below its angles are calibrated on the large drop (meniscus.calibration)
+        first = int(np.argmax(is_large))
+        calibration["large_drop"] = {"particles": LARGE, "from_ratio": float(ratios[first]),
+                                     "below_degrees": float(true[first])}
     if SAGS[colour_support]:  # the rows beyond any drop's reading are left out
         known = np.isfinite(true[settled])
         for key in ("ratio", "angle_degrees", "true_angle_degrees"):
