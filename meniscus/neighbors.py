@@ -110,5 +110,5 @@ class NeighborLists:
     def build(self, x: wp.array, count: int) -> None:
         self.grid.build(x[:count], self.radius)
         self.launch(build_lists, count,
-                    [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors, self.counts, self.indices,
-                     self.overflow])
+                    [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors,
+                     self.counts, self.indices, self.overflow])
