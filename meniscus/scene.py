@@ -434,9 +434,8 @@ class Scene:
         for i, spec in enumerate(self.model.solid):
             if large and spec.contact_angle is not None and spec.contact_angle < large[1]:
                 warnings.warn(f"{self.source}: solid[{i}].contact_angle = {spec.contact_angle:g}: below {large[1]:.0f} "
-                              f"degrees the calibration holds for drops of about {large[0]} particles or more; "
-                              "smaller drops are too few particle layers thick and end flatter (VALIDATION.md)",
-                              SceneWarning, stacklevel=2)
+                              f"degrees the calibration comes from a drop of {large[0]} particles; a smaller drop, "
+                              "fewer particle layers thick, may end flatter (VALIDATION.md)", SceneWarning, stacklevel=2)
 
     def _check_paths(self) -> None:
         for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):

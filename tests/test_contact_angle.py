@@ -160,5 +160,5 @@ def test_a_request_calibrated_on_the_larger_drop_warns():
             warnings.simplefilter("ignore")
             return Simulation(scene).warnings
 
-    assert any("6000 particles" in w and "contact_angle = 35" in w for w in warnings_for(35.0))
+    assert any("a drop of 6000 particles" in w and "contact_angle = 35" in w for w in warnings_for(35.0))
     assert not any("contact_angle" in w for w in warnings_for(90.0))

@@ -3,7 +3,7 @@
 Runs (or, with --reuse, reads) a sweep of the plane's adhesion at the kappa_f of sigma = 4.268 N/m
 for one colour support C (default: the scene default, 0.625), then writes
   validation/out/fig2_colour_C/angles.md  the table (further sweeps in fig2_colour_C_extra* are read too;
-                                          at 0.625 also the larger drop of fig2_colour_C_large*, see LARGE),
+                                          at 0.625 also the REFINEMENTS in fig2_colour_C_<name>*),
   docs/images/contact_angle_sweep.png     angle against kappa_s / kappa_f (_colour_C.png for another C),
   docs/images/droplets_side_by_side.png   the settled drops, side views (in the out folder for another C),
   meniscus/data/contact_angle_calibration_colour_C.json   the table `contact_angle = ...` uses.
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import sys
-from functools import lru_cache
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -42,14 +42,30 @@ FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured fa
 GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
 SAGS = {0.5: False, 0.625: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
-# Where the 2196-particle drop is only 3-5 layers thick its angle moves a layer at a time (0.625: 40
-# degrees from 0.925 to 0.975, 20 at 1); a drop of LARGE particles, dropped from LARGE_CENTRE_Z, is
-# measured on LARGE_RATIOS, and its runs within LARGE_SPAN replace the 2196-particle drop's there (those
-# outside it compare the two sizes where both are resolved)
-LARGE, LARGE_CENTRE_Z = 6000, 0.062
-LARGE_RATIOS = {0.625: [0.5, 0.75, 0.9, 0.925, 0.95, 0.975, 1.0, 1.00625, 1.0125, 1.01875, 1.025, 1.05, 1.1]}
-LARGE_SPAN = {0.625: (0.925, 1.1)}
 
+
+@dataclass(frozen=True)
+class Refinement:
+    """Runs that stand in for the 2196-particle drop's within `span` of kappa_s/kappa_f, where that
+    drop's angle is not resolved; those outside it compare the two where both are."""
+
+    name: str  # the out folder's suffix
+    what: str  # how the runs differ, for the table's note and the plot
+    settings: tuple[str, ...]
+    ratios: tuple[float, ...]
+    span: tuple[float, float]
+    frames: int = 60
+
+
+# 0.625: below 45 degrees the 2196-particle drop is 3-5 layers thick and its angle moves a layer at a
+# time (40 from ratio 0.925 to 0.975, 20 at 1); near no adhesion its cap-fit reading saturates at
+# gravity 0.3 (144.5 for a true 180), so there the same drop is read at gravity 0.1
+REFINEMENTS = {0.625: (
+    Refinement("large", "a drop of 6000 particles", ("fluid[0].particles=6000", "fluid[0].center=[0.0,0.0,0.062]"),
+               (0.5, 0.75, 0.9, 0.925, 0.95, 0.975, 1.0, 1.00625, 1.0125, 1.01875, 1.025, 1.05, 1.1), (0.925, 1.1)),
+    Refinement("low_gravity", "gravity 0.1", ("simulation.gravity=[0.0,0.0,-0.1]",), (0.0, 0.03, 0.05, 0.075, 0.1),
+               (0.0, 0.075), frames=90),
+)}
 
 def sweep_settings(colour_support: float) -> list[str]:
     """The scene settings of the sweep at this colour support (the kappa_f of sigma 4.268 N/m, GRAVITY)."""
@@ -57,13 +73,13 @@ def sweep_settings(colour_support: float) -> list[str]:
             f"surface_tension.colour_support={colour_support}", f"simulation.gravity=[0.0,0.0,-{GRAVITY}]"]
 
 
-@lru_cache(maxsize=8)
-def sweep_drop(colour_support: float, particles: int = 2196) -> SessileDrop:
+def sweep_drop(colour_support: float) -> SessileDrop:
     """The sweep's drop for the gravity correction, as `meniscus contact-angle` builds it for a run."""
-    return sessile_drop(Scene.load("scenes/droplet.toml", sweep_settings(colour_support)), particles)
+    return sessile_drop(Scene.load("scenes/droplet.toml", sweep_settings(colour_support)), 2196)
 
 
-def sweep_rows(out: Path, reuse: bool, ratios: list[float], cohesion: float, settings: list[str]) -> list[dict]:
+def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: float, settings: list[str],
+               frames: int = 60) -> list[dict]:
     """The runs of one sweep of the plane's adhesion (with those of out's _extra* folders beside it when
     reused), each with its folder."""
     if reuse:
@@ -73,14 +89,12 @@ def sweep_rows(out: Path, reuse: bool, ratios: list[float], cohesion: float, set
                 rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
         return rows
     values = ",".join(str(r * cohesion) for r in ratios)
-    rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=60, overrides=settings)
+    rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=frames, overrides=settings)
     return [{**r, "folder": str(out / r["run"])} for r in rows]
 
 
-def resolved_rows(small: list[dict], large: list[dict], cohesion: float, span: tuple[float, float]) -> list[dict]:
-    """The calibration's runs: the 2196-particle drop's outside `span`, the large drop's within it."""
-    inside = lambda r: span[0] - 1e-9 <= float(r["solid[0].adhesion"]) / cohesion <= span[1] + 1e-9  # noqa: E731
-    return [r for r in small if not inside(r)] + [r for r in large if inside(r)]
+def in_span(row: dict, cohesion: float, span: tuple[float, float]) -> bool:
+    return span[0] - 1e-9 <= float(row["solid[0].adhesion"]) / cohesion <= span[1] + 1e-9
 
 
 def true_angles(angles: np.ndarray, drop: SessileDrop) -> np.ndarray:
@@ -98,27 +112,29 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     plot = Path("docs/images") / ("contact_angle_sweep.png" if default else f"contact_angle_sweep_colour_{colour_support:g}.png")
     drops = Path("docs/images" if default else out) / "droplets_side_by_side.png"
     settings = [*sweep_settings(colour_support), 'simulation.device="cpu"']
-    rows = small = sweep_rows(out, reuse, RATIOS[colour_support], cohesion, settings)
-    large: list[dict] = []
-    if colour_support in LARGE_RATIOS:
-        large = sweep_rows(out.with_name(f"{out.name}_large"), reuse, LARGE_RATIOS[colour_support], cohesion,
-                           [*settings, f"fluid[0].particles={LARGE}", f"fluid[0].center=[0.0,0.0,{LARGE_CENTRE_Z}]"])
-        rows = resolved_rows(small, large, cohesion, LARGE_SPAN[colour_support])
-    measured = {r["folder"]: angle_row(r, cohesion, colour_support) for r in small + large}
-    table = sorted(measured[r["folder"]] for r in rows)
+    small = sweep_rows(out, reuse, tuple(RATIOS[colour_support]), cohesion, settings)
+    refined = {ref: sweep_rows(out.with_name(f"{out.name}_{ref.name}"), reuse, ref.ratios, cohesion,
+                               [*settings, *ref.settings], ref.frames) for ref in REFINEMENTS.get(colour_support, ())}
+    refined = {ref: runs for ref, runs in refined.items() if runs}  # reused: a refinement not yet run is left out
+    rows = [r for r in small if not any(in_span(r, cohesion, ref.span) for ref in refined)]
+    for ref, runs in refined.items():
+        rows += [{**r, "refinement": ref.name} for r in runs if in_span(r, cohesion, ref.span)]
+    measured = {r["folder"]: angle_row(r, cohesion, colour_support) for r in small + sum(refined.values(), [])}
+    table = sorted((*measured[r["folder"]], r.get("refinement", "")) for r in rows)
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
     true = np.array([t[5] for t in table])
-    is_large = np.array([t[4] != 2196 for t in table])
-    lines = ["| kappa_s/kappa_f | particles | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
+    source = np.array([t[6] for t in table])
+    lines = ["| kappa_s/kappa_f | runs | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
              "|---|---|---|---|---|---|"]
-    lines += [f"| {r:.6g} | {n} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"
-              for r, a, s, b, n, t in table]
-    if large:
-        lines += ["", "Both drop sizes, where both were run (true angles, deg):", "",
-                  "| kappa_s/kappa_f | 2196 particles | " + f"{LARGE} particles |", "|---|---|---|"]
-        by_ratio = {round(t[0], 6): t for t in (measured[r["folder"]] for r in small)}
-        for t in sorted(measured[r["folder"]] for r in large):
+    whats = {ref.name: ref.what for ref in refined}
+    lines += [f"| {r:.6g} | {whats.get(k, 'the sweep')} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"
+              for r, a, s, b, _, t, k in table]
+    by_ratio = {round(t[0], 6): t for t in (measured[r["folder"]] for r in small)}
+    for ref, runs in refined.items():
+        lines += ["", f"The sweep against {ref.what}, where both were run (true angles, deg):", "",
+                  f"| kappa_s/kappa_f | the sweep | {ref.what} |", "|---|---|---|"]
+        for t in sorted(measured[r["folder"]] for r in runs):
             if (other := by_ratio.get(round(t[0], 6))) is not None:
                 lines.append(f"| {t[0]:.6g} | {other[5]:.1f} | {t[5]:.1f} |")
     (out / "angles.md").write_text("\n".join(lines) + "\n")
@@ -130,9 +146,9 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=130)
     if SAGS[colour_support]:
         ax.plot(ratios[curve], true[curve], "^-", label="true angle (the cap fit read through gravity)")
-        if is_large.any():
-            ax.plot(ratios[curve & is_large], true[curve & is_large], "k^", mfc="none", ms=8,
-                    label=f"  of which a drop of {LARGE} particles")
+        for ref, marker in zip(refined, ("k^", "kv")):
+            mine = curve & (source == ref.name)
+            ax.plot(ratios[mine], true[mine], marker, mfc="none", ms=8, label=f"  of which {ref.what}")
         w_per_ratio = adhesion_energy(cohesion, colour_support) / sigma(cohesion, colour_support)  # W_adh / sigma at ratio 1
         r = np.linspace(0.0, 1.0 / w_per_ratio * 2.0, 200)
         ax.plot(r, np.degrees(np.arccos(np.clip(r * w_per_ratio - 1.0, -1.0, 1.0))), ":", color="0.3",
@@ -146,8 +162,8 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     ax.set_ylim(0, 180)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    size = f"2196 particles ({LARGE} from {LARGE_SPAN[colour_support][0]:g})" if is_large.any() else "2196 particles"
-    ax.set_title(f"droplet.toml, {size}, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h", fontsize=9)
+    ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h"
+                 + "".join(f"; {ref.what} from ratio {ref.span[0]:g} to {ref.span[1]:g}" for ref in refined), fontsize=8)
     fig.tight_layout()
     fig.savefig(plot)
     plt.close(fig)
@@ -157,16 +173,15 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": f"droplet.toml, gravity {GRAVITY} m/s^2, runs settled within 5 degrees"
-                           + (f" (a drop of {LARGE} particles, not 2196, from ratio {LARGE_SPAN[colour_support][0]:g} to "
-                              f"{LARGE_SPAN[colour_support][1]:g})" if is_large.any() else "") + "; angle_degrees as the "
+                           + "".join(f"; {ref.what} from ratio {ref.span[0]:g} to {ref.span[1]:g}" for ref in refined)
+                           + "; angle_degrees as the "
                            "cap fit reads them, true_angle_degrees read back through gravity (meniscus.analysis.sessile); "
                            f"regenerate with validation/fig2_sweep.py --colour-support {colour_support}",
                    "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist(),
                    **({"true_angle_degrees": true[settled].tolist()} if SAGS[colour_support] else {})}
-    if is_large.any():  # requests below its angles are calibrated on the large drop (meniscus.calibration)
-        first = int(np.argmax(is_large))
-        calibration["large_drop"] = {"particles": LARGE, "from_ratio": float(ratios[first]),
-                                     "below_degrees": float(true[first])}
+    large = [t for t in table if t[4] != 2196]
+    if large:  # requests below its angles are calibrated on the large drop (meniscus.calibration)
+        calibration["large_drop"] = {"particles": large[0][4], "from_ratio": large[0][0], "below_degrees": large[0][5]}
     if SAGS[colour_support]:  # the rows beyond any drop's reading are left out
         known = np.isfinite(true[settled])
         for key in ("ratio", "angle_degrees", "true_angle_degrees"):
@@ -176,9 +191,13 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
 
 def angle_row(row: dict, cohesion: float, colour_support: float) -> tuple:
     """(ratio, reading, its std over frames, 2 atan(h/r), particles, true angle) of one run; the true
-    angle read back through the run's own drop where the sweep's drops sag (NaN: beyond any reading)."""
+    angle read back through the run's own drop and gravity where the sweep's drops sag (NaN: beyond
+    any reading)."""
     reading, particles = row["contact_angle"], int(row["particles"])
-    true = true_angles(np.array([reading]), sweep_drop(colour_support, particles))[0] if SAGS[colour_support] else reading
+    true = reading
+    if SAGS[colour_support]:
+        drop = sessile_drop(Scene.load(Path(row["folder"]) / "scene.toml", check_files=False), particles)
+        true = true_angles(np.array([reading]), drop)[0]
     return (float(row["solid[0].adhesion"]) / cohesion, reading, row["contact_angle_std"],
             row["contact_angle_height_base"], particles, float(true))
 
