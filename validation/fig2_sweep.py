@@ -163,7 +163,8 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h"
-                 + "".join(f"; {ref.what} from ratio {ref.span[0]:g} to {ref.span[1]:g}" for ref in refined), fontsize=8)
+                 + ("\n" if refined else "") + "; ".join(f"{ref.what}: ratios {ref.span[0]:g}-{ref.span[1]:g}" for ref in refined),
+                 fontsize=8)
     fig.tight_layout()
     fig.savefig(plot)
     plt.close(fig)

@@ -3,8 +3,9 @@
 The sweep's drops rest at gravity 0.3 m/s^2 (Bond number 0.12). meniscus.analysis.sessile puts a
 Young-Laplace sessile drop of the sweep's volume (2196 d0^3), sigma and gravity through the same
 sphere fit as `meniscus contact-angle` (the drop built as it builds it, validation.fig2_sweep.sweep_drop); this prints the reading of each true angle, and each
-settled run of the shipped calibration sweep (its cap-fit readings in meniscus/data) with its true angle beside the
-Young-Dupre prediction from the slab energies of validation/surface_energy.py.
+settled run of the shipped calibration table (meniscus/data: its cap-fit readings, and the true angles
+validation/fig2_sweep.py read back through each run's own drop) beside the Young-Dupre prediction from
+the slab energies of validation/surface_energy.py.
 Run: .venv/bin/python -m validation.sessile_drop [colour_support]   (default: the scene default)
 """
 
@@ -26,10 +27,13 @@ def main(colour_support: float = COLOUR_SUPPORT) -> dict:
     drop = sweep_drop(colour_support)
     readings = {f"{t:g}": drop.reading(t) for t in range(35, 181, 5)}
     per_ratio = adhesion_energy(cohesion, colour_support)  # W_adh at kappa_s/kappa_f = 1
-    table = json.loads(table_path(colour_support).read_text())  # the readings, not the table's true angles
-    rows = [{"ratio": r, "measured": a, "true": drop.true_angle(a),
+    table = json.loads(table_path(colour_support).read_text())
+    # the table's true angles were read back through each run's own drop and gravity (fig2_sweep's
+    # refinements differ in both); a table of readings only is read back through the sweep's drop
+    true = table.get("true_angle_degrees") or [drop.true_angle(a) for a in table["angle_degrees"]]
+    rows = [{"ratio": r, "measured": a, "true": t,
              "young_dupre": math.degrees(math.acos(max(-1.0, min(1.0, r * per_ratio / st - 1.0))))}
-            for r, a in zip(table["ratio"], table["angle_degrees"])]
+            for r, a, t in zip(table["ratio"], table["angle_degrees"], true)]
     return {"gravity": GRAVITY, "sigma": st, "reading_of_true_angle": readings, "sweep": rows}
 
 
@@ -39,4 +43,4 @@ if __name__ == "__main__":
     fmt = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
     print("| kappa_s/kappa_f | measured (cap fit) | true angle | Young-Dupre |\n|---|---|---|---|")
     for row in result["sweep"]:
-        print(f"| {row['ratio']:.3g} | {row['measured']:.1f} | {fmt(row['true'])} | {row['young_dupre']:.1f} |")
+        print(f"| {row['ratio']:.6g} | {row['measured']:.1f} | {fmt(row['true'])} | {row['young_dupre']:.1f} |")
