@@ -86,6 +86,7 @@ def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: fl
     for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
         steep = a - b > STEEP_MIN_DEGREES and steepness(a, b, ra, rb) > STEEP
         if (a - b > GAP_DEGREES or steep) and b < angle_degrees < a:
-            raise ValueError(f"no reliably stable drop between {b:.0f} and {a:.0f} degrees (a wetting "
-                             "transition); choose an angle outside it or set 'adhesion' directly")
+            why = "the angle moves too fast with an adhesion near zero" if ra == 0.0 else "a wetting transition"
+            raise ValueError(f"no reliably stable drop between {b:.0f} and {a:.0f} degrees ({why}); choose an "
+                             "angle outside it or set 'adhesion' directly")
     return float(np.interp(angle_degrees, angle[::-1], ratio[::-1])) * cohesion

@@ -52,7 +52,8 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
         try:
             kappa = adhesion_for_angle(wanted, 0.05, colour_support)
         except ValueError as exc:
-            assert not gentle and "wetting transition" in str(exc)
+            near_zero = ratio[k - 1] == 0.0  # from no adhesion: not a transition, a stretch too steep to hit
+            assert not gentle and ("adhesion near zero" if near_zero else "wetting transition") in str(exc)
         else:
             assert gentle and ratio[k - 1] <= kappa / 0.05 <= ratio[k]
 
