@@ -97,12 +97,14 @@ def in_span(row: dict, cohesion: float, span: tuple[float, float]) -> bool:
     return span[0] - 1e-9 <= float(row["solid[0].adhesion"]) / cohesion <= span[1] + 1e-9
 
 
-def true_angles(angles: np.ndarray, drop: SessileDrop) -> np.ndarray:
-    """Each reading as the true angle of the sweep's drop sagging at its gravity; a drop too flat to
-    correct keeps its reading; NaN for a reading at or beyond that of a drop that does not wet at all
-    (its true angle is anywhere near 180: not a measurement, so not a table point)."""
-    top = drop.reading(180.0)
-    return np.array([np.nan if a >= top else a if (t := drop.true_angle(a)) is None else t for a in angles])
+def table_angle(reading: float, drop: SessileDrop) -> float:
+    """A reading as the true angle of its drop sagging at its gravity; a drop too flat to correct
+    keeps its reading; NaN for a reading at or beyond that of a drop that does not wet at all (its
+    true angle is anywhere near 180: not a measurement, so not a table point)."""
+    if reading >= drop.reading(180.0):
+        return float("nan")
+    true = drop.true_angle(reading)
+    return reading if true is None else true
 
 
 def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
@@ -198,7 +200,7 @@ def angle_row(row: dict, cohesion: float, colour_support: float) -> tuple:
     true = reading
     if SAGS[colour_support]:
         drop = sessile_drop(Scene.load(Path(row["folder"]) / "scene.toml", check_files=False), particles)
-        true = true_angles(np.array([reading]), drop)[0]
+        true = table_angle(reading, drop)
     return (float(row["solid[0].adhesion"]) / cohesion, reading, row["contact_angle_std"],
             row["contact_angle_height_base"], particles, float(true))
 
