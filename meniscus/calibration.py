@@ -31,14 +31,20 @@ def table_path(colour_support: float) -> Path:
 
 
 @lru_cache(maxsize=4)
+def _table(colour_support: float) -> dict | None:
+    """The table of this colour support as stored, read once; None when there is none."""
+    path = table_path(colour_support)
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+@lru_cache(maxsize=4)
 def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
     """(ratio, angle, floor): the strictly falling part of the table, and the angle below which
     requests are refused (the film at the table's end excepted)."""
-    path = table_path(colour_support)
-    if not path.is_file():
+    data = _table(colour_support)
+    if data is None:
         raise ValueError(f"no contact-angle calibration for surface_tension.colour_support = {colour_support:g} "
                          "(calibrated: 0.5 and 0.625); give the solid's adhesion instead")
-    data = json.loads(path.read_text())
     ratio = np.asarray(data["ratio"], float)
     angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)  # true angles where given
     keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
@@ -49,8 +55,7 @@ def large_drop(colour_support: float) -> tuple[int, float] | None:
     """(particles, degrees) when the table's flattest angles come from a larger drop than 2196
     particles: requests below `degrees` hold for drops about that large (a smaller drop is too few
     layers thick and ends flatter; VALIDATION.md)."""
-    path = table_path(colour_support)
-    large = json.loads(path.read_text()).get("large_drop") if path.is_file() else None
+    large = (_table(colour_support) or {}).get("large_drop")
     return (int(large["particles"]), float(large["below_degrees"])) if large else None
 
 
