@@ -112,10 +112,15 @@ def lattice_correction(spacing: float, h: float) -> float:
 
     The sum is over lattice offsets (a few hundred points), evaluated once per run on the host.
     """
+    total = SIGMA / h**3 * lattice_weights(spacing, h)[1].sum()
+    return float(1.0 / (total * spacing**3))
+
+
+def lattice_weights(spacing: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The offsets (in units of spacing, shape (n, 3)) of a cubic lattice within h of a point,
+    and w(q) at each (the dimensionless spline, the point itself included)."""
     n = int(math.ceil(h / spacing))
     k = np.arange(-n, n + 1, dtype=np.float64)
-    gx, gy, gz = np.meshgrid(k, k, k, indexing="ij")
-    q = np.sqrt(gx**2 + gy**2 + gz**2).ravel() * spacing / h
-    w = np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
-    total = SIGMA / h**3 * w.sum()
-    return float(1.0 / (total * spacing**3))
+    offsets = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T
+    q = np.linalg.norm(offsets, axis=1) * spacing / h
+    return offsets, np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))

@@ -25,7 +25,7 @@ from pydantic import (
 )
 
 from meniscus.calibration import adhesion_for_angle, large_drop
-from meniscus.surface_units import REFERENCE_STEP, sigma_per_kappa
+from meniscus.surface_units import REFERENCE_STEP, expansion_sigma, sigma_per_kappa
 
 Vec3 = tuple[float, float, float]
 # TOML has types: a number is never read from a string or a boolean (Strict), an int is accepted as a float
@@ -73,6 +73,8 @@ class SolverSettings(_Table):
     max_iterations: Annotated[int, Strict(), Field(ge=1, le=1000)] = 40
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
     bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
+    # mu: resistance of the interior to expanding below rho0, in Pa; 0 = compression only
+    expansion_stiffness: NonNegative = 0.0
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
     # when the triangles are integrated: at every descent iteration (exact), once a step, or every
     # K >= 2 iterations, with a first-order model of them in between (far cheaper on fine curved meshes)
@@ -117,6 +119,7 @@ class RenderSettings(_Table):
 
 
 COLOUR_SUPPORT = 0.625  # default colour kernel support in h: the widest before the liquid swells (VALIDATION.md)
+WIDEST_COLOUR_SUPPORT = 0.6875  # with solver.expansion_stiffness > 0 (at 0.75 a ball seeded on a lattice bursts)
 
 
 class SurfaceTension(_Table):
@@ -128,8 +131,8 @@ class SurfaceTension(_Table):
     # support of the colour kernel W_c, in units of h; the pair kernel Psi of cohesion and adhesion
     # reaches twice it. At h/2 the particle arrangement acts as a soft solid (a cube rounds only to
     # 4.5%, contact lines pin); beyond 0.625 Psi's repulsive core passes the particle spacing and
-    # the liquid swells (VALIDATION.md)
-    colour_support: Annotated[float, Strict(), Field(ge=0.5, le=0.625)] = COLOUR_SUPPORT
+    # the liquid swells unless solver.expansion_stiffness holds it (VALIDATION.md)
+    colour_support: Annotated[float, Strict(), Field(ge=0.5, le=WIDEST_COLOUR_SUPPORT)] = COLOUR_SUPPORT
 
     @model_validator(mode="after")
     def _one_of(self) -> "SurfaceTension":
@@ -408,8 +411,26 @@ class Scene:
         scene = cls(model, Path(base_dir), source)
         if check_files:
             scene._check_paths()
+        scene._check_sigma()
+        scene._check_colour_support()
         scene._check_contact_angles()
         return scene
+
+    def _check_colour_support(self) -> None:
+        """Past COLOUR_SUPPORT nothing but the resistance to expansion keeps the liquid at rho0 against
+        the cohesion pairs (without cohesion the colour kernel pushes no particles apart)."""
+        support = self.model.surface_tension.colour_support
+        if support > COLOUR_SUPPORT and self.cohesion > 0.0 and self.model.solver.expansion_stiffness <= 0.0:
+            raise SceneError(f"{self.source}: surface_tension.colour_support: above {COLOUR_SUPPORT:g} needs "
+                             f"solver.expansion_stiffness > 0, or the liquid swells (got {support:g})")
+
+    def _check_sigma(self) -> None:
+        """sigma must exceed the surface energy that the bulk term's resistance to expansion has by itself."""
+        sigma = self.model.surface_tension.sigma
+        if sigma is not None and self.cohesion < 0.0:
+            floor = expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
+            raise SceneError(f"{self.source}: surface_tension.sigma: expected at least {floor:.4g} N/m, the surface "
+                             f"energy of solver.expansion_stiffness alone (got {sigma:g})")
 
     def _check_contact_angles(self) -> None:
         for i in range(len(self.model.solid)):
@@ -423,6 +444,9 @@ class Scene:
         cohesion = self.cohesion
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
+        if self.model.solver.expansion_stiffness > 0.0:
+            raise SceneError(f"{self.source}: solid[{index}].contact_angle: not calibrated with solver.expansion_stiffness "
+                             "> 0; give the solid's adhesion instead")
         try:
             return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support)
         except ValueError as exc:
@@ -477,7 +501,8 @@ class Scene:
         """kappa_f: as given, or from sigma (N/m) through meniscus.surface_units."""
         st, sim = self.model.surface_tension, self.model.simulation
         if st.sigma is not None:
-            return st.sigma / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
+            cohesive = st.sigma - expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
+            return cohesive / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
         return st.cohesion or 0.0
 
     @property

@@ -83,12 +83,13 @@ def resolve_device(requested: str) -> str:
 class ParticleFields:
     """Per-particle quantities the descent evaluates at one set of positions."""
 
-    NAMES = ("rho", "normal_integral", "fp", "fpp", "adhesion_n")
+    NAMES = ("rho", "normal_integral", "fp", "fp_solid", "fpp", "adhesion_n")
 
     def __init__(self, n: int, device: str) -> None:
         self.rho = wp.zeros(n, dtype=float, device=device)
         self.normal_integral = wp.zeros(n, dtype=wp.vec3, device=device)
         self.fp = wp.zeros(n, dtype=float, device=device)
+        self.fp_solid = wp.zeros(n, dtype=float, device=device)
         self.fpp = wp.zeros(n, dtype=float, device=device)
         self.adhesion_n = wp.zeros(n, dtype=wp.vec3, device=device)
 
@@ -164,6 +165,7 @@ class Simulation:
         p.rho0 = rho0
         p.volume = d0**3
         p.stiffness = sc.model.solver.bulk_stiffness
+        p.expansion = sc.model.solver.expansion_stiffness
         p.inertia_weight = mass / self.dt**2
         cohesion = sc.cohesion * sc.surface_unit
         p.cohesion_weight = 0.5 * cohesion * d0**6

@@ -21,7 +21,7 @@ from __future__ import annotations
 import warp as wp
 
 from meniscus.boundary import BoundaryTerms, boundary_integrals
-from meniscus.energies.bulk import bulk_curvature, bulk_derivative, bulk_energy
+from meniscus.energies.bulk import bulk_curvature, bulk_energy, compression_derivative, expansion_derivative
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
 from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
 from meniscus.kernels import kernel_grad, kernel_w
@@ -49,6 +49,7 @@ class FluidParams:
     rho0: float
     volume: float  # V0 = d0^3
     stiffness: float  # lambda of the bulk energy, Pa
+    expansion: float  # mu, its resistance to expansion, Pa (meniscus.energies.bulk)
     inertia_weight: float  # m / dt^2
 
 
@@ -151,6 +152,7 @@ def density_energy(
     rho: wp.array(dtype=float),
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
+    fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
     energy: wp.array2d(dtype=wp.float64),
@@ -160,7 +162,8 @@ def density_energy(
     chunks: int,
     chunk: int,
 ):
-    """Density (fluid sum + rho0 Phi), N, f', f'', the adhesion gradient, and the energy sum."""
+    """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
+    part (what the solid's term sees), f'', the adhesion gradient, and the energy sum."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
@@ -181,12 +184,16 @@ def density_energy(
         if P.surface != 0:
             e_coh += cohesion_pair_energy(r, P.h_psi, P.cohesion_weight)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
-    r = P.mass * acc + P.rho0 * b.phi
+    r_fluid = P.mass * acc
+    r = r_fluid + P.rho0 * b.phi
     rho[i] = r
     normal_integral[i] = b.n_w
-    fp[i] = bulk_derivative(r, P.rho0, P.stiffness)
-    fpp[i] = bulk_curvature(r, P.rho0, P.stiffness)
-    e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, P.rho0, P.stiffness)
+    f_solid = compression_derivative(r, P.rho0, P.stiffness)
+    fp_solid[i] = f_solid
+    fp[i] = f_solid + expansion_derivative(r_fluid, P.rho0, P.expansion)
+    fpp[i] = bulk_curvature(r, r_fluid, P.rho0, P.stiffness, P.expansion)
+    e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, r_fluid, P.rho0, P.stiffness,
+                                                                                 P.expansion)
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
         e += e_coh + P.volume * b.adhesion
@@ -203,6 +210,7 @@ def energy_gradient(
     done: wp.array(dtype=wp.int32),
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
+    fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
     grad: wp.array(dtype=wp.vec3),
@@ -213,7 +221,7 @@ def energy_gradient(
     chunks: int,
     chunk: int,
 ):
-    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_i rho0 N_i] + surface, and D_i.
+    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_solid,i rho0 N_i] + surface, and D_i.
 
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
@@ -246,7 +254,7 @@ def energy_gradient(
             surf += cohesion_pair_gradient(d, r, P.h_psi, P.cohesion_weight)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
-        P.mass * pair - fp[i] * P.rho0 * normal_integral[i]
+        P.mass * pair - fp_solid[i] * P.rho0 * normal_integral[i]
     )
     if P.surface != 0:
         g += surf - P.volume * adhesion_n[i]
@@ -420,12 +428,14 @@ def commit_trial(
     rho_trial: wp.array(dtype=float),
     n_trial: wp.array(dtype=wp.vec3),
     fp_trial: wp.array(dtype=float),
+    fp_solid_trial: wp.array(dtype=float),
     fpp_trial: wp.array(dtype=float),
     adh_trial: wp.array(dtype=wp.vec3),
     x: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     n: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
+    fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adh: wp.array(dtype=wp.vec3),
 
@@ -440,6 +450,7 @@ def commit_trial(
     rho[i] = rho_trial[i]
     n[i] = n_trial[i]
     fp[i] = fp_trial[i]
+    fp_solid[i] = fp_solid_trial[i]
     fpp[i] = fpp_trial[i]
     adh[i] = adh_trial[i]
 

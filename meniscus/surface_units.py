@@ -13,6 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from meniscus.energies.bulk import expansion_energy
+from meniscus.kernels import lattice_weights
 from meniscus.surface_tables import PSI
 
 REFERENCE_STEP = 1.0e-3  # s: a coefficient kappa means K = kappa rho0 d0^4 / REFERENCE_STEP^2
@@ -49,3 +51,15 @@ def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float)
     # a particle in layer d (0 = outermost) misses the neighbours whose layer offset exceeds d
     missing = sum(pair[g[:, 2] / spacing > d].sum() for d in range(n + 1))
     return float(-weight * missing / spacing**2)
+
+
+@lru_cache(maxsize=16)
+def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
+    """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.energies.bulk)
+    on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
+    offsets, w = lattice_weights(spacing, support)
+    total = 0.0
+    for depth in range(int(np.ceil(support / spacing)) + 1):
+        deficit = w[offsets[:, 2] > depth].sum() / w.sum()  # the neighbours above the surface are missing
+        total += expansion_energy(float(deficit), float(expansion)) * spacing**3
+    return total / spacing**2

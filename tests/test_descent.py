@@ -42,13 +42,19 @@ FLOOR = {"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.08}
 CEILING = {"shape": "plane", "size": [0.1, 0.1], "translation": [0.0, 0.0, 0.028], "adhesion": 0.05}
 
 
-@pytest.mark.parametrize("case", ["bulk in a tank", "cohesion and adhesion on a floor", "adhesion under a shell",
+@pytest.mark.parametrize("case", ["bulk in a tank", "bulk resisting expansion in a tank", "cohesion and adhesion on a floor", "adhesion under a shell",
                                   "cohesion and adhesion on a floor, colour support 0.625 h",
                                   "adhesion under a shell, colour support 0.625 h"])
 def test_gradient_matches_finite_differences_of_total_energy(case):
     if case == "bulk in a tank":
         sim = make_sim()
         x, _ = perturbed(sim)
+    elif case == "bulk resisting expansion in a tank":  # unstretched: particles in every part of f
+        sim = make_sim(expansion_stiffness=2e5)
+        x, _ = perturbed(sim, stretch=1.0)
+        energy_at(sim, x)
+        deficit = 1.0 - sim.densities() / 1000.0
+        assert np.histogram(deficit, [-1.0, 0.0, 0.02, 0.05, 1.0])[0].min() >= 1
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
         wide = 0.625 if "colour support" in case else 0.5  # Psi (pairs and the solid's) out to 1.25 h; W still h
         sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05, colour_support=wide)
@@ -69,16 +75,26 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
             assert g[i, k] == pytest.approx(fd, rel=2e-2, abs=2e-3 * np.abs(g).max())
 
 
-def test_energy_matches_independent_evaluation_without_solids():
-    sim = make_sim(solids=())
-    x, xp = perturbed(sim, seed=1)
+def expansion_by_quadrature(deficit: np.ndarray, mu: float) -> np.ndarray:
+    """The expansion energy as the integral of its force: mu d up to 2%, faded smoothly to 0 at 5%."""
+    t = np.linspace(0.0, 1.0, 20001)
+    force = np.where(t <= 0.02, mu * t, mu * 0.02 * (1 - 3 * ((t - 0.02) / 0.03) ** 2 + 2 * ((t - 0.02) / 0.03) ** 3))
+    force[t >= 0.05] = 0.0
+    energy = np.concatenate([[0.0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(t))])
+    return np.interp(deficit, t, energy)
+
+
+@pytest.mark.parametrize("expansion", [0.0, 3e5])
+def test_energy_matches_independent_evaluation_without_solids(expansion):
+    sim = make_sim(solids=(), expansion_stiffness=expansion)
+    x, xp = perturbed(sim, seed=1, stretch=1.0 if expansion else 0.85)
     e = energy_at(sim, x)
     d0, h = 0.005, 0.012
     m = 1000.0 * d0**3
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     rho = m * lattice_correction(d0, h) * spline_w(r, h).sum(axis=1)
     s = np.maximum(rho / 1000.0, 1.0)
-    bulk = d0**3 * 0.25 * sim.params.stiffness * (s**2 - 1) ** 2
+    bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(1.0 - rho / 1000.0, expansion))
     inertia = 0.5 * sim.params.inertia_weight * ((x - xp.astype(np.float64)) ** 2).sum(axis=1)
     assert e == pytest.approx((bulk + inertia).sum(), rel=1e-4)
 

@@ -35,10 +35,11 @@ def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT, kick_fraction
                                                f"surface_tension.colour_support={colour_support}", "solid=[]",
                                                *settings])
     sim = Simulation(scene)
-    st = sigma(cohesion, colour_support)
+    st = sigma(cohesion, colour_support, scene.model.solver.expansion_stiffness)
     radius = (3 * sim.count * scene.spacing**3 / (4 * math.pi)) ** (1 / 3)
     omega = math.sqrt(8 * st / (1000.0 * radius**3))
     sim.advance(SETTLE)
+    settled = interior_density(sim)
     d = sim.positions() - sim.positions().mean(axis=0)
     kick = kick_fraction * omega * d * np.array([-0.5, -0.5, 1.0])
     sim.v[: sim.count].assign((sim.velocities() + kick).astype(np.float32))
@@ -54,7 +55,15 @@ def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT, kick_fraction
     period = 2 * float(np.mean(np.diff(crossings))) if len(crossings) >= 2 else float("nan")
     predicted = 2 * math.pi / omega
     return {"sigma": st, "radius": radius, "period_measured": period, "period_rayleigh": predicted,
-            "ratio": period / predicted, "crossings": crossings, "signal": signal[::3]}
+            "ratio": period / predicted, "interior_density": [settled, interior_density(sim)],
+            "crossings": crossings, "signal": signal[::3]}
+
+
+def interior_density(sim: Simulation) -> float:
+    """Median rho / rho0 of the 30% of particles nearest the centroid (the free drop's interior)."""
+    d = np.linalg.norm(sim.positions() - sim.positions().mean(axis=0), axis=1)
+    inner = d <= np.quantile(d, 0.3)
+    return float(np.median(sim.densities()[inner]) / sim.params.rho0)
 
 
 if __name__ == "__main__":
