@@ -1,9 +1,10 @@
-"""Particle neighbour lists, built once per step with a skin.
+"""Particle neighbour lists with a skin, kept over steps while the particles stay near.
 
-A Warp hash grid finds, for every particle, all others within h + skin of its predicted
-position; the descent then loops over these compact lists. The lists stay exact for the whole
-step because the descent keeps every particle within skin/2 of where the lists were built (a
-trust region, `meniscus.solver.trial_positions`).
+A Warp hash grid finds, for every particle, all others within h + skin + 2 slack of its predicted
+position; the descent then loops over these compact lists. The lists stay exact for a step because
+the descent keeps every particle within skin/2 of its predicted position (a trust region,
+`meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
+lists were built: on the CPU they are rebuilt only when some particle has drifted further.
 """
 
 from __future__ import annotations
@@ -90,14 +91,31 @@ def build_lists(
         split_band(xi, x, indices, base, inner, inner_support * inner_support)
 
 
+@wp.kernel
+def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), slack: float,
+               drifted: wp.array(dtype=wp.int32), chunks: int, chunk: int):
+    """drifted[0] = 1 if some particle lies further than `slack` from where the lists were built
+    (or is not finite: the lists are then rebuilt, as before any step, and the health check stops the run)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    d = x[i] - x_built[i]
+    near = wp.dot(d, d) <= slack * slack
+    if not near:
+        drifted[0] = 1  # every writer writes the same value
+
+
 class NeighborLists:
     """Per-particle lists of every other particle within `radius` (self excluded): those within
-    `inner_support` first, then those within `support`, then the rest."""
+    `inner_support` first, then those within `support`, then the rest.
+
+    `refresh` keeps the lists while every particle is within `slack` of where they were built
+    (`radius` must include twice the slack); on CUDA it rebuilds every time, as the test would read
+    a flag back to the host inside the step."""
 
     def __init__(self, capacity: int, radius: float, support: float, launch: Launcher,
-                 max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None) -> None:
+                 max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None, slack: float = 0.0) -> None:
         device = launch.device
         self.radius = radius
+        self.slack = slack if device == "cpu" else 0.0
         self.support = support  # entries within it come first in each list
         self.inner_support = support if inner_support is None else inner_support  # and within it, first of all
         self.launch = launch
@@ -106,9 +124,35 @@ class NeighborLists:
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
         self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
+        self.x_built = wp.zeros(capacity if self.slack > 0.0 else 0, dtype=wp.vec3, device=device)
+        self.drifted = wp.zeros(1, dtype=wp.int32, device=device)
+        self.current = False  # the lists were built for the particles the next refresh sees
+        self.builds = 0
 
     def build(self, x: wp.array, count: int) -> None:
+        """Lists at x, whatever they were; the next `refresh` rebuilds (x need not be a step's x*)."""
+        self._build(x, count)
+        self.current = False
+
+    def invalidate(self) -> None:
+        """The particles were renumbered, added or removed: the next `refresh` rebuilds."""
+        self.current = False
+
+    def refresh(self, x: wp.array, count: int) -> None:
+        """Lists valid for positions within `slack` of x plus the trust region: kept if they are."""
+        if self.current and self.slack > 0.0:
+            self.drifted.zero_()
+            self.launch(find_drift, count, [x, self.x_built, self.slack, self.drifted], light=True)
+            if not self.drifted.numpy()[0]:
+                return
+        self._build(x, count)
+        if self.slack > 0.0:
+            wp.copy(self.x_built, x, count=count)
+        self.current = True
+
+    def _build(self, x: wp.array, count: int) -> None:
         self.grid.build(x[:count], self.radius)
         self.launch(build_lists, count,
                     [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors,
                      self.counts, self.indices, self.overflow])
+        self.builds += 1

@@ -28,9 +28,11 @@ from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
+from meniscus.surface_kernel import psi_table
 from meniscus.wetness import WetTraces
 
 SKIN = 0.25  # neighbour skin as a fraction of h
+LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
 
 
@@ -160,6 +162,8 @@ class Simulation:
         p = K.FluidParams()
         p.h = h
         p.h_psi = sc.psi_support
+        p.inv_h_psi = 1.0 / sc.psi_support
+        p.psi_table = psi_table(self.device)
         p.trust = 0.5 * SKIN * h
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
@@ -207,12 +211,15 @@ class Simulation:
         # descent iterations between exact integrations of the triangles: 1 exact throughout, 0 once a step
         self.boundary_refresh = {"every_iteration": 1, "every_step": 0}.get(update, update)
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
-        # the trust region keeps pair distances within SKIN h of the lists' (2 x 0.5 SKIN h): reach + SKIN h covers both
-        reach = max(self.scene.support, self.scene.psi_support)
-        radius = reach + SKIN * self.scene.support
-        capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (self.scene.support * (1.0 + SKIN))) ** 3)))
+        # pair distances stay within 2 (0.5 SKIN h + slack) of the lists': the trust region around x*,
+        # and x* within the slack of where the lists were built
+        h = self.scene.support
+        reach = max(h, self.scene.psi_support)
+        slack = LIST_SLACK * h
+        radius = reach + SKIN * h + 2.0 * slack
+        capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (h * (1.0 + SKIN))) ** 3)))
         # the density pairs (within h) first, then the rest of the cohesion pairs, then the skin
-        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=self.scene.support)
+        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=h, slack=slack)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
@@ -304,6 +311,7 @@ class Simulation:
         if count != self.count:
             self.count = count
             self.launch.forget()  # launches are recorded for one particle count
+            self.neighbors.invalidate()
 
     def step(self) -> None:
         """One time step of length dt."""
@@ -324,7 +332,7 @@ class Simulation:
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
                                    self.gap, self.correction, self.params.trust * self.warm_start, self.carry],
                     light=True)
-        self.neighbors.build(self.x_pred, n)
+        self.neighbors.refresh(self.x_pred, n)
         self._descend()
         self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)
         self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], light=True)
@@ -378,6 +386,7 @@ class Simulation:
         if n > self.capacity or (not self.sources.nozzles and not self.sources.sinks and n != self.count):
             raise ValueError(f"the checkpoint holds {n} particles, the scene makes {self.count}")
         self._set_count(n)
+        self.neighbors.invalidate()  # as after the frame this state was saved at (its output rebuilt them)
         for name in ("x", "v", "correction"):
             getattr(self, name)[:n].assign(state[name])
         self.sources.restore(state["emitters"])

@@ -41,6 +41,8 @@ SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
 class FluidParams:
     h: float  # kernel support
     h_psi: float  # support of the cohesion pair kernel Psi (h at colour support h/2)
+    inv_h_psi: float  # 1 / h_psi
+    psi_table: wp.array(dtype=wp.vec4)  # Psi's shape (meniscus.surface_kernel.psi_table)
     trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
     max_neighbors: int
     cohesion_weight: float  # K_f V0^2 / 2 (J m^5)
@@ -182,7 +184,7 @@ def density_energy(
         if r2 < h2:
             acc += kernel_w(r, P.h)
         if P.surface != 0:
-            e_coh += cohesion_pair_energy(r, P.h_psi, P.cohesion_weight)
+            e_coh += cohesion_pair_energy(r, P.inv_h_psi, P.cohesion_weight, P.psi_table)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r_fluid = P.mass * acc
     r = r_fluid + P.rho0 * b.phi
@@ -251,7 +253,7 @@ def energy_gradient(
             self_grad += gw
             cross_curv += fpp[j] * wp.dot(gw, gw)
         if P.surface != 0:
-            surf += cohesion_pair_gradient(d, r, P.h_psi, P.cohesion_weight)
+            surf += cohesion_pair_gradient(d, r, P.inv_h_psi, P.cohesion_weight, P.psi_table)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp_solid[i] * P.rho0 * normal_integral[i]

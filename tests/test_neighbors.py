@@ -8,6 +8,8 @@ import warp as wp
 
 from meniscus.neighbors import NeighborLists
 from meniscus.parallel import Launcher
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -28,3 +30,58 @@ def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int) -> Non
         assert sorted(row) == sorted(expected)
         band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
         assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
+
+
+def pairs_within(x: np.ndarray, i: int, radius: float) -> set[int]:
+    dist = np.linalg.norm(x.astype(np.float64) - x[i], axis=1)
+    return set(np.flatnonzero(dist < radius)) - {i}
+
+
+def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> None:
+    rng = np.random.default_rng(11)
+    n, reach, slack = 1200, 0.015, 0.001
+    x0 = rng.uniform(0.0, 0.08, size=(n, 3)).astype(np.float32)
+    lists = NeighborLists(n, reach + 2 * slack, reach, Launcher("cpu", 2), max_neighbors=128, slack=slack)
+    x = wp.array(x0, dtype=wp.vec3, device="cpu")
+    lists.refresh(x, n)
+    step = rng.normal(size=(n, 3))
+    x1 = (x0 + 0.95 * slack * step / np.linalg.norm(step, axis=1, keepdims=True)).astype(np.float32)
+    x.assign(x1)
+    lists.refresh(x, n)
+    assert lists.builds == 1  # every particle within the slack: kept
+    counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
+    for i in range(0, n, 5):
+        assert pairs_within(x1, i, reach) <= set(indices[i, :counts[i]])
+    x1[17] += np.float32(1.05 * slack)
+    x.assign(x1)
+    lists.refresh(x, n)
+    assert lists.builds == 2  # one particle past it: rebuilt where the particles are now
+    counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
+    for i in range(0, n, 5):
+        assert sorted(indices[i, :counts[i]]) == sorted(pairs_within(x1, i, reach + 2 * slack))
+    x1[3] = np.nan  # a particle gone bad: rebuilt too (the health check stops the run after the step)
+    x.assign(x1)
+    lists.refresh(x, n)
+    assert lists.builds == 3
+
+
+def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -> None:
+    """The invariant the step relies on, checked by brute force at each step's final positions:
+    every pair within the pair loops' reach is in the lists, though they are not rebuilt every step."""
+    scene = Scene.from_dict({
+        "simulation": {"device": "cpu", "gravity": [0.0, 0.0, -1.0]},
+        "surface_tension": {"cohesion": 0.07102},
+        "fluid": [{"shape": "sphere", "particles": 400, "center": [0.0, 0.0, 0.02]}],
+        "solid": [{"shape": "plane", "size": [0.2, 0.2], "adhesion": 0.03551}],
+    })
+    sim = Simulation(scene, threads=2)
+    lists = sim.neighbors
+    reach = max(scene.support, scene.psi_support)
+    steps = 40  # the fall and the landing
+    for _ in range(steps):
+        sim.step()
+        x, n, width = sim.positions(), sim.count, lists.max_neighbors
+        counts, indices = lists.counts.numpy(), lists.indices.numpy()[: n * width].reshape(n, width)
+        for i in range(0, n, 3):
+            assert pairs_within(x, i, reach) <= set(indices[i, :counts[i]])
+    assert 1 < lists.builds <= 0.75 * steps  # 23 of 40 when written

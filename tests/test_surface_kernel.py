@@ -9,7 +9,7 @@ import pytest
 import warp as wp
 from scipy.integrate import quad
 
-from meniscus.surface_kernel import dpsi_of_q, eta_psi_of_q, pf_psi_of_q, psi_of_q
+from meniscus.surface_kernel import PSI_INTERVALS, dpsi_of_q, eta_psi_of_q, pf_psi_of_q, psi_of_q, psi_table
 from tests.test_boundary import H, integrals, solid_set
 from tools.derive_surface_kernel import psi as psi_reference
 
@@ -17,17 +17,17 @@ QS = np.linspace(0.0, 1.0, 33)
 
 
 @wp.kernel
-def _eval(q: wp.array(dtype=float), out: wp.array2d(dtype=float)):
+def _eval(q: wp.array(dtype=float), table: wp.array(dtype=wp.vec4), out: wp.array2d(dtype=float)):
     i = wp.tid()
-    out[i, 0] = psi_of_q(q[i])
-    out[i, 1] = dpsi_of_q(q[i])
+    out[i, 0] = psi_of_q(q[i], table)
+    out[i, 1] = dpsi_of_q(q[i], table)
     out[i, 2] = pf_psi_of_q(q[i])
     out[i, 3] = eta_psi_of_q(q[i])
 
 
 def evaluate(qs: np.ndarray) -> np.ndarray:
     out = wp.zeros((len(qs), 4), dtype=float)
-    wp.launch(_eval, len(qs), [wp.array(qs.astype(np.float32), dtype=float), out])
+    wp.launch(_eval, len(qs), [wp.array(qs.astype(np.float32), dtype=float), psi_table("cpu"), out])
     return out.numpy().astype(np.float64)
 
 
@@ -38,6 +38,25 @@ def test_psi_matches_its_definition_and_integrates_to_zero():
     total = quad(lambda r: 4 * np.pi * r * r * psi_reference(r), 0, 1, points=[0.25, 0.5, 0.75], limit=200)[0]
     assert abs(total) < 1e-9 * ref[0]
     assert ref[0] > 0 and ref.min() < 0  # repulsive core, attractive tail
+
+
+def test_psi_pieces_are_continuous_with_their_slopes_and_vanish_at_the_support():
+    """The Hermite pieces of psi_table: value and slope agree across every node (from either side),
+    the slope is the derivative of the values (central differences between nodes), and both are
+    zero at q = 1 and beyond."""
+    n = int(PSI_INTERVALS)
+    nodes = np.arange(1, n) / n
+    eps = 1e-4 / n
+    left, right = evaluate(nodes - eps), evaluate(nodes + eps)
+    scale = np.abs(evaluate(np.linspace(0.0, 1.0, 1001))[:, :2]).max(axis=0)
+    assert np.abs(right[:, 0] - left[:, 0]).max() < 2e-3 * scale[0] / n
+    assert np.abs(right[:, 1] - left[:, 1]).max() < 2e-3 * scale[1]
+    mid = (np.arange(n) + 0.37) / n
+    h = 1e-3 / n
+    fd = (evaluate(mid + h)[:, 0] - evaluate(mid - h)[:, 0]) / (2 * h)
+    assert np.allclose(evaluate(mid)[:, 1], fd, atol=2e-3 * scale[1])
+    assert np.all(evaluate(np.array([1.0, 1.2]))[:, :2] == 0.0)
+    assert np.abs(evaluate(np.array([1.0 - 1e-6]))[0, :2]).max() < 1e-3 * scale[1]
 
 
 def test_derivative_and_antiderivatives():
