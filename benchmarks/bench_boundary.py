@@ -18,6 +18,7 @@ import trimesh
 import warp as wp
 
 from meniscus.boundary import BoundaryTerms, boundary_integrals
+from meniscus.surface_kernel import PsiKernel, psi_kernel
 from meniscus.face import procedural_head
 from meniscus.simulation import init_warp
 
@@ -28,9 +29,9 @@ H = 2.4 * D0
 @wp.kernel
 def evaluate(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
              two_sided: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), adhesion: wp.array(dtype=float),
-             h: float, out: wp.array(dtype=BoundaryTerms)):
+             h: float, K: PsiKernel, out: wp.array(dtype=BoundaryTerms)):
     i = wp.tid()
-    out[i] = boundary_integrals(x[i], mesh, points, indices, two_sided, skip, adhesion, h, h)
+    out[i] = boundary_integrals(x[i], mesh, points, indices, two_sided, skip, adhesion, h, K)
 
 
 @wp.kernel
@@ -62,7 +63,7 @@ def main(count: int = 20000, repeats: int = 5) -> dict:
     out = wp.zeros(count, dtype=BoundaryTerms)
     reach = wp.zeros(count, dtype=wp.int32)
     wp.launch(count_in_reach, count, [x, bvh.id, H, reach])
-    args = [x, bvh.id, points, indices, zeros, zeros, adhesion, H, out]
+    args = [x, bvh.id, points, indices, zeros, zeros, adhesion, H, psi_kernel(H, "cpu"), out]
     wp.launch(evaluate, count, args)
     t0 = time.perf_counter()
     for _ in range(repeats):

@@ -33,7 +33,7 @@ from __future__ import annotations
 import warp as wp
 
 from meniscus.kernels import eta_of_q, pf_of_q
-from meniscus.surface_kernel import eta_psi_of_q, pf_psi_of_q
+from meniscus.surface_kernel import PsiKernel, eta_psi_of_q, pf_psi_of_q
 
 # 8-point Gauss-Legendre rule on [-1, 1], symmetric nodes +-x_k with weights w_k.
 GAUSS_X = wp.constant(wp.vec4(0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363))
@@ -68,7 +68,7 @@ BOTH = wp.constant(3)  # or both, when their supports are the same and so are th
 
 
 @wp.func
-def ray_part(rho: float, z: float, zeta: float, support: float, psi: bool) -> wp.vec2:
+def ray_part(rho: float, z: float, zeta: float, support: float, psi: bool, K: PsiKernel) -> wp.vec2:
     """The part of the (Phi, A) integrands per radian, of W or of Psi, that depends on where the ray
     leaves the triangle (at rho in the plane); the rest depends on the height alone (far_integrands)."""
     q_r = wp.min(wp.sqrt(rho * rho + z * z) / support, 1.0)
@@ -76,22 +76,22 @@ def ray_part(rho: float, z: float, zeta: float, support: float, psi: bool) -> wp
     if q_r > 0.0:
         ratio = wp.min(zeta / q_r, 1.0)
     if psi:
-        return wp.vec2(-ratio * pf_psi_of_q(q_r), eta_psi_of_q(q_r))
+        return wp.vec2(-ratio * pf_psi_of_q(q_r, K), eta_psi_of_q(q_r, K))
     return wp.vec2(-ratio * pf_of_q(q_r), eta_of_q(q_r))
 
 
 @wp.func
-def far_ray_part(zeta: float, zeta_psi: float) -> wp.vec4:
+def far_ray_part(zeta: float, zeta_psi: float, K: PsiKernel) -> wp.vec4:
     """ray_part of W and of Psi for rays that leave the support before the triangle ends (q_r = 1)."""
-    return wp.vec4(-zeta * pf_of_q(1.0), eta_of_q(1.0), -zeta_psi * pf_psi_of_q(1.0), eta_psi_of_q(1.0))
+    return wp.vec4(-zeta * pf_of_q(1.0), eta_of_q(1.0), -zeta_psi * pf_psi_of_q(1.0, K), eta_psi_of_q(1.0, K))
 
 
 @wp.func
-def far_integrands(zeta: float, zeta_psi: float) -> wp.vec4:
+def far_integrands(zeta: float, zeta_psi: float, K: PsiKernel) -> wp.vec4:
     """The whole integrands of W and of Psi for rays that leave the support before the triangle ends
     (zero once the height reaches the support: zeta = 1)."""
-    return far_ray_part(zeta, zeta_psi) + wp.vec4(pf_of_q(zeta), -eta_of_q(zeta), pf_psi_of_q(zeta_psi),
-                                                  -eta_psi_of_q(zeta_psi))
+    return far_ray_part(zeta, zeta_psi, K) + wp.vec4(pf_of_q(zeta), -eta_of_q(zeta), pf_psi_of_q(zeta_psi, K),
+                                                     -eta_psi_of_q(zeta_psi, K))
 
 
 @wp.func
@@ -107,7 +107,7 @@ def edge_chord(u: wp.vec3, e: wp.vec3, r2: float) -> wp.vec2:
 
 
 @wp.func
-def arc_correction(c: float, phi0: float, phi1: float, z: float, h: float, h_psi: float, kernels: int,
+def arc_correction(c: float, phi0: float, phi1: float, z: float, h: float, K: PsiKernel, kernels: int,
                    far: wp.vec4) -> wp.vec4:
     """Gauss rule over [phi0, phi1] of (integrands - their value for rays beyond the support), of
     the `kernels` chosen, for an edge at in-plane distance c > 0 from the foot point, with phi the
@@ -116,7 +116,7 @@ def arc_correction(c: float, phi0: float, phi1: float, z: float, h: float, h_psi
     mid = 0.5 * (phi0 + phi1)
     half = 0.5 * (phi1 - phi0)
     zeta = wp.min(wp.abs(z) / h, 1.0)
-    zeta_psi = wp.min(wp.abs(z) / h_psi, 1.0)
+    zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
     acc_w = wp.vec2(0.0, 0.0)
     acc_psi = wp.vec2(0.0, 0.0)
     for k in range(4):
@@ -124,25 +124,25 @@ def arc_correction(c: float, phi0: float, phi1: float, z: float, h: float, h_psi
             sgn = 1.0 - 2.0 * float(s)
             rho = c / wp.cos(mid + sgn * half * GAUSS_X[k])
             if (kernels & W_ONLY) != 0:
-                acc_w += GAUSS_W[k] * (ray_part(rho, z, zeta, h, False) - wp.vec2(far[0], far[1]))
+                acc_w += GAUSS_W[k] * (ray_part(rho, z, zeta, h, False, K) - wp.vec2(far[0], far[1]))
             if (kernels & PSI_ONLY) != 0:
-                acc_psi += GAUSS_W[k] * (ray_part(rho, z, zeta_psi, h_psi, True) - wp.vec2(far[2], far[3]))
+                acc_psi += GAUSS_W[k] * (ray_part(rho, z, zeta_psi, K.support, True, K) - wp.vec2(far[2], far[3]))
     return wp.vec4(acc_w[0], acc_w[1], acc_psi[0], acc_psi[1]) * half
 
 
 @wp.func
 def edge_arc(u: wp.vec3, e: wp.vec3, length: float, along: float, c: float, z: float, support: float, h: float,
-             h_psi: float, kernels: int, far: wp.vec4) -> wp.vec4:
+             K: PsiKernel, kernels: int, far: wp.vec4) -> wp.vec4:
     """The Gauss sum over the part of the edge u + t e within the circle of `support` around the foot."""
     t = edge_chord(u, e, support * support - z * z)
     if t[1] <= t[0]:
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
-    return arc_correction(c, wp.atan2(along + t[0] * length, c), wp.atan2(along + t[1] * length, c), z, h, h_psi,
+    return arc_correction(c, wp.atan2(along + t[0] * length, c), wp.atan2(along + t[1] * length, c), z, h, K,
                           kernels, far)
 
 
 @wp.func
-def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, h_psi: float, with_psi: bool,
+def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, K: PsiKernel, with_psi: bool,
                     far: wp.vec4) -> wp.vec4:
     """Where the edge u -> v (relative to the foot point) passes inside a support circle, the
     integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference,
@@ -157,12 +157,12 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, h_ps
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the foot point is on the edge's line: no area
     along = wp.dot(u, e_hat)  # where u lies along the edge's line, from the perpendicular foot
     c_abs = wp.abs(c)
-    if with_psi and h_psi == h:
-        arc = edge_arc(u, e, length, along, c_abs, z, h, h, h_psi, BOTH, far)
+    if with_psi and K.support == h:
+        arc = edge_arc(u, e, length, along, c_abs, z, h, h, K, BOTH, far)
     else:
-        arc = edge_arc(u, e, length, along, c_abs, z, h, h, h_psi, W_ONLY, far)
+        arc = edge_arc(u, e, length, along, c_abs, z, h, h, K, W_ONLY, far)
         if with_psi:
-            arc += edge_arc(u, e, length, along, c_abs, z, h_psi, h, h_psi, PSI_ONLY, far)
+            arc += edge_arc(u, e, length, along, c_abs, z, K.support, h, K, PSI_ONLY, far)
     if c < 0.0:
         return -arc  # the edge turns clockwise about n as seen from the foot point
     return arc
@@ -170,9 +170,9 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, h_ps
 
 @wp.func
 def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided: int, skip: int, h: float,
-                       h_psi: float, with_psi: bool) -> TriangleTerms:
+                       K: PsiKernel, with_psi: bool) -> TriangleTerms:
     """Phi_T and N_T of one triangle for a particle at x, for W (support h) and, when `with_psi`,
-    for Psi (support h_psi).
+    for Psi (support K.support).
 
     The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
     outside) plus a correction along each edge that enters a support circle. Bits of `skip` drop
@@ -187,7 +187,7 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     z = wp.dot(x - a, n)
     reach = h
     if with_psi:
-        reach = wp.max(h, h_psi)
+        reach = wp.max(h, K.support)
     if wp.abs(z) >= reach:
         return out
     foot = x - z * n
@@ -199,16 +199,16 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
         if lowest < -1.0e-7 * area2:
             return out
     zeta = wp.min(wp.abs(z) / h, 1.0)
-    zeta_psi = wp.min(wp.abs(z) / h_psi, 1.0)
+    zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
     sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
-    s = sweep * far_integrands(zeta, zeta_psi)
-    far = far_ray_part(zeta, zeta_psi)
+    s = sweep * far_integrands(zeta, zeta_psi, K)
+    far = far_ray_part(zeta, zeta_psi, K)
     if (skip & 1) == 0:
-        s += edge_correction(ua, ub, n, z, h, h_psi, with_psi, far)
+        s += edge_correction(ua, ub, n, z, h, K, with_psi, far)
     if (skip & 2) == 0:
-        s += edge_correction(ub, uc, n, z, h, h_psi, with_psi, far)
+        s += edge_correction(ub, uc, n, z, h, K, with_psi, far)
     if (skip & 4) == 0:
-        s += edge_correction(uc, ua, n, z, h, h_psi, with_psi, far)
+        s += edge_correction(uc, ua, n, z, h, K, with_psi, far)
     nf = n
     if z < 0.0:
         if two_sided == 0:
@@ -218,8 +218,8 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     out.phi = s[0]
     out.n_w = nf * (s[1] / h)
     if with_psi:
-        out.phi_psi = s[2] / (h_psi * h_psi)
-        out.n_psi = nf * (s[3] / (h_psi * h_psi * h_psi))
+        out.phi_psi = s[2] * (K.inv_support * K.inv_support)
+        out.n_psi = nf * (s[3] * (K.inv_support * K.inv_support * K.inv_support))
     return out
 
 
@@ -241,19 +241,19 @@ def boundary_integrals(
     skip_edges: wp.array(dtype=wp.int32),
     adhesion: wp.array(dtype=float),
     h: float,
-    h_psi: float,
+    K: PsiKernel,
 ) -> BoundaryTerms:
     """Phi and N over every triangle within h of x, and the adhesion-weighted Psi integrals over
-    those within h_psi (only for triangles with adhesion: the others add nothing)."""
+    those within Psi's support (only for triangles with adhesion: the others add nothing)."""
     acc = BoundaryTerms()
-    r = wp.max(h, h_psi)
+    r = wp.max(h, K.support)
     ext = wp.vec3(r, r, r)
     query = wp.mesh_query_aabb(mesh, x - ext, x + ext)
     f = int(0)
     while wp.mesh_query_aabb_next(query, f):
         k = adhesion[f]
         t = triangle_integrals(x, points[indices[3 * f + 0]], points[indices[3 * f + 1]], points[indices[3 * f + 2]],
-                               two_sided[f], skip_edges[f], h, h_psi, k != 0.0)
+                               two_sided[f], skip_edges[f], h, K, k != 0.0)
         acc.phi += t.phi
         acc.n_w += t.n_w
         acc.adhesion += k * t.phi_psi

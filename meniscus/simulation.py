@@ -28,7 +28,7 @@ from meniscus.parallel import ROW_WIDTH, Launcher, default_threads
 from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
-from meniscus.surface_kernel import psi_table
+from meniscus.surface_kernel import psi_kernel
 from meniscus.wetness import WetTraces
 
 SKIN = 0.25  # neighbour skin as a fraction of h
@@ -112,6 +112,7 @@ class Simulation:
         self.launch = Launcher(self.device, threads or sim.threads or default_threads())
         for module in (solver, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
+        self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
             scene.warn_about_contact_angles()
@@ -151,7 +152,7 @@ class Simulation:
         s.friction = self.solids.friction
         s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
-        s.h_psi = self.scene.psi_support
+        s.psi = self.psi
         return s
 
     def _fluid_params(self) -> K.FluidParams:
@@ -161,9 +162,7 @@ class Simulation:
         mass = rho0 * d0**3
         p = K.FluidParams()
         p.h = h
-        p.h_psi = sc.psi_support
-        p.inv_h_psi = 1.0 / sc.psi_support
-        p.psi_table = psi_table(self.device)
+        p.psi = self.psi
         p.trust = 0.5 * SKIN * h
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0

@@ -26,6 +26,7 @@ from meniscus.energies.inertia import inertia_energy, inertia_gradient
 from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
 from meniscus.kernels import kernel_grad, kernel_w
 from meniscus.parallel import chunk_item
+from meniscus.surface_kernel import PsiKernel
 
 ARMIJO_C = 1.0e-4
 ALPHA_MIN = 1.0 / 1024.0
@@ -40,9 +41,7 @@ SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
 @wp.struct
 class FluidParams:
     h: float  # kernel support
-    h_psi: float  # support of the cohesion pair kernel Psi (h at colour support h/2)
-    inv_h_psi: float  # 1 / h_psi
-    psi_table: wp.array(dtype=wp.vec4)  # Psi's shape (meniscus.surface_kernel.psi_table)
+    psi: PsiKernel  # the cohesion pair kernel Psi, support h_psi (h at colour support h/2)
     trust: float  # how far the descent may take a particle from x* (half the neighbour skin)
     max_neighbors: int
     cohesion_weight: float  # K_f V0^2 / 2 (J m^5)
@@ -64,7 +63,7 @@ class SolidParams:
     skip_edges: wp.array(dtype=wp.int32)
     adhesion: wp.array(dtype=float)  # K_T of each triangle's solid, J/m
     friction: wp.array(dtype=float)  # of each triangle's solid
-    h_psi: float  # support of the surface pair kernel Psi, for the adhesion integrals
+    psi: PsiKernel  # the surface pair kernel Psi, for the adhesion integrals
     displacement: wp.array(dtype=wp.vec3)  # of each vertex over the step being taken (moving solids)
     triangles: int  # 0 when the scene has no solids
 
@@ -73,7 +72,7 @@ class SolidParams:
 def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
     if S.triangles == 0:
         return BoundaryTerms()
-    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h, S.h_psi)
+    return boundary_integrals(x, S.mesh, S.points, S.indices, S.two_sided, S.skip_edges, S.adhesion, h, S.psi)
 
 
 EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
@@ -174,7 +173,7 @@ def density_energy(
     e_coh = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
-    cut2 = wp.max(h2, P.h_psi * P.h_psi)
+    cut2 = wp.max(h2, P.psi.support * P.psi.support)
     for k in range(nbr_count[i]):
         d = xi - x[nbr_index[base + k]]
         r2 = wp.dot(d, d)
@@ -184,7 +183,7 @@ def density_energy(
         if r2 < h2:
             acc += kernel_w(r, P.h)
         if P.surface != 0:
-            e_coh += cohesion_pair_energy(r, P.inv_h_psi, P.cohesion_weight, P.psi_table)
+            e_coh += cohesion_pair_energy(r, P.cohesion_weight, P.psi)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r_fluid = P.mass * acc
     r = r_fluid + P.rho0 * b.phi
@@ -238,7 +237,7 @@ def energy_gradient(
     surf = wp.vec3(0.0, 0.0, 0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
-    cut2 = wp.max(h2, P.h_psi * P.h_psi)
+    cut2 = wp.max(h2, P.psi.support * P.psi.support)
     fp_i = fp[i]
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
@@ -253,7 +252,7 @@ def energy_gradient(
             self_grad += gw
             cross_curv += fpp[j] * wp.dot(gw, gw)
         if P.surface != 0:
-            surf += cohesion_pair_gradient(d, r, P.inv_h_psi, P.cohesion_weight, P.psi_table)
+            surf += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
     drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
         P.mass * pair - fp_solid[i] * P.rho0 * normal_integral[i]

@@ -13,6 +13,7 @@ import warp as wp
 from meniscus.boundary import boundary_integrals
 from meniscus.scene import Scene
 from meniscus.solids import SolidSet, build_solid
+from meniscus.surface_kernel import PsiKernel, psi_kernel
 from tests.helpers import H, quad_w, radial_mass_table, spline_w
 
 DISTANCES = np.array([1e-3, 0.1, 0.25, 0.5, 0.75, 0.95]) * H
@@ -22,9 +23,9 @@ MAX_HITS = 8
 @wp.kernel
 def _integrals(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, pts: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
                two: wp.array(dtype=wp.int32), skip: wp.array(dtype=wp.int32), adh: wp.array(dtype=float), h: float,
-               h_psi: float, out: wp.array(dtype=wp.vec4), psi_out: wp.array(dtype=wp.vec4)):
+               K: PsiKernel, out: wp.array(dtype=wp.vec4), psi_out: wp.array(dtype=wp.vec4)):
     i = wp.tid()
-    b = boundary_integrals(x[i], mesh, pts, idx, two, skip, adh, h, h_psi)
+    b = boundary_integrals(x[i], mesh, pts, idx, two, skip, adh, h, K)
     out[i] = wp.vec4(b.n_w[0], b.n_w[1], b.n_w[2], b.phi)
     psi_out[i] = wp.vec4(b.adhesion_n[0], b.adhesion_n[1], b.adhesion_n[2], b.adhesion)
 
@@ -59,7 +60,7 @@ def integrals(ss: SolidSet, points: np.ndarray, h_psi: float = H) -> tuple[np.nd
     xs = wp.array(points.astype(np.float32), dtype=wp.vec3)
     ones = wp.array(np.ones(ss.triangle_count, np.float32), dtype=float)
     wp.launch(_integrals, len(points), [xs, ss.mesh.id, ss.points, ss.indices, ss.two_sided, ss.skip_edges, ones, H,
-                                        h_psi, out, jac])
+                                        psi_kernel(h_psi, "cpu"), out, jac])
     return out.numpy().astype(np.float64), jac.numpy().astype(np.float64)
 
 

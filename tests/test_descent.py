@@ -58,7 +58,7 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
         wide = 0.625 if "colour support" in case else 0.5  # Psi (pairs and the solid's) out to 1.25 h; W still h
         sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05, colour_support=wide)
-        assert sim.params.h_psi == pytest.approx(2 * wide * 0.012) == sim.solid_params.h_psi
+        assert sim.params.psi.support == pytest.approx(2 * wide * 0.012) == sim.solid_params.psi.support
         x, _ = perturbed(sim, stretch=1.25)
         sim.x_pred.assign(x.astype(np.float32))
         assert sim.params.surface == 1

@@ -9,7 +9,8 @@ import pytest
 import warp as wp
 from scipy.integrate import quad
 
-from meniscus.surface_kernel import PSI_INTERVALS, dpsi_of_q, eta_psi_of_q, pf_psi_of_q, psi_of_q, psi_table
+from meniscus.surface_kernel import PSI_INTERVALS, PsiKernel, dpsi_of_q, eta_psi_of_q, pf_psi_of_q, psi_kernel, psi_of_q
+from meniscus.surface_tables import ETA_PSI, PF_PSI, PSI
 from tests.test_boundary import H, integrals, solid_set
 from tools.derive_surface_kernel import psi as psi_reference
 
@@ -17,17 +18,17 @@ QS = np.linspace(0.0, 1.0, 33)
 
 
 @wp.kernel
-def _eval(q: wp.array(dtype=float), table: wp.array(dtype=wp.vec4), out: wp.array2d(dtype=float)):
+def _eval(q: wp.array(dtype=float), K: PsiKernel, out: wp.array2d(dtype=float)):
     i = wp.tid()
-    out[i, 0] = psi_of_q(q[i], table)
-    out[i, 1] = dpsi_of_q(q[i], table)
-    out[i, 2] = pf_psi_of_q(q[i])
-    out[i, 3] = eta_psi_of_q(q[i])
+    out[i, 0] = psi_of_q(q[i], K)
+    out[i, 1] = dpsi_of_q(q[i], K)
+    out[i, 2] = pf_psi_of_q(q[i], K)
+    out[i, 3] = eta_psi_of_q(q[i], K)
 
 
 def evaluate(qs: np.ndarray) -> np.ndarray:
     out = wp.zeros((len(qs), 4), dtype=float)
-    wp.launch(_eval, len(qs), [wp.array(qs.astype(np.float32), dtype=float), psi_table("cpu"), out])
+    wp.launch(_eval, len(qs), [wp.array(qs.astype(np.float32), dtype=float), psi_kernel(1.0, "cpu"), out])
     return out.numpy().astype(np.float64)
 
 
@@ -40,8 +41,29 @@ def test_psi_matches_its_definition_and_integrates_to_zero():
     assert ref[0] > 0 and ref.min() < 0  # repulsive core, attractive tail
 
 
+def polynomial(rows: tuple, q: np.ndarray) -> np.ndarray:
+    """The fitted piecewise polynomial of surface_tables (the source of the Hermite pieces), in float64."""
+    k = np.minimum((4 * q).astype(int), 3)
+    t = 4 * q - k
+    return np.polynomial.polynomial.polyval(t, np.asarray(rows, np.float64)[k].T, tensor=False)
+
+
+def test_hermite_pieces_follow_the_fitted_polynomials():
+    """psi, pf_psi and eta_psi as evaluated in the kernels against the fitted polynomials they
+    resample: within 2e-7 of each one's largest value (float32 rounding included)."""
+    qs = np.linspace(0.0, 0.9999, 4001)
+    tab = evaluate(qs)
+    for column, rows in ((0, PSI), (2, PF_PSI), (3, ETA_PSI)):
+        ref = polynomial(rows, qs)
+        assert np.abs(tab[:, column] - ref).max() < 2e-7 * np.abs(ref).max()
+    beyond = evaluate(np.array([1.0, 1.5]))
+    assert np.all(beyond[0, 2:] == beyond[1, 2:])  # the antiderivatives stay at their q = 1 values
+    assert np.allclose(beyond[0, 2:], [polynomial(PF_PSI, np.array([1.0]))[0], polynomial(ETA_PSI, np.array([1.0]))[0]],
+                       atol=2e-7 * 10)
+
+
 def test_psi_pieces_are_continuous_with_their_slopes_and_vanish_at_the_support():
-    """The Hermite pieces of psi_table: value and slope agree across every node (from either side),
+    """The Hermite pieces of psi: value and slope agree across every node (from either side),
     the slope is the derivative of the values (central differences between nodes), and both are
     zero at q = 1 and beyond."""
     n = int(PSI_INTERVALS)

@@ -17,18 +17,16 @@ docs/method.md.
 
 import warp as wp
 
-from meniscus.surface_kernel import pair_energy, pair_force_along
+from meniscus.surface_kernel import PsiKernel, pair_energy, pair_force_along
 
 
 @wp.func
-def cohesion_pair_energy(r: float, inv_h: float, weight: float, table: wp.array(dtype=wp.vec4)) -> float:
-    """Particle i's half of the pair (i, j) energy at distance r; weight = K_f V^2 / 2, inv_h = 1/h_psi,
-    table = meniscus.surface_kernel.psi_table."""
-    return weight * pair_energy(r, inv_h, table)
+def cohesion_pair_energy(r: float, weight: float, K: PsiKernel) -> float:
+    """Particle i's half of the pair (i, j) energy at distance r; weight = K_f V^2 / 2."""
+    return weight * pair_energy(r, K)
 
 
 @wp.func
-def cohesion_pair_gradient(d: wp.vec3, r: float, inv_h: float, weight: float,
-                           table: wp.array(dtype=wp.vec4)) -> wp.vec3:
+def cohesion_pair_gradient(d: wp.vec3, r: float, weight: float, K: PsiKernel) -> wp.vec3:
     """d/dx_i of the pair's whole energy (both ordered halves), d = x_i - x_j, r = |d|: 2 weight grad Psi."""
-    return (2.0 * weight) * pair_force_along(d, r, inv_h, table)
+    return (2.0 * weight) * pair_force_along(d, r, K)
