@@ -21,6 +21,8 @@ import warp as wp
 
 from meniscus.scene import Emitter, Scene, Sink
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 OVERLAP = 0.8  # a layer point closer than this many d0 to a living particle is not emitted
 
 

@@ -15,6 +15,8 @@ import warp as wp
 
 from meniscus.parallel import Launcher, chunk_item
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 NONE = 2**31 - 1  # "not seen yet" for the atomic minima
 PROBLEMS = ("non-finite", "too fast", "compressed")
 _NONFINITE = wp.constant(0)

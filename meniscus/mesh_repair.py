@@ -19,6 +19,8 @@ import warp as wp
 
 from meniscus.scene import SceneError, SceneWarning
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 MAX_COORDINATE_IN_SPACINGS = 1.0e5  # float32 resolves 1e-3 d0 (the collision gap) up to ~1.6e5 d0 from the origin
 
 

@@ -24,6 +24,8 @@ from meniscus.scene import Scene, SceneError
 from meniscus.solids import SolidSet, load_mesh_file, place, rotation_matrix
 from meniscus.solver import SolidParams, face_normal
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 
 @wp.kernel
 def move_rigid(rest: wp.array(dtype=wp.vec3), first: int, turn: wp.mat33, shift: wp.vec3,

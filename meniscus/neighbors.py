@@ -13,6 +13,8 @@ import warp as wp
 
 from meniscus.parallel import Launcher, chunk_item
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 MAX_NEIGHBORS = 192
 
 

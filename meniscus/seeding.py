@@ -10,6 +10,8 @@ from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.solids import SolidSet, load_mesh_file
 from meniscus.solver import SolidParams, solid_integrals
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 
 def lattice_in_box(lower: np.ndarray, upper: np.ndarray, spacing: float) -> np.ndarray:
     """Cell centres of a cubic lattice filling [lower, upper]: the outer layer sits d0/2 inside."""

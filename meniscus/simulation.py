@@ -31,6 +31,8 @@ from meniscus.solids import SolidSet
 from meniscus.surface_kernel import psi_kernel
 from meniscus.wetness import WetTraces
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 SKIN = 0.25  # neighbour skin as a fraction of h
 LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0

@@ -28,6 +28,8 @@ from meniscus.kernels import kernel_grad, kernel_w
 from meniscus.parallel import chunk_item
 from meniscus.surface_kernel import PsiKernel
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 ARMIJO_C = 1.0e-4
 ALPHA_MIN = 1.0 / 1024.0
 # slots of the per-iteration sums

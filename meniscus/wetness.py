@@ -17,6 +17,8 @@ import warp as wp
 
 from meniscus.solids import SolidMesh
 
+wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
+
 
 @wp.kernel
 def wet_nearest_triangle(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, indices: wp.array(dtype=wp.int32),
