@@ -26,23 +26,16 @@ SIGMA = 8.0 / PI  # normalisation of w(q) in 3D with support h
 @wp.func
 def w_of_q(q: float) -> float:
     """Dimensionless cubic spline w(q); zero for q >= 1."""
-    if q <= 0.5:
-        return 6.0 * q * q * q - 6.0 * q * q + 1.0
-    if q < 1.0:
-        u = 1.0 - q
-        return 2.0 * u * u * u
-    return 0.0
+    u = wp.max(1.0 - q, 0.0)
+    inner = 6.0 * q * q * q - 6.0 * q * q + 1.0
+    return wp.where(q <= 0.5, inner, 2.0 * u * u * u)
 
 
 @wp.func
 def dw_of_q(q: float) -> float:
     """dw/dq of the cubic spline."""
-    if q <= 0.5:
-        return 18.0 * q * q - 12.0 * q
-    if q < 1.0:
-        u = 1.0 - q
-        return -6.0 * u * u
-    return 0.0
+    u = wp.max(1.0 - q, 0.0)
+    return wp.where(q <= 0.5, 18.0 * q * q - 12.0 * q, -6.0 * u * u)
 
 
 @wp.func
