@@ -11,7 +11,9 @@ that drop shows. The angle falls monotonically with the ratio, so it is inverted
 interpolation. At other cohesions and spacings the ratio is kept (both terms scale alike), which
 is an approximation that VALIDATION.md quantifies where measured. Where the 2196-particle drop is
 only a few layers thick (at 0.625: below 45 degrees) the table holds a larger drop's angles
-(`large_drop`), and a request there warns that a smaller drop ends flatter.
+(`large_drop`), and a request there warns that a smaller drop ends flatter. A table measured with
+the bulk term's resistance to expansion (`solver.expansion_stiffness`, needed above colour support
+0.625) records its value, and holds only for scenes with that value.
 """
 
 from __future__ import annotations
@@ -43,8 +45,9 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
     requests are refused (the film at the table's end excepted)."""
     data = _table(colour_support)
     if data is None:
+        known = ", ".join(sorted(p.stem.rsplit("_", 1)[1] for p in DATA.glob("contact_angle_calibration_colour_*.json")))
         raise ValueError(f"no contact-angle calibration for surface_tension.colour_support = {colour_support:g} "
-                         "(calibrated: 0.5 and 0.625); give the solid's adhesion instead")
+                         f"(calibrated: {known}); give the solid's adhesion instead")
     ratio = np.asarray(data["ratio"], float)
     angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)  # true angles where given
     keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
@@ -78,10 +81,20 @@ def steepness(a: float, b: float, ra: float, rb: float) -> float:
 # 48.6 degrees at ratio 2.05, where the table says 66-74; the drop ends where its spreading stops).
 
 
-def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: float) -> float:
-    """kappa_s that gives `angle_degrees` with this kappa_f; ValueError outside the calibrated range
-    or inside a jump of the table (a wetting transition: no drop of that angle is stable)."""
+def calibrated_expansion(colour_support: float) -> float:
+    """The solver.expansion_stiffness (Pa) the table of this colour support was measured with."""
+    return float((_table(colour_support) or {}).get("expansion_stiffness", 0.0))
+
+
+def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: float, expansion: float = 0.0) -> float:
+    """kappa_s that gives `angle_degrees` with this kappa_f (and solver.expansion_stiffness); ValueError
+    outside the calibrated range, inside a jump of the table (a wetting transition: no drop of that
+    angle is stable), or for an expansion stiffness other than the table's."""
     ratio, angle, floor = calibration(colour_support)
+    measured_with = calibrated_expansion(colour_support)
+    if not math.isclose(expansion, measured_with, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"calibrated at colour support {colour_support:g} with solver.expansion_stiffness = "
+                         f"{measured_with:g} only (got {expansion:g}); give the solid's adhesion instead")
     lo, hi = float(angle.min()), float(angle.max())
     if not lo <= angle_degrees <= hi:
         raise ValueError(f"expected a contact angle within the calibrated range {lo:.0f} to {hi:.0f} degrees")

@@ -444,11 +444,9 @@ class Scene:
         cohesion = self.cohesion
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
-        if self.model.solver.expansion_stiffness > 0.0:
-            raise SceneError(f"{self.source}: solid[{index}].contact_angle: not calibrated with solver.expansion_stiffness "
-                             "> 0; give the solid's adhesion instead")
         try:
-            return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support)
+            return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support,
+                                      self.model.solver.expansion_stiffness)
         except ValueError as exc:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
 
@@ -504,6 +502,16 @@ class Scene:
             cohesive = st.sigma - expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
             return cohesive / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
         return st.cohesion or 0.0
+
+    @property
+    def sigma(self) -> float:
+        """The liquid's surface tension, N/m: cohesion's and, with solver.expansion_stiffness, the bulk
+        term's own (meniscus.surface_units)."""
+        st, sim = self.model.surface_tension, self.model.simulation
+        if st.sigma is not None:
+            return st.sigma
+        per_kappa = sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
+        return self.cohesion * per_kappa + expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
 
     @property
     def psi_support(self) -> float:

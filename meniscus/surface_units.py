@@ -57,6 +57,11 @@ def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float)
 def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
     """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.energies.bulk)
     on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
+    if expansion == 0.0:
+        return 0.0
+    from meniscus.simulation import init_warp  # here: simulation imports this module
+
+    init_warp()  # expansion_energy is a Warp function: Warp starts quietly, as for a simulation
     offsets, w = lattice_weights(spacing, support)
     total = 0.0
     for depth in range(int(np.ceil(support / spacing)) + 1):

@@ -36,12 +36,13 @@ def test_a_film_has_no_cap_but_a_height_angle():
     assert est.cap_degrees is None and est.height_degrees < 25.0
 
 
-@pytest.mark.parametrize("colour_support", [0.5, 0.625])
+@pytest.mark.parametrize("colour_support", [0.5, 0.625, 0.6875])
 def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
 
-    from meniscus.calibration import GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibration, steepness
+    from meniscus.calibration import (GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibrated_expansion,
+                                      calibration, steepness)
 
     ratio, angle, floor = calibration(colour_support)
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
@@ -50,7 +51,7 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
         gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or steepness(angle[k - 1], angle[k], ratio[k - 1], ratio[k]) <= STEEP)
         gentle &= not 2.0 * angle.min() < wanted < floor
         try:
-            kappa = adhesion_for_angle(wanted, 0.05, colour_support)
+            kappa = adhesion_for_angle(wanted, 0.05, colour_support, calibrated_expansion(colour_support))
         except ValueError as exc:
             near_zero = ratio[k - 1] == 0.0  # from no adhesion: not a transition, a stretch too steep to hit
             assert not gentle and ("adhesion near zero" if near_zero else "wetting transition") in str(exc)

@@ -61,12 +61,19 @@ def test_a_colour_kernel_wider_than_the_default_needs_the_expansion_term():
         scene(surface_tension={"cohesion": 0.08, "colour_support": 0.75}, solver={"expansion_stiffness": MU})
 
 
-def test_contact_angle_is_refused_where_it_is_not_calibrated():
-    data = {"surface_tension": {"cohesion": 0.07102}, "solver": {"expansion_stiffness": MU},
-            "fluid": [{"shape": "sphere", "radius": 0.01}], "solid": [{"shape": "plane", "size": [0.1, 0.1],
-                                                                        "contact_angle": 90.0}]}
-    with pytest.raises(SceneError, match=r"solid\[0\].contact_angle: not calibrated with solver.expansion_stiffness"):
-        Scene.from_dict(data, source="s.toml")
+def test_contact_angle_holds_only_at_the_expansion_stiffness_it_was_calibrated_with():
+    """The table at 0.6875 was measured with mu = 2e5 Pa, the one at the default without the term."""
+    def adhesion(colour_support: float, expansion: float) -> float:
+        return Scene.from_dict({"surface_tension": {"cohesion": 0.08541, "colour_support": colour_support},
+                                "solver": {"expansion_stiffness": expansion}, "fluid": [{"shape": "sphere", "radius": 0.01}],
+                                "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": 90.0}]},
+                               source="s.toml").solid_adhesion(0)
+
+    assert 0.0 < adhesion(0.6875, MU) < 0.08541
+    for colour_support, expansion, calibrated in ((0.625, MU, "0"), (0.6875, 0.5 * MU, "200000")):
+        with pytest.raises(SceneError, match=rf"solid\[0\].contact_angle: calibrated at colour support "
+                                             rf"{colour_support:g} with solver.expansion_stiffness = {calibrated} only"):
+            adhesion(colour_support, expansion)
 
 
 def interior_density(expansion: float) -> float:
@@ -85,3 +92,18 @@ def interior_density(expansion: float) -> float:
 def test_a_wide_colour_kernel_swells_the_liquid_unless_expansion_costs():
     assert interior_density(MU) == pytest.approx(1.0, abs=0.01)  # measured 0.995
     assert interior_density(1.0) < 0.95  # a stiffness of 1 Pa, as good as none: 0.857
+
+
+def test_the_gravity_correction_uses_the_liquid_sigma_with_the_expansion_term():
+    """sigma of a liquid-mode scene is cohesion's plus the term's own (4.268 + 0.502 N/m): the sagging
+    drop that `meniscus contact-angle` reads a run through has that surface tension."""
+    from meniscus.analysis.contact_angle import sessile_drop
+
+    data = {"simulation": {"gravity": [0.0, 0.0, -0.3]}, "surface_tension": {"cohesion": 0.08541, "colour_support": 0.6875},
+            "solver": {"expansion_stiffness": MU}, "fluid": [{"shape": "sphere", "radius": 0.01}]}
+    liquid = Scene.from_dict(data)
+    cohesive = 0.08541 * sigma_per_kappa(D0, liquid.psi_support / D0, 1000.0)
+    assert liquid.sigma == pytest.approx(cohesive + expansion_sigma(D0, 2.4 * D0, MU)) == pytest.approx(4.770, abs=0.005)
+    assert sessile_drop(liquid, 2196).surface_tension == liquid.sigma
+    data["surface_tension"] = {"sigma": 4.77, "colour_support": 0.6875}
+    assert Scene.from_dict(data).sigma == 4.77

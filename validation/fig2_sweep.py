@@ -35,12 +35,14 @@ from meniscus.sweep import run_sweep  # noqa: E402
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
 
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
-          0.625: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0]}
+          0.625: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0],
+          0.6875: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25]}
+EXPANSION = {0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
-FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0}  # below this, requests were measured far off (VALIDATION.md)
+FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0, 0.6875: 0.0}  # below this, requests were measured far off (VALIDATION.md)
 GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
-SAGS = {0.5: False, 0.625: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
+SAGS = {0.5: False, 0.625: True, 0.6875: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
 
 
@@ -68,9 +70,11 @@ REFINEMENTS = {0.625: (
 )}
 
 def sweep_settings(colour_support: float) -> list[str]:
-    """The scene settings of the sweep at this colour support (the kappa_f of sigma 4.268 N/m, GRAVITY)."""
+    """The scene settings of the sweep at this colour support (the kappa_f of a cohesive sigma of
+    4.268 N/m, GRAVITY, and the expansion stiffness it needs)."""
+    expansion = [f"solver.expansion_stiffness={EXPANSION[colour_support]}"] if colour_support in EXPANSION else []
     return [f"surface_tension.cohesion={round(same_sigma_cohesion(colour_support), 5)}",
-            f"surface_tension.colour_support={colour_support}", f"simulation.gravity=[0.0,0.0,-{GRAVITY}]"]
+            f"surface_tension.colour_support={colour_support}", f"simulation.gravity=[0.0,0.0,-{GRAVITY}]", *expansion]
 
 
 def sweep_drop(colour_support: float) -> SessileDrop:
@@ -113,7 +117,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     default = colour_support == COLOUR_SUPPORT
     plot = Path("docs/images") / ("contact_angle_sweep.png" if default else f"contact_angle_sweep_colour_{colour_support:g}.png")
     drops = Path("docs/images" if default else out) / "droplets_side_by_side.png"
-    settings = [*sweep_settings(colour_support), 'simulation.device="cpu"']
+    settings = [*sweep_settings(colour_support), 'simulation.device="cpu"', "simulation.threads=1"]  # a run per core
     small = sweep_rows(out, reuse, tuple(RATIOS[colour_support]), cohesion, settings)
     refined = {ref: sweep_rows(out.with_name(f"{out.name}_{ref.name}"), reuse, ref.ratios, cohesion,
                                [*settings, *ref.settings], ref.frames) for ref in REFINEMENTS.get(colour_support, ())}
@@ -151,7 +155,9 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
         for ref, marker in zip(refined, ("k^", "kv")):
             mine = curve & (source == ref.name)
             ax.plot(ratios[mine], true[mine], marker, mfc="none", ms=8, label=f"  of which {ref.what}")
-        w_per_ratio = adhesion_energy(cohesion, colour_support) / sigma(cohesion, colour_support)  # W_adh / sigma at ratio 1
+        expansion = EXPANSION.get(colour_support, 0.0)
+        w_per_ratio = (adhesion_energy(cohesion, colour_support, expansion)  # W_adh / sigma at ratio 1
+                       / sigma(cohesion, colour_support, expansion))
         r = np.linspace(0.0, 1.0 / w_per_ratio * 2.0, 200)
         ax.plot(r, np.degrees(np.arccos(np.clip(r * w_per_ratio - 1.0, -1.0, 1.0))), ":", color="0.3",
                 label="Young-Dupre from the slab energies")
@@ -173,7 +179,9 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     true_of = {round(t[0], 6): t[5] for t in (measured[r["folder"]] for r in small)} if SAGS[colour_support] else {}
     side_by_side([r for r in small if Path(r["folder"]).parent == out  # the main sweep's drops, the films left out
                   and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops, true_of)
-    calibration = {"cohesion": cohesion, "colour_support": colour_support, "particle_spacing": 0.005,
+    calibration = {"cohesion": cohesion, "colour_support": colour_support,
+                   **({"expansion_stiffness": EXPANSION[colour_support]} if colour_support in EXPANSION else {}),
+                   "particle_spacing": 0.005,
                    "smoothing_ratio": 2.4, "floor_degrees": FLOOR_DEGREES[colour_support],
                    "note": f"droplet.toml, gravity {GRAVITY} m/s^2, runs settled within 5 degrees"
                            + "".join(f"; {ref.what} from ratio {ref.span[0]:g} to {ref.span[1]:g}" for ref in refined)

@@ -68,8 +68,8 @@ def sigma(cohesion: float, colour_support: float = COLOUR_SUPPORT, expansion: fl
 
 def adhesion_energy(adhesion: float, colour_support: float = COLOUR_SUPPORT, expansion: float = 0.0) -> float:
     """W_adh: the energy per contact area that the slab loses by resting on the plane. With a
-    resistance to expansion the solid's share of the density also fills the contact layer's deficit,
-    so the slab's face on the plane drops its expansion energy: W_adh > 0 at zero adhesion."""
+    resistance to expansion (on the liquid's own density) the face on the plane keeps the expansion
+    energy of a free face, so the free slab's energy is taken off: W_adh is the adhesion's alone."""
     e, _ = surface_energy(6, 0.0, adhesion, True, SIDE, colour_support, expansion)
     free = surface_energy(6, 0.0, 0.0, False, SIDE, colour_support, expansion)[0] if expansion else 0.0
     return -(e - free) / (SIDE * D0) ** 2

@@ -119,12 +119,10 @@ def sessile_drop(scene: Scene, particles: int) -> SessileDrop | None:
     """The run's drop for the gravity correction (meniscus.analysis.sessile), or None when there is
     nothing to correct for or with: no cohesion, or gravity not straight down onto the wall."""
     from meniscus.analysis.sessile import SessileDrop  # here: sessile uses this module's sphere fit
-    from meniscus.surface_units import sigma_per_kappa
 
     spacing = scene.spacing
     gx, gy, gz = scene.model.simulation.gravity
     rho0 = scene.model.simulation.rest_density
     if scene.cohesion <= 0.0 or gz > 0.0 or math.hypot(gx, gy) > 1e-6 * abs(gz):
         return None
-    sigma = scene.cohesion * sigma_per_kappa(spacing, scene.psi_support / spacing, rho0)
-    return SessileDrop(particles * spacing**3, sigma, rho0, -gz, spacing, 1.5 * scene.support)
+    return SessileDrop(particles * spacing**3, scene.sigma, rho0, -gz, spacing, 1.5 * scene.support)
