@@ -6,7 +6,10 @@ a ratio from one run (the benchmarks bench_threads, bench_safeguards and bench_w
 
 from __future__ import annotations
 
+import json
+import sys
 import time
+from typing import Callable
 
 from meniscus.simulation import Simulation
 
@@ -28,3 +31,10 @@ def alternate(sims: dict[str, Simulation], blocks: int, steps: int) -> dict[str,
     return {name: {"ms_per_step": round(seconds[name] / n * 1e3, 1),
                    "iterations_per_step": round((sim.descent_report()["iterations"] - before[name]) / n, 2)}
             for name, sim in sims.items()}
+
+
+def command_line(main: Callable[..., dict]) -> None:
+    """Run main(blocks, steps_per_block, scene, settings=KEY=VALUE ...) from sys.argv and print its JSON."""
+    settings = tuple(a for a in sys.argv[1:] if "=" in a)
+    args = [a for a in sys.argv[1:] if "=" not in a]
+    print(json.dumps(main(*(int(a) for a in args[:2]), *args[2:3], settings=settings)))

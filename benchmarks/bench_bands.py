@@ -8,10 +8,7 @@ Run: .venv/bin/python -m benchmarks.bench_bands [blocks] [steps_per_block] [scen
 
 from __future__ import annotations
 
-import json
-import sys
-
-from benchmarks.alternating import alternate
+from benchmarks.alternating import alternate, command_line
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
@@ -27,6 +24,4 @@ def main(blocks: int = 10, steps: int = 17, scene_file: str = "scenes/droplet.to
 
 
 if __name__ == "__main__":
-    settings = tuple(a for a in sys.argv[1:] if "=" in a)
-    args = [a for a in sys.argv[1:] if "=" not in a]
-    print(json.dumps(main(*(int(a) for a in args[:2]), *args[2:3], settings=settings)))
+    command_line(main)

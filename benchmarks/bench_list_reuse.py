@@ -9,11 +9,8 @@ Run: .venv/bin/python -m benchmarks.bench_list_reuse [blocks] [steps_per_block] 
 
 from __future__ import annotations
 
-import json
-import sys
-
 import meniscus.simulation as simulation
-from benchmarks.alternating import alternate
+from benchmarks.alternating import alternate, command_line
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
@@ -38,6 +35,4 @@ def main(blocks: int = 10, steps: int = 17, scene_file: str = "scenes/droplet.to
 
 
 if __name__ == "__main__":
-    settings = tuple(a for a in sys.argv[1:] if "=" in a)
-    args = [a for a in sys.argv[1:] if "=" not in a]
-    print(json.dumps(main(*(int(a) for a in args[:2]), *args[2:3], settings=settings)))
+    command_line(main)
