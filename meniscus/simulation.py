@@ -216,7 +216,7 @@ class Simulation:
         # and x* within the slack of where the lists were built
         h = self.scene.support
         reach = max(h, self.scene.psi_support)
-        slack = LIST_SLACK * h
+        slack = LIST_SLACK * h if self.device == "cpu" else 0.0  # CUDA rebuilds every step (neighbors.py)
         radius = reach + SKIN * h + 2.0 * slack
         capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (h * (1.0 + SKIN))) ** 3)))
         # the density pairs (within h) first, then the rest of the cohesion pairs, then the skin
