@@ -20,7 +20,7 @@ import warp as wp
 from meniscus.boundary import BoundaryTerms, boundary_integrals
 from meniscus.surface_kernel import PsiKernel, psi_kernel
 from meniscus.face import procedural_head
-from meniscus.simulation import init_warp
+from meniscus.warp_start import init_warp
 
 D0 = 0.001  # the teardrops scene's particle spacing
 H = 2.4 * D0

@@ -10,7 +10,6 @@ Every device array is allocated once here; a step only launches kernels.
 
 from __future__ import annotations
 
-import os
 import warnings
 
 import numpy as np
@@ -29,6 +28,7 @@ from meniscus.scene import Scene, SceneError, SceneWarning
 from meniscus.seeding import seed_particles
 from meniscus.solids import SolidSet
 from meniscus.surface_kernel import psi_kernel
+from meniscus.warp_start import init_warp
 from meniscus.wetness import WetTraces
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
@@ -36,26 +36,6 @@ wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is dif
 SKIN = 0.25  # neighbour skin as a fraction of h
 LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
-
-
-def init_warp() -> None:
-    """Initialise Warp without its start-up banner or the native 'no CUDA driver' warning.
-
-    The warning is printed by the native library on machines without a GPU; errors must stay
-    one line, so stderr is silenced at the file-descriptor level for the duration of init only.
-    """
-    wp.config.log_level = 30  # warnings and errors only: no banner, no module-load lines
-    if getattr(init_warp, "done", False):
-        return
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            wp.init()
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-    init_warp.done = True  # type: ignore[attr-defined]
 
 
 def set_atomic_order(device: str, deterministic: bool) -> None:

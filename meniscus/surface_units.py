@@ -16,6 +16,7 @@ import numpy as np
 from meniscus.energies.bulk import expansion_energy
 from meniscus.kernels import lattice_weights
 from meniscus.surface_tables import PSI
+from meniscus.warp_start import init_warp
 
 REFERENCE_STEP = 1.0e-3  # s: a coefficient kappa means K = kappa rho0 d0^4 / REFERENCE_STEP^2
 
@@ -59,8 +60,6 @@ def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
     on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
     if expansion == 0.0:
         return 0.0
-    from meniscus.simulation import init_warp  # here: simulation imports this module
-
     init_warp()  # expansion_energy is a Warp function: Warp starts quietly, as for a simulation
     offsets, w = lattice_weights(spacing, support)
     total = 0.0
