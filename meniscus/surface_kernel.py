@@ -12,8 +12,8 @@ of Psi over the solid, evaluated like Phi (meniscus.boundary). Tables: meniscus/
 
 Kernels evaluate psi, its slope and its antiderivatives from `PsiKernel`: the fitted polynomials
 resampled as cubic Hermite pieces on PSI_INTERVALS equal intervals (value and slope matched at
-every node; within 1e-7 of each one's largest value, a hundredth of the fits' own error), read
-from arrays. A degree-9 to 13 piece selected by a runtime index costs three to four times as much
+every node; within 2e-7 of each one's largest value, float32 rounding included: a fiftieth of
+the fits' own error), read from arrays. A degree-9 to 13 piece selected by a runtime index costs three to four times as much
 on the CPU (the compiler copies the constant coefficient matrix to the stack at every call:
 BENCHMARKS.md).
 """

@@ -86,7 +86,7 @@ def d2w_q(q):
 
 
 def dpsi_table(q):
-    """d psi/dq from the shipped DPSI table (same piecewise Horner as meniscus.surface_kernel)."""
+    """d psi/dq from the shipped DPSI table (the fitted polynomial that meniscus.surface_kernel resamples)."""
     q = np.asarray(q, dtype=np.float64)
     x = np.clip(q, 0.0, 1.0) * 4.0
     k = np.minimum(x.astype(int), 3)
