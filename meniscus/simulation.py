@@ -250,7 +250,7 @@ class Simulation:
                          self.solid_params, self.gap, self.done, self.x_trial, self.sums], light=True)
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             self.launch.single(K.line_search_decide,
-                               [self.energy, self.energy_trial, self.sums, cfg.max_iterations,
+                               [self.energy, self.energy_trial, self.sums, cfg.max_iterations, self.beta,
                                 self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])
             self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
                         light=True)

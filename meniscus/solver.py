@@ -4,9 +4,10 @@ The descent minimises E(x) = sum_i [ m/(2 dt^2) |x_i - x*_i|^2 + V0 f(rho_i) ] o
 (paper Eq. 8 in SI units; surface terms join in `meniscus.energies`). Each iteration:
   1. g = dE/dx, the gradient of the TOTAL energy (reaction terms of neighbours included), and a
      diagonal Gauss-Newton preconditioner D;
-  2. a preconditioned nonlinear conjugate-gradient direction p = -g/D + beta p_prev (Polak-Ribiere+,
-     restarting after a rejected trial) and a trial x_t = x + alpha p, kept within a trust region
-     around x* (half the neighbour skin, so the lists built at x* stay exact for the whole step);
+  2. a preconditioned nonlinear conjugate-gradient direction p = -g/D + beta p_prev (Polak-Ribiere+
+     limited by Fletcher-Reeves, restarting after a rejected trial) and a trial x_t = x + alpha p,
+     kept within a trust region around x* (half the neighbour skin, so the lists built at x* stay
+     exact for the whole step);
   3. x_t is kept out of the solids by continuous collision (a projected step);
   4. E(x_t) and the Armijo test E(x_t) <= E(x) - c * g.(x - x_t): accept (alpha grows) or
      reject (alpha halves). So the objective never increases within a step.
@@ -285,7 +286,10 @@ def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
 @wp.kernel
 def conjugate_beta(sums: wp.array2d(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
                    beta: wp.array(dtype=float)):
-    """Polak-Ribiere+ with the diagonal preconditioner: beta = max(0, z.(g - g_prev) / z_prev.g_prev).
+    """Polak-Ribiere+ limited by Fletcher-Reeves, with the diagonal preconditioner:
+    beta = clamp(z.(g - g_prev) / z_prev.g_prev, 0, z.g / z_prev.g_prev). Unlimited, Polak-Ribiere
+    reached 1.5-2.6 on the droplet and overshot: the trial was rejected and the restart began from
+    a step length cut for the wrong direction (BENCHMARKS.md).
 
     beta is 0 on a step's first iteration (zg_old = 0) and after a rejected trial (then g = g_prev):
     the descent restarts from the preconditioned gradient."""
@@ -294,7 +298,7 @@ def conjugate_beta(sums: wp.array2d(dtype=wp.float64), zg_old: wp.array(dtype=wp
     zg = slot_total(sums, SUM_ZG)
     b = wp.float64(0.0)
     if zg_old[0] > wp.float64(0.0):
-        b = wp.max((zg - slot_total(sums, SUM_ZG_PREV)) / zg_old[0], wp.float64(0.0))
+        b = wp.clamp((zg - slot_total(sums, SUM_ZG_PREV)) / zg_old[0], wp.float64(0.0), zg / zg_old[0])
     beta[0] = float(b)
     zg_old[0] = zg
 
@@ -383,6 +387,7 @@ def line_search_decide(
     energy_trial: wp.array2d(dtype=wp.float64),
     sums: wp.array2d(dtype=wp.float64),
     max_iterations: int,
+    beta: wp.array(dtype=float),
     alpha: wp.array(dtype=float),
     accept: wp.array(dtype=wp.int32),
     done: wp.array(dtype=wp.int32),
@@ -391,6 +396,8 @@ def line_search_decide(
     keep_gradient: wp.array(dtype=wp.int32),
 ):
     """Armijo accept/reject and the other stopping rules. status: 2 stalled, 3 capped.
+    A rejected conjugate trial (beta > 0) keeps its step length: the restart takes a different
+    direction (the preconditioned gradient), for which that length was last found acceptable.
     keep_gradient = 1 when x stays where it is (rejected, or done): its gradient need not be evaluated again."""
     keep_gradient[0] = 1
     if done[0] != 0:
@@ -415,7 +422,8 @@ def line_search_decide(
         alpha[0] = wp.min(1.0, alpha[0] * float(wp.clamp(best, wp.float64(0.5), wp.float64(2.0))))
     else:
         accept[0] = 0
-        alpha[0] = alpha[0] * float(wp.clamp(best, wp.float64(0.1), wp.float64(0.5)))
+        if beta[0] == 0.0:
+            alpha[0] = alpha[0] * float(wp.clamp(best, wp.float64(0.1), wp.float64(0.5)))
     if alpha[0] < ALPHA_MIN or wp.abs(decrease) <= wp.float64(1.0e-9) * wp.abs(e0):
         done[0] = 1
         status[0] = 2

@@ -188,17 +188,21 @@ def drop_falling_on_ball(update: str | int) -> Simulation:
 
 def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
     """solver.boundary_update = K integrates the triangles exactly every K iterations and models
-    them to first order in between. After 20 steps of a drop hitting a curved mesh, the compression
-    of its most compressed particles (95th percentile of the density, integrated exactly; the
-    maximum itself follows the trajectory's details) is what the exact descent gives, while one
-    model for the whole step lets particles press into the wall (the teardrops scene: largest
-    error 0.27% against 6.7%, BENCHMARKS.md)."""
+    them to first order in between. Over 35 steps of a drop hitting a curved mesh, the worst
+    compression of its most compressed particles (95th percentile of the density, integrated
+    exactly, every 5 steps; the maximum itself follows the trajectory's details) is what the exact
+    descent gives, while one model for the whole step lets particles press into the wall (the
+    teardrops scene: largest error 0.27% against 6.7%, BENCHMARKS.md). One step's reading is not
+    enough: at step 20 the two were 1.06x apart, and 1.7x five steps later."""
     errors = {}
     for update in ("every_iteration", 4, "every_step"):
         sim = drop_falling_on_ball(update)
-        for _ in range(20):
+        worst = 0.0
+        for step in range(1, 36):
             sim.step()
-        errors[update] = np.percentile(sim.densities() / 1000.0 - 1.0, 95)
+            if step % 5 == 0:
+                worst = max(worst, np.percentile(sim.densities() / 1000.0 - 1.0, 95))
+        errors[update] = worst
     assert errors["every_iteration"] > 0.002  # the drop is pressed against the ball
     assert abs(errors[4] - errors["every_iteration"]) < 0.2 * errors["every_iteration"], errors
     assert errors["every_step"] > 1.3 * errors["every_iteration"], errors  # what the anchoring prevents
