@@ -1,0 +1,77 @@
+"""How repeatable a Fig. 2 point is: the droplet sweep's angle from several starts per ratio.
+
+A beading drop's contact line stops where its start leads it (a degree or two either way: the
+pinning of VALIDATION.md, "Advancing and receding"), so one start per ratio is not repeatable to 3
+degrees at every ratio. This runs each ratio from STARTS (the scene's centre and five shifts of
+up to half a particle spacing, which change where the lattice meets the plane) in the sweep's set-up
+(validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
+20), and compares the mean of the first three starts with that of the other three.
+Writes validation/out/repeatability/angles.md.
+Run: .venv/bin/python -m validation.repeatability [--reuse] [RATIO ...]   (default ratios 0.25 0.5 0.75 1.0;
+24 runs, two at a time: about 15 min on 2 cores)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from meniscus.scene import COLOUR_SUPPORT
+from meniscus.sweep import run_sweep
+from validation.fig2_sweep import angle_row, sweep_settings
+from validation.surface_energy import same_sigma_cohesion
+
+STARTS = ("[0.0,0.0,0.045]", "[0.0013,0.0007,0.045]", "[-0.001,0.0021,0.046]",
+          "[0.0021,-0.0012,0.045]", "[-0.0017,-0.0009,0.0455]", "[0.0005,0.0025,0.0445]")
+GROUP = 3  # starts per mean: the first GROUP against the rest
+REPEATABLE = 3.0  # degrees (METHOD.md section 7)
+OUT = Path("validation/out/repeatability")
+
+
+def runs(ratios: list[float], cohesion: float, reuse: bool) -> list[dict]:
+    """Every (ratio, start) run of the sweep's set-up, with its folder."""
+    if reuse:
+        rows = json.loads((OUT / "sweep.json").read_text())
+    else:
+        settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1"]
+        rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
+                                                 f"fluid[0].center={','.join(STARTS)}"], OUT, frames=60,
+                         overrides=settings, jobs=2)
+    return [{**r, "folder": str(OUT / r["run"])} for r in rows]
+
+
+def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
+    """The markdown table of true angles per ratio and start, the two means and their gap; and
+    whether every gap is within REPEATABLE."""
+    angles: dict[float, dict[str, float]] = {}
+    for row in rows:
+        ratio, *_, true = angle_row(row, cohesion, COLOUR_SUPPORT)
+        angles.setdefault(round(ratio, 6), {})[row["fluid[0].center"]] = true
+    head = "| kappa_s/kappa_f | " + " | ".join(f"start {k + 1}" for k in range(len(STARTS)))
+    lines = [head + " | mean of 1-3 | mean of 4-6 | gap | range of single starts |",
+             "|---" * (len(STARTS) + 5) + "|"]
+    ok = True
+    for ratio, by_start in sorted(angles.items()):
+        a = np.array([by_start[s] for s in STARTS])
+        first, rest = a[:GROUP].mean(), a[GROUP:].mean()
+        ok &= bool(abs(first - rest) <= REPEATABLE)
+        lines.append(f"| {ratio:g} | " + " | ".join(f"{v:.1f}" for v in a)
+                     + f" | {first:.1f} | {rest:.1f} | {abs(first - rest):.1f} | {np.ptp(a):.1f} |")
+    return lines, ok
+
+
+def main(argv: list[str]) -> None:
+    reuse = "--reuse" in argv
+    ratios = [float(a) for a in argv if a != "--reuse"] or [0.25, 0.5, 0.75, 1.0]
+    cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
+    lines, ok = table(runs(ratios, cohesion, reuse), cohesion)
+    lines += ["", f"Means of three starts within {REPEATABLE:g} degrees of each other at every ratio: {'yes' if ok else 'NO'}."]
+    (OUT / "angles.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
