@@ -170,6 +170,8 @@ class Simulation:
         self.correction = vec()  # x - x* of the last step: where the next descent starts
         self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
+        self.clear = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid near x*, trials skip collisions
+        self.skip_clear_collisions = 1.0  # 0 tests every trial (tests and benchmarks compare the two)
         self.grad, self.diag, self.grad_prev, self.direction = vec(), scal(), vec(), vec()
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
@@ -247,7 +249,7 @@ class Simulation:
             self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
             self.launch(K.trial_positions, n,
                         [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
-                         self.solid_params, self.gap, self.done, self.x_trial, self.sums], light=True)
+                         self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
             self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
             self.launch.single(K.line_search_decide,
                                [self.energy, self.energy_trial, self.sums, cfg.max_iterations, self.beta,
@@ -311,7 +313,8 @@ class Simulation:
             self.launch(follow_solids, n, [self.x, self.v, self.solid_params, self.motion.largest_move + d0 + 2 * self.gap,
                                            d0, self.gap, 1.0 / self.dt, self.carry], light=True)
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                   self.gap, self.correction, self.params.trust * self.warm_start, self.carry],
+                                   self.gap, self.correction, self.params.trust * self.warm_start, self.carry,
+                                   (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear],
                     light=True)
         self.neighbors.refresh(self.x_pred, n)
         self._descend()

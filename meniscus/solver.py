@@ -115,6 +115,8 @@ def predict(
     correction: wp.array(dtype=wp.vec3),
     trust: float,
     carry: wp.array(dtype=wp.vec3),
+    reach: float,
+    clear: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
@@ -122,13 +124,23 @@ def predict(
     moving solid carried this step (meniscus.motion) started the step `carry` behind its x.
 
     The descent starts from x* plus the previous step's correction (x - x*), within the trust
-    region: the pressure that holds a resting fluid up changes little from step to step."""
+    region: the pressure that holds a resting fluid up changes little from step to step.
+    clear = 1 where no triangle lies within `reach` (the trust radius plus the gap) of x*: every
+    point of the step's trust region is then free, so its trials need no collision test
+    (reach <= 0: always test)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
     x_start[i] = x[i] - carry[i]
     xp = constrained_move(x[i], x[i] + dt * vi, S, gap)
     x_pred[i] = xp
+    far = 1
+    if reach <= 0.0:
+        far = 0
+    elif S.triangles > 0:
+        if wp.mesh_query_point_no_sign(S.mesh, xp, reach).result:
+            far = 0
+    clear[i] = far
     c = correction[i]
     size = wp.length(c)
     if size > trust:
@@ -316,15 +328,18 @@ def trial_positions(
     S: SolidParams,
     gap: float,
     done: wp.array(dtype=wp.int32),
+    clear: wp.array(dtype=wp.int32),
     x_trial: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
-
     chunks: int,
     chunk: int,
 ):
     """x_t = x + alpha p, p = -g / D + beta p_prev, within the trust region around x*, out of the solids.
 
-    The limits are projections; Armijo checks that the step still descends.
+    The limits are projections; Armijo checks that the step still descends. x and x_t both lie in
+    the trust region, and so does the segment between them: where no solid comes near it (clear,
+    see predict) the move cannot meet one, and the collision test is skipped (teardrops: the
+    test was a sixth of a step).
     """
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
@@ -337,7 +352,9 @@ def trial_positions(
     dist = wp.length(off)
     if dist > P.trust:
         target = x_pred[i] + off * (P.trust / dist)
-    xt = constrained_move(x[i], target, S, gap)
+    xt = target
+    if clear[i] == 0:
+        xt = constrained_move(x[i], target, S, gap)
     if wp.length(xt - x_pred[i]) > P.trust:  # a slide left the region: keep this particle still
         xt = x[i]
     x_trial[i] = xt

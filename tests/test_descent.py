@@ -186,6 +186,23 @@ def drop_falling_on_ball(update: str | int) -> Simulation:
     }), threads=1)
 
 
+def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_bit():
+    """A particle whose trust region around x* holds no triangle cannot meet one in any trial, so
+    its trials skip the ray and gap tests: a drop landing on a curved mesh, with particles on both
+    sides of that line, takes exactly the same steps as with every trial tested."""
+    runs = []
+    for skip in (1.0, 0.0):
+        sim = drop_falling_on_ball("every_iteration")
+        sim.skip_clear_collisions = skip
+        for _ in range(25):
+            sim.step()
+        runs.append((sim.positions(), sim.velocities()))
+        if skip:
+            clear = sim.clear.numpy()[: sim.count]
+            assert 0 < clear.sum() < sim.count  # some trials were tested, some skipped
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
 def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
     """solver.boundary_update = K integrates the triangles exactly every K iterations and models
     them to first order in between. Over 35 steps of a drop hitting a curved mesh, the worst
