@@ -54,6 +54,24 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
     return ratio[keep], angle[keep], float(data.get("floor_degrees", 0.0))
 
 
+@lru_cache(maxsize=4)
+def rising_stretches(colour_support: float) -> tuple[tuple[float, float], ...]:
+    """(low, high) angles between the falling points on either side of a point that rose instead
+    (left out by `calibration`), where they are more than STEEP_MIN_DEGREES apart: there the angle
+    is not a function of the adhesion (at 1.1 a 6000-particle drop has ended at 15.5 and at 27
+    degrees, between 25.9 at 1.05 and a film at 1.25), so requests in it are refused."""
+    data = _table(colour_support) or {}
+    angle = np.asarray(data.get("true_angle_degrees", data.get("angle_degrees", [])), float)
+    falling = np.concatenate([[True], np.diff(angle) < 0]) if len(angle) else np.zeros(0, bool)
+    stretches = []
+    for j in np.flatnonzero(~falling):
+        before = angle[:j][falling[:j]][-1]
+        after = angle[j + 1:][falling[j + 1:]]
+        if len(after) and before - after[0] > STEEP_MIN_DEGREES:
+            stretches.append((float(after[0]), float(before)))
+    return tuple(stretches)
+
+
 def large_drop(colour_support: float) -> tuple[int, float] | None:
     """(particles, degrees) when the table's flattest angles come from a larger drop than 2196
     particles: requests below `degrees` hold for drops about that large (a smaller drop is too few
@@ -101,6 +119,10 @@ def adhesion_for_angle(angle_degrees: float, cohesion: float, colour_support: fl
     if float(angle.min()) * 2.0 < angle_degrees < floor:  # a film (the table's last points) stays allowed
         raise ValueError(f"no reliably stable drop between {2.0 * float(angle.min()):.0f} and {floor:.0f} "
                          "degrees (a wetting transition); choose an angle outside it or set 'adhesion' directly")
+    for low, high in rising_stretches(colour_support):
+        if low < angle_degrees < high:
+            raise ValueError(f"no reliably stable drop between {low:.0f} and {high:.0f} degrees (a wetting "
+                             "transition); choose an angle outside it or set 'adhesion' directly")
     for a, b, ra, rb in zip(angle[:-1], angle[1:], ratio[:-1], ratio[1:]):
         steep = a - b > STEEP_MIN_DEGREES and steepness(a, b, ra, rb) > STEEP
         if (a - b > GAP_DEGREES or steep) and b < angle_degrees < a:

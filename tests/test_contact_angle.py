@@ -42,7 +42,7 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     import numpy as np
 
     from meniscus.calibration import (GAP_DEGREES, STEEP, STEEP_MIN_DEGREES, adhesion_for_angle, calibrated_expansion,
-                                      calibration, steepness)
+                                      calibration, rising_stretches, steepness)
 
     ratio, angle, floor = calibration(colour_support)
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
@@ -50,6 +50,7 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
         step = angle[k - 1] - angle[k]
         gentle = step <= GAP_DEGREES and (step <= STEEP_MIN_DEGREES or steepness(angle[k - 1], angle[k], ratio[k - 1], ratio[k]) <= STEEP)
         gentle &= not 2.0 * angle.min() < wanted < floor
+        gentle &= not any(low < wanted < high for low, high in rising_stretches(colour_support))
         try:
             kappa = adhesion_for_angle(wanted, 0.05, colour_support, calibrated_expansion(colour_support))
         except ValueError as exc:

@@ -35,13 +35,21 @@ from meniscus.sweep import run_sweep  # noqa: E402
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
 
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
-          0.625: [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0],
+          0.625: [0.0, 0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0, 1.25, 1.5, 2.0],
           0.6875: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25]}
 EXPANSION = {0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
 FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0, 0.6875: 0.0}  # below this, requests were measured far off (VALIDATION.md)
 GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
+# the drop's centre at the start: the scene's, and five shifts of up to half a spacing, which change
+# where the lattice meets the plane (a beading drop's contact line stops where its start leads it)
+STARTS = ("[0.0,0.0,0.045]", "[0.0013,0.0007,0.045]", "[-0.001,0.0021,0.046]",
+          "[0.0021,-0.0012,0.045]", "[-0.0017,-0.0009,0.0455]", "[0.0005,0.0025,0.0445]")
+# starts per ratio of the main sweep, averaged: one start is repeatable to 4.6 degrees, the mean of
+# three to 1.7 (validation/repeatability.py)
+MAIN_STARTS = {0.5: 1, 0.625: 3, 0.6875: 1}
+PICTURED = {0.625: (0.0, 0.25, 0.5, 0.75, 0.9, 1.0, 1.25)}  # the ratios of the side-by-side picture (default: all)
 SAGS = {0.5: False, 0.625: True, 0.6875: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
 
@@ -83,9 +91,9 @@ def sweep_drop(colour_support: float) -> SessileDrop:
 
 
 def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: float, settings: list[str],
-               frames: int = 60) -> list[dict]:
-    """The runs of one sweep of the plane's adhesion (with those of out's _extra* folders beside it when
-    reused), each with its folder."""
+               frames: int = 60, starts: int = 1) -> list[dict]:
+    """The runs of one sweep of the plane's adhesion from the first `starts` STARTS (with those of
+    out's _extra* folders beside it when reused), each with its folder."""
     if reuse:
         rows = []
         for folder in [out, *sorted(out.parent.glob(f"{out.name}_extra*"))]:  # further sweeps beside it
@@ -93,8 +101,26 @@ def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: floa
                 rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
         return rows
     values = ",".join(str(r * cohesion) for r in ratios)
-    rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={values}"], out, frames=frames, overrides=settings)
+    vary = [f"solid[0].adhesion={values}", *([f"fluid[0].center={','.join(STARTS[:starts])}"] if starts > 1 else [])]
+    rows = run_sweep("scenes/droplet.toml", vary, out, frames=frames, overrides=settings)
     return [{**r, "folder": str(out / r["run"])} for r in rows]
+
+
+def merge_starts(rows: list[dict], measured: dict[str, tuple]) -> tuple[list[dict], dict[str, float]]:
+    """One row per adhesion: the first start's run, its measurement replaced by the mean over the
+    starts (a true angle stays NaN if any start's is); and, per kept run, the range of the starts'
+    true angles (NaN where one is)."""
+    groups: dict[str, list[dict]] = {}
+    for row in rows:
+        groups.setdefault(str(row["solid[0].adhesion"]), []).append(row)
+    kept, spread = [], {}
+    for group in groups.values():
+        values = np.array([measured[r["folder"]] for r in group], dtype=float)
+        first = group[0]["folder"]
+        measured[first] = (*values[:, :4].mean(axis=0), measured[first][4], float(values[:, 5].mean()))
+        spread[first] = float(np.ptp(values[:, 5]))
+        kept.append(group[0])
+    return kept, spread
 
 
 def in_span(row: dict, cohesion: float, span: tuple[float, float]) -> bool:
@@ -118,7 +144,8 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     plot = Path("docs/images") / ("contact_angle_sweep.png" if default else f"contact_angle_sweep_colour_{colour_support:g}.png")
     drops = Path("docs/images" if default else out) / "droplets_side_by_side.png"
     settings = [*sweep_settings(colour_support), 'simulation.device="cpu"', "simulation.threads=1"]  # a run per core
-    small = sweep_rows(out, reuse, tuple(RATIOS[colour_support]), cohesion, settings)
+    starts = MAIN_STARTS[colour_support]
+    small = sweep_rows(out, reuse, tuple(RATIOS[colour_support]), cohesion, settings, starts=starts)
     refined = {ref: sweep_rows(out.with_name(f"{out.name}_{ref.name}"), reuse, ref.ratios, cohesion,
                                [*settings, *ref.settings], ref.frames) for ref in REFINEMENTS.get(colour_support, ())}
     refined = {ref: runs for ref, runs in refined.items() if runs}  # reused: a refinement not yet run is left out
@@ -126,16 +153,21 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     for ref, runs in refined.items():
         rows += [{**r, "refinement": ref.name} for r in runs if in_span(r, cohesion, ref.span)]
     measured = {r["folder"]: angle_row(r, cohesion, colour_support) for r in small + sum(refined.values(), [])}
-    table = sorted((*measured[r["folder"]], r.get("refinement", "")) for r in rows)
+    single = dict(measured)  # each run's own, for the picture of the drops
+    small, spread = merge_starts(small, measured)
+    rows = [r for r in rows if r["folder"] in spread or "refinement" in r]
+    table = sorted(((*measured[r["folder"]], r.get("refinement", ""), spread.get(r["folder"])) for r in rows),
+                   key=lambda t: t[0])
     ratios, angles = np.array([t[0] for t in table]), np.array([t[1] for t in table])
     settled = np.array([t[2] <= SETTLED_STD for t in table])
     true = np.array([t[5] for t in table])
     source = np.array([t[6] for t in table])
-    lines = ["| kappa_s/kappa_f | runs | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| kappa_s/kappa_f | runs | contact angle (deg) | std over frames | 2 atan(h/r) (deg) | true angle (deg) "
+             "| range between starts (deg) |", "|---|---|---|---|---|---|---|"]
     whats = {ref.name: ref.what for ref in refined}
-    lines += [f"| {r:.6g} | {whats.get(k, 'the sweep')} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} |"
-              for r, a, s, b, _, t, k in table]
+    main_runs = "the sweep" + (f", mean of {starts} starts" if starts > 1 else "")
+    lines += [f"| {r:.6g} | {whats.get(k, main_runs)} | {a:.1f} | {s:.1f} | {b:.1f} | {'>= 175' if np.isnan(t) else f'{t:.1f}'} "
+              f"| {'-' if d is None or starts == 1 else f'{d:.1f}'} |" for r, a, s, b, _, t, k, d in table]
     by_ratio = {round(t[0], 6): t for t in (measured[r["folder"]] for r in small)}
     for ref, runs in refined.items():
         lines += ["", f"The sweep against {ref.what}, where both were run (true angles, deg):", "",
@@ -170,15 +202,19 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
     ax.set_ylim(0, 180)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    ax.set_title(f"droplet.toml, 2196 particles, kappa_f = {cohesion:g}\ncolour support {colour_support:g} h"
+    ax.set_title(f"droplet.toml, 2196 particles{f' (the mean of {starts} starts)' if starts > 1 else ''}, "
+                 f"kappa_f = {cohesion:g}\ncolour support {colour_support:g} h"
                  + ("\n" if refined else "") + "; ".join(f"{ref.what}: ratios {ref.span[0]:g}-{ref.span[1]:g}" for ref in refined),
                  fontsize=8)
     fig.tight_layout()
     fig.savefig(plot)
     plt.close(fig)
-    true_of = {round(t[0], 6): t[5] for t in (measured[r["folder"]] for r in small)} if SAGS[colour_support] else {}
+    true_of = {round(t[0], 6): t[5] for t in (single[r["folder"]] for r in small)} if SAGS[colour_support] else {}
+    pictured = PICTURED.get(colour_support)
     side_by_side([r for r in small if Path(r["folder"]).parent == out  # the main sweep's drops, the films left out
-                  and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9], cohesion, drops, true_of)
+                  and float(r["solid[0].adhesion"]) / cohesion <= flattest + 1e-9
+                  and (pictured is None or any(abs(float(r["solid[0].adhesion"]) / cohesion - p) < 1e-6 for p in pictured))],
+                 cohesion, drops, true_of)
     calibration = {"cohesion": cohesion, "colour_support": colour_support,
                    **({"expansion_stiffness": EXPANSION[colour_support]} if colour_support in EXPANSION else {}),
                    "particle_spacing": 0.005,

@@ -2,8 +2,8 @@
 
 A beading drop's contact line stops where its start leads it (a degree or two either way: the
 pinning of VALIDATION.md, "Advancing and receding"), so one start per ratio is not repeatable to 3
-degrees at every ratio. This runs each ratio from STARTS (the scene's centre and five shifts of
-up to half a particle spacing, which change where the lattice meets the plane) in the sweep's set-up
+degrees at every ratio. This runs each ratio from fig2_sweep's STARTS (the scene's centre and five
+shifts of up to half a particle spacing) in the sweep's set-up
 (validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
@@ -21,11 +21,9 @@ import numpy as np
 
 from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
-from validation.fig2_sweep import angle_row, sweep_settings
+from validation.fig2_sweep import STARTS, angle_row, sweep_settings
 from validation.surface_energy import same_sigma_cohesion
 
-STARTS = ("[0.0,0.0,0.045]", "[0.0013,0.0007,0.045]", "[-0.001,0.0021,0.046]",
-          "[0.0021,-0.0012,0.045]", "[-0.0017,-0.0009,0.0455]", "[0.0005,0.0025,0.0445]")
 GROUP = 3  # starts per mean: the first GROUP against the rest
 REPEATABLE = 3.0  # degrees (METHOD.md section 7)
 OUT = Path("validation/out/repeatability")
