@@ -9,7 +9,9 @@ for one colour support C (default: the scene default, 0.625), then writes
   meniscus/data/contact_angle_calibration_colour_C.json   the table `contact_angle = ...` uses.
 Each run's cap-fit angle is also read back as its true angle through the Young-Laplace shape of a
 drop sagging at the sweep's gravity (meniscus.analysis.sessile; drops too flat for a cap keep
-their reading), and the table maps kappa_s/kappa_f to that true angle.
+their reading), and the table maps kappa_s/kappa_f to that true angle. At the default colour support each ratio of
+the main sweep runs from MAIN_STARTS starts (the drop's centre shifted) and the table takes their
+mean: one start is repeatable to 4.6 degrees, the mean of three to 1.7 (validation/repeatability.py).
 Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support C]
 """
 
