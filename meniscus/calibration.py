@@ -48,10 +48,16 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
         known = ", ".join(sorted(p.stem.rsplit("_", 1)[1] for p in DATA.glob("contact_angle_calibration_colour_*.json")))
         raise ValueError(f"no contact-angle calibration for surface_tension.colour_support = {colour_support:g} "
                          f"(calibrated: {known}); give the solid's adhesion instead")
-    ratio = np.asarray(data["ratio"], float)
-    angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)  # true angles where given
-    keep = np.concatenate([[True], np.diff(angle) < 0])  # strictly falling part only
+    ratio, angle, keep = _falling(data)
     return ratio[keep], angle[keep], float(data.get("floor_degrees", 0.0))
+
+
+def _falling(data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table's ratios and angles (true angles where given), and which points lie below the
+    point before them (the first counts as falling)."""
+    ratio = np.asarray(data["ratio"], float)
+    angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)
+    return ratio, angle, np.concatenate([[True], np.diff(angle) < 0])
 
 
 @lru_cache(maxsize=4)
@@ -60,9 +66,7 @@ def rising_stretches(colour_support: float) -> tuple[tuple[float, float], ...]:
     (left out by `calibration`), where they are more than STEEP_MIN_DEGREES apart: there the angle
     is not a function of the adhesion (at 1.1 a 6000-particle drop has ended at 15.5 and at 27
     degrees, between 25.9 at 1.05 and a film at 1.25), so requests in it are refused."""
-    data = _table(colour_support) or {}
-    angle = np.asarray(data.get("true_angle_degrees", data.get("angle_degrees", [])), float)
-    falling = np.concatenate([[True], np.diff(angle) < 0]) if len(angle) else np.zeros(0, bool)
+    _, angle, falling = _falling(_table(colour_support))
     stretches = []
     for j in np.flatnonzero(~falling):
         before = angle[:j][falling[:j]][-1]
