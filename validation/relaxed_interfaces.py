@@ -46,7 +46,7 @@ from meniscus.scene import COLOUR_SUPPORT
 from meniscus.scene import Scene
 from meniscus.simulation import COLLISION_GAP, Simulation
 from meniscus.surface_units import REFERENCE_STEP, psi_numpy, sigma_per_kappa
-from validation.surface_energy import adhesion_energy
+from validation.surface_energy import adhesion_energy, slab_scene
 from validation.shear_rigidity import bulk_f, dpsi_table, dw_q, w_q, STIFFNESS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -202,10 +202,10 @@ def drop_faces(run_dir: Path, frames: int = 10) -> dict:
         axis = np.median(x[:, :2], axis=0)
         r = np.linalg.norm(x[:, :2] - axis, axis=1)
         est = drop_angle(x, 0.0, D0, H)
-        column = r < 0.4 * est.base_radius
+        r_c = 0.4 * est.base_radius
+        column = r < r_c
         mid = 0.5 * x[column, 2].max()
         e_bulk = e[column & (np.abs(x[:, 2] - mid) < 1.5 * D0)].mean()
-        r_c = 0.4 * est.base_radius
         base = math.pi * r_c**2
         cap = 2 * math.pi * est.cap_radius**2 * (1 - math.sqrt(1 - (r_c / est.cap_radius) ** 2))
         below = column & (x[:, 2] < mid)
@@ -269,14 +269,9 @@ def check_lattice() -> dict:
 
 def check_solver() -> dict:
     """The numpy model against the solver on the same lattice slab on a plane of 2 triangles (24 x 24
-    x LAYERS, adhesion ratio 1): the densities and the total energy of the particles far enough from
-    the slab's edges that they see what a periodic slab's particles see."""
-    side = 24
-    size = [side * D0, side * D0, LAYERS * D0]
-    data = {"simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
-            "surface_tension": {"cohesion": KAPPA_F, "colour_support": COLOUR_SUPPORT},
-            "fluid": [{"shape": "box", "center": [0.0, 0.0, size[2] / 2], "size": size}],
-            "solid": [{"shape": "plane", "size": [1.0, 1.0], "adhesion": KAPPA_F}]}
+    x LAYERS, adhesion ratio 1): the densities of the particles far enough from the slab's edges that
+    they see what a periodic slab's particles see."""
+    data = slab_scene(24, LAYERS, KAPPA_F, KAPPA_F)
     sim = Simulation(Scene.from_dict(data))
     x = sim.positions()
     centre = np.abs(x[:, :2]).max(axis=1) < 1.5 * D0  # the 3 x 3 central columns

@@ -29,18 +29,25 @@ D0 = 0.005
 SIDE = 24  # particles along x and y
 
 
-def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool,
-                   side: int = SIDE, colour_support: float = COLOUR_SUPPORT, expansion: float = 0.0) -> tuple[float, int]:
-    """The energy that cohesion, adhesion and the bulk term's resistance to expansion (which costs
-    at a free surface too) add to a lattice slab, against none of them."""
+def slab_scene(side: int, n_layers: int, cohesion: float, adhesion: float | None,
+               colour_support: float = COLOUR_SUPPORT, expansion: float = 0.0) -> dict:
+    """A lattice slab of side x side x n_layers particles in zero gravity, resting on a plane of 2
+    triangles with this adhesion (None: no plane)."""
     size = [side * D0, side * D0, n_layers * D0]
-    data = {
+    return {
         "simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
         "solver": {"expansion_stiffness": expansion},
         "surface_tension": {"cohesion": cohesion, "colour_support": colour_support},
         "fluid": [{"shape": "box", "center": [0.0, 0.0, size[2] / 2], "size": size}],
-        "solid": [{"shape": "plane", "size": [1.0, 1.0], "adhesion": adhesion}] if with_plane else [],
+        "solid": [] if adhesion is None else [{"shape": "plane", "size": [1.0, 1.0], "adhesion": adhesion}],
     }
+
+
+def surface_energy(n_layers: int, cohesion: float, adhesion: float, with_plane: bool,
+                   side: int = SIDE, colour_support: float = COLOUR_SUPPORT, expansion: float = 0.0) -> tuple[float, int]:
+    """The energy that cohesion, adhesion and the bulk term's resistance to expansion (which costs
+    at a free surface too) add to a lattice slab, against none of them."""
+    data = slab_scene(side, n_layers, cohesion, adhesion if with_plane else None, colour_support, expansion)
 
     def energy(sim: Simulation) -> float:
         sim.x_pred.assign(sim.x)
