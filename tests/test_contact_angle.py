@@ -36,7 +36,7 @@ def test_a_film_has_no_cap_but_a_height_angle():
     assert est.cap_degrees is None and est.height_degrees < 25.0
 
 
-@pytest.mark.parametrize("colour_support", [0.5, 0.625, 0.6875])
+@pytest.mark.parametrize("colour_support", [0.5, 0.625, 0.6625, 0.6875])
 def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
