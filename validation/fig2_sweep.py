@@ -106,12 +106,15 @@ def sweep_drop(colour_support: float) -> SessileDrop:
 def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: float, settings: list[str],
                frames: int = 60, starts: int = 1) -> list[dict]:
     """The runs of one sweep of the plane's adhesion from the first `starts` STARTS (with those of
-    out's _extra* folders beside it when reused), each with its folder."""
+    out's _extra* folders beside it when reused), each with its folder. An extra folder adds only
+    adhesions not read before it: a repeat of one would be averaged in as one more start."""
     if reuse:
-        rows = []
+        rows: list[dict] = []
         for folder in [out, *sorted(out.parent.glob(f"{out.name}_extra*"))]:  # further sweeps beside it
             if (folder / "sweep.json").is_file():
-                rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())]
+                read = {str(r["solid[0].adhesion"]) for r in rows}
+                rows += [{**r, "folder": str(folder / r["run"])} for r in json.loads((folder / "sweep.json").read_text())
+                         if str(r["solid[0].adhesion"]) not in read]
         return rows
     values = ",".join(str(r * cohesion) for r in ratios)
     vary = [f"solid[0].adhesion={values}", *([f"fluid[0].center={','.join(STARTS[:starts])}"] if starts > 1 else [])]
