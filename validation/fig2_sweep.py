@@ -39,11 +39,12 @@ from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigm
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
           0.625: [0.0, 0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0, 1.25, 1.5, 2.0],
           0.6625: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25],
+          0.675: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25],
           0.6875: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25]}
-EXPANSION = {0.6625: 2.0e5, 0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
+EXPANSION = {0.6625: 2.0e5, 0.675: 2.0e5, 0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
-FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0, 0.6625: 0.0, 0.6875: 0.0}  # below this, requests were measured far off (VALIDATION.md)
+FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0, 0.6625: 0.0, 0.675: 0.0, 0.6875: 0.0}  # below this, requests were measured far off (VALIDATION.md)
 GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
 # the drop's centre at the start: the scene's, and five shifts of up to half a spacing, which change
 # where the lattice meets the plane (a beading drop's contact line stops where its start leads it)
@@ -51,9 +52,9 @@ STARTS = ("[0.0,0.0,0.045]", "[0.0013,0.0007,0.045]", "[-0.001,0.0021,0.046]",
           "[0.0021,-0.0012,0.045]", "[-0.0017,-0.0009,0.0455]", "[0.0005,0.0025,0.0445]")
 # starts per ratio of the main sweep, averaged: one start is repeatable to 4.6 degrees, the mean of
 # three to 1.7 (validation/repeatability.py)
-MAIN_STARTS = {0.5: 1, 0.625: 3, 0.6625: 1, 0.6875: 1}
+MAIN_STARTS = {0.5: 1, 0.625: 3, 0.6625: 1, 0.675: 1, 0.6875: 1}
 PICTURED = {0.625: (0.0, 0.25, 0.5, 0.75, 0.9, 1.0, 1.25)}  # the ratios of the side-by-side picture (default: all)
-SAGS = {0.5: False, 0.625: True, 0.6625: True, 0.6875: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
+SAGS = {0.5: False, 0.625: True, 0.6625: True, 0.675: True, 0.6875: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
 # it stays a sphere and reads 180), so its readings are not corrected and its table stays in readings
 
 
@@ -86,6 +87,7 @@ REFINEMENTS = {
     0.625: (large_drop_runs((0.5, 0.75, 0.9, 0.925, 0.95, 0.975, 1.0, 1.00625, 1.0125, 1.01875, 1.025, 1.05, 1.1),
                             (0.925, 1.1)), LOW_GRAVITY),
     0.6625: (large_drop_runs((0.75, 0.85, 0.9, 0.925, 0.95, 0.975, 1.0, 1.025, 1.05, 1.1), (0.9, 1.1)), LOW_GRAVITY),
+    0.675: (large_drop_runs((0.75, 0.85, 0.9, 0.925, 0.95, 0.975, 1.0, 1.025, 1.05, 1.1), (0.9, 1.1)), LOW_GRAVITY),
     0.6875: (large_drop_runs((0.7, 0.8, 0.85, 0.875, 0.9, 0.925, 0.95, 0.975, 1.0, 1.05), (0.85, 1.05)), LOW_GRAVITY),
 }
 
