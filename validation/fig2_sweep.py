@@ -36,10 +36,10 @@ from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
 
+BETWEEN_RATIOS = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25]  # 0.6625 and 0.675
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
           0.625: [0.0, 0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0, 1.25, 1.5, 2.0],
-          0.6625: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25],
-          0.675: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25],
+          0.6625: BETWEEN_RATIOS, 0.675: BETWEEN_RATIOS,
           0.6875: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25]}
 EXPANSION = {0.6625: 2.0e5, 0.675: 2.0e5, 0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
@@ -83,11 +83,13 @@ LOW_GRAVITY = Refinement("low_gravity", "gravity 0.1", ("simulation.gravity=[0.0
                          (0.0, 0.03, 0.05, 0.075, 0.1), (0.0, 0.075), frames=90)
 # below 45-55 degrees the 2196-particle drop is 3-5 layers thick and its angle moves a layer at a
 # time (at 0.625: 40 from ratio 0.925 to 0.975, 20 at 1)
+BETWEEN_REFINEMENTS = (large_drop_runs((0.75, 0.85, 0.9, 0.925, 0.95, 0.975, 1.0, 1.025, 1.05, 1.1), (0.9, 1.1)),
+                       LOW_GRAVITY)
 REFINEMENTS = {
     0.625: (large_drop_runs((0.5, 0.75, 0.9, 0.925, 0.95, 0.975, 1.0, 1.00625, 1.0125, 1.01875, 1.025, 1.05, 1.1),
                             (0.925, 1.1)), LOW_GRAVITY),
-    0.6625: (large_drop_runs((0.75, 0.85, 0.9, 0.925, 0.95, 0.975, 1.0, 1.025, 1.05, 1.1), (0.9, 1.1)), LOW_GRAVITY),
-    0.675: (large_drop_runs((0.75, 0.85, 0.9, 0.925, 0.95, 0.975, 1.0, 1.025, 1.05, 1.1), (0.9, 1.1)), LOW_GRAVITY),
+    0.6625: BETWEEN_REFINEMENTS,
+    0.675: BETWEEN_REFINEMENTS,
     0.6875: (large_drop_runs((0.7, 0.8, 0.85, 0.875, 0.9, 0.925, 0.95, 0.975, 1.0, 1.05), (0.85, 1.05)), LOW_GRAVITY),
 }
 
