@@ -53,11 +53,12 @@ def calibration(colour_support: float) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def _falling(data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The table's ratios and angles (true angles where given), and which points lie below the
-    point before them (the first counts as falling)."""
+    """The table's ratios and angles (true angles where given), and which points lie below every
+    point before them (the first counts as falling): a point after a rise that is lower than the
+    rise but not than the last falling point is left out too, so the kept angles fall strictly."""
     ratio = np.asarray(data["ratio"], float)
     angle = np.asarray(data.get("true_angle_degrees", data["angle_degrees"]), float)
-    return ratio, angle, np.concatenate([[True], np.diff(angle) < 0])
+    return ratio, angle, np.concatenate([[True], angle[1:] < np.minimum.accumulate(angle)[:-1]])
 
 
 @lru_cache(maxsize=4)

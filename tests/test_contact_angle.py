@@ -36,7 +36,16 @@ def test_a_film_has_no_cap_but_a_height_angle():
     assert est.cap_degrees is None and est.height_degrees < 25.0
 
 
-@pytest.mark.parametrize("colour_support", [0.5, 0.625, 0.6625, 0.6875])
+def test_points_after_a_rise_are_kept_only_below_every_earlier_point():
+    """A point that rose, and one after it that is lower than the rise but not than the last falling
+    point, both stay out: interpolation needs strictly falling angles."""
+    from meniscus.calibration import _falling
+
+    _, _, keep = _falling({"ratio": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], "angle_degrees": [100, 80, 60, 70, 65, 50]})
+    assert keep.tolist() == [True, True, True, False, False, True]
+
+
+@pytest.mark.parametrize("colour_support", [0.5, 0.625, 0.6625, 0.675, 0.6875])
 def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
     """Accepted angles come from gentle stretches of the table; steep ones or jumps are refused."""
     import numpy as np
@@ -45,6 +54,7 @@ def test_contact_angles_in_a_wetting_transition_are_refused(colour_support):
                                       calibration, rising_stretches, steepness)
 
     ratio, angle, floor = calibration(colour_support)
+    assert np.all(np.diff(angle) < 0.0) and np.all(np.diff(ratio) > 0.0)
     for wanted in np.arange(float(angle.min()) + 0.5, float(angle.max()), 1.0):
         k = int(np.searchsorted(-angle, -wanted))  # angle[k - 1] >= wanted > angle[k]
         step = angle[k - 1] - angle[k]

@@ -62,15 +62,16 @@ def test_a_colour_kernel_wider_than_the_default_needs_the_expansion_term():
 
 
 def test_contact_angle_holds_only_at_the_expansion_stiffness_it_was_calibrated_with():
-    """The tables at 0.6625 and 0.6875 were measured with mu = 2e5 Pa, the one at the default without the term."""
+    """The tables at 0.6625, 0.675 and 0.6875 were measured with mu = 2e5 Pa, the one at the default without the term."""
     def adhesion(colour_support: float, expansion: float) -> float:
         return Scene.from_dict({"surface_tension": {"cohesion": 0.08541, "colour_support": colour_support},
                                 "solver": {"expansion_stiffness": expansion}, "fluid": [{"shape": "sphere", "radius": 0.01}],
                                 "solid": [{"shape": "plane", "size": [0.1, 0.1], "contact_angle": 90.0}]},
                                source="s.toml").solid_adhesion(0)
 
-    assert 0.0 < adhesion(0.6625, MU) < 0.08541 and 0.0 < adhesion(0.6875, MU) < 0.08541
-    for colour_support, expansion, calibrated in ((0.625, MU, "0"), (0.6625, 0.5 * MU, "200000"), (0.6875, 0.5 * MU, "200000")):
+    assert all(0.0 < adhesion(colour_support, MU) < 0.08541 for colour_support in (0.6625, 0.675, 0.6875))
+    for colour_support, expansion, calibrated in ((0.625, MU, "0"), (0.6625, 0.5 * MU, "200000"), (0.675, 0.5 * MU, "200000"),
+                                                  (0.6875, 0.5 * MU, "200000")):
         with pytest.raises(SceneError, match=rf"solid\[0\].contact_angle: calibrated at colour support "
                                              rf"{colour_support:g} with solver.expansion_stiffness = {calibrated} only"):
             adhesion(colour_support, expansion)
