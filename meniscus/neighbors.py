@@ -50,14 +50,15 @@ def build_lists(
     inner_support: float,
     count: int,
     max_neighbors: int,
+    half: int,
     counts: wp.array(dtype=wp.int32),
     indices: wp.array(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
-    """Every other particle within `radius` in three bands: within `inner_support`, then within
-    `support`, then the skin.
+    """Every other particle within `radius` (with `half`, only those of higher index) in three
+    bands: within `inner_support`, then within `support`, then the skin.
 
     The pair loops test each entry against the supports; with the list in that order each test goes
     the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
@@ -73,7 +74,7 @@ def build_lists(
     query = wp.hash_grid_query(grid, xi, radius)
     j = int(0)
     while wp.hash_grid_query_next(query, j):
-        if j != i and j < count:
+        if j < count and (j > i or (half == 0 and j != i)):
             d = xi - x[j]
             d2 = wp.dot(d, d)
             if d2 < r2:
@@ -107,15 +108,20 @@ def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), sla
 
 class NeighborLists:
     """Per-particle lists of every other particle within `radius` (self excluded): those within
-    `inner_support` first, then those within `support`, then the rest.
+    `inner_support` first, then those within `support`, then the rest. With `half`, each pair is
+    listed once, under its lower index: pair loops then add each pair's mirror to the other
+    particle (meniscus.solver), half the kernel evaluations; CPU loops do so (threads summing into
+    their own rows: no two write the same value), CUDA keeps full lists and gathers.
 
     `refresh` keeps the lists while every particle is within `slack` of where they were built
     (`radius` must include twice the slack); on CUDA it rebuilds every time, as the test would read
     a flag back to the host inside the step."""
 
     def __init__(self, capacity: int, radius: float, support: float, launch: Launcher,
-                 max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None, slack: float = 0.0) -> None:
+                 max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None, slack: float = 0.0,
+                 half: bool = False) -> None:
         device = launch.device
+        self.half = half
         self.radius = radius
         self.slack = slack if device == "cpu" else 0.0
         self.support = support  # entries within it come first in each list
@@ -156,5 +162,5 @@ class NeighborLists:
         self.grid.build(x[:count], self.radius)
         self.launch(build_lists, count,
                     [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors,
-                     self.counts, self.indices, self.overflow])
+                     int(self.half), self.counts, self.indices, self.overflow])
         self.builds += 1

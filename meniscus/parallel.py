@@ -9,7 +9,9 @@ per-particle kernel takes two last parameters, `chunks` and `chunk`, and finds i
 `chunk_item`. Sums that many particles add to are kept per chunk (one row each, `rows` in all)
 and added up, in a fixed order, by the single-thread kernel that reads them: no two threads write
 the same value, and the result depends only on the number of chunks, never on thread timing.
-On CUDA there is one chunk.
+The pair passes do the same per particle (each pair is listed once and adds to both of its
+particles, meniscus.solver): a run repeats bit for bit with the same thread count, and another
+count rounds differently. On CUDA there is one chunk.
 """
 
 from __future__ import annotations

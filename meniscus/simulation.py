@@ -202,8 +202,13 @@ class Simulation:
         radius = reach + SKIN * h + 2.0 * slack
         capacity = max(MAX_NEIGHBORS, int(np.ceil(MAX_NEIGHBORS * (radius / (h * (1.0 + SKIN))) ** 3)))
         # the density pairs (within h) first, then the rest of the cohesion pairs, then the skin
-        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=h, slack=slack)
+        half = self.device == "cpu"  # each pair once, both sides summed (neighbors.py)
+        self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=h, slack=slack, half=half)
         self.params.max_neighbors = self.neighbors.max_neighbors
+        self.params.half_pairs = int(half)
+        rows = (self.launch.rows, n)  # the pair passes' sums, one row per chunk, cleared by the kernel that reads them
+        self.pair_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
+        self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
         self.health_monitor = HealthMonitor(self.launch, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
@@ -212,8 +217,9 @@ class Simulation:
     # --- the step -----------------------------------------------------------------------
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
         nb = self.neighbors
+        self.launch(K.density_pairs, self.count, [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums])
         self.launch(K.density_energy, self.count,
-                    [nb.counts, nb.indices, x, x_pred, self.params, self.solid_params, self.done, *fields.arrays(), energy,
+                    [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, *fields.arrays(), energy,
                      self.boundary_mode, self.model_x, self.model])
 
     def _descend(self) -> None:
@@ -277,10 +283,12 @@ class Simulation:
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""
-        nb = self.neighbors
+        nb, f = self.neighbors, self.fields
+        self.launch(K.gradient_pairs, self.count,
+                    [nb.counts, nb.indices, self.x, self.params, skip, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
-                    [nb.counts, nb.indices, self.x, self.x_pred, self.params, skip, *self.fields.arrays()[1:],
-                     self.grad, self.diag, self.grad_prev, self.sums])
+                    [self.x, self.x_pred, self.params, skip, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
+                     self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.grad_prev, self.sums])
 
     def _final_residual(self) -> None:
         """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
@@ -325,8 +333,8 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            self.launch(K.xsph_viscosity, n,
-                        [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, visc, self.v_smooth])
+            self.launch(K.xsph_pairs, n, [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
+            self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums, self.v_smooth])
             self.v, self.v_smooth = self.v_smooth, self.v
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)

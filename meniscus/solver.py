@@ -55,6 +55,7 @@ class FluidParams:
     stiffness: float  # lambda of the bulk energy, Pa
     expansion: float  # mu, its resistance to expansion, Pa (meniscus.energies.bulk)
     inertia_weight: float  # m / dt^2
+    half_pairs: int  # 1: each pair is listed once, under its lower index (meniscus.neighbors), and both sides are summed
 
 
 @wp.struct
@@ -156,15 +157,73 @@ def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3)
     correction[i] = x[i] - x_pred[i]
 
 
+@wp.func
+def add_to_row(rows: wp.array2d(dtype=wp.vec4), chunk: int, j: int, value: wp.vec4):
+    rows[chunk, j] = rows[chunk, j] + value
+
+
+@wp.func
+def take_rows(rows: wp.array2d(dtype=wp.vec4), i: int) -> wp.vec4:
+    """Particle i's pair sums, added over the chunks' rows in a fixed order, and the rows cleared
+    for the next pass."""
+    total = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    for r in range(rows.shape[0]):
+        total += rows[r, i]
+        rows[r, i] = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    return total
+
+
 @wp.kernel
-def density_energy(
+def density_pairs(
     nbr_count: wp.array(dtype=wp.int32),
     nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    done: wp.array(dtype=wp.int32),
+    pair_sums: wp.array2d(dtype=wp.vec4),
+    chunks: int,
+    chunk: int,
+):
+    """The pair sums of the density pass, (sum_j W_ij, particle i's half of the cohesion energy), in
+    this chunk's row. Both terms are symmetric, so with half lists each pair adds to j as well:
+    half the kernel evaluations (the gather of full lists would count every pair twice)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    if done[0] != 0:
+        return
+    xi = x[i]
+    acc = float(0.0)
+    e_coh = float(0.0)
+    base = i * P.max_neighbors
+    h2 = P.h * P.h
+    cut2 = wp.max(h2, P.psi.support * P.psi.support)
+    for k in range(nbr_count[i]):
+        j = nbr_index[base + k]
+        d = xi - x[j]
+        r2 = wp.dot(d, d)
+        if r2 >= cut2:  # in the list's skin: every term below is zero
+            continue
+        r = wp.sqrt(r2)
+        w = float(0.0)
+        if r2 < h2:
+            w = kernel_w(r, P.h)
+        e = float(0.0)
+        if P.surface != 0:
+            e = cohesion_pair_energy(r, P.cohesion_weight, P.psi)
+        acc += w
+        e_coh += e
+        if P.half_pairs != 0:
+            add_to_row(pair_sums, chunk, j, wp.vec4(w, e, 0.0, 0.0))
+    add_to_row(pair_sums, chunk, i, wp.vec4(acc, e_coh, 0.0, 0.0))
+
+
+@wp.kernel
+def density_energy(
     x: wp.array(dtype=wp.vec3),
     x_pred: wp.array(dtype=wp.vec3),
     P: FluidParams,
     S: SolidParams,
     done: wp.array(dtype=wp.int32),
+    pair_sums: wp.array2d(dtype=wp.vec4),
     rho: wp.array(dtype=float),
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
@@ -179,28 +238,15 @@ def density_energy(
     chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
-    part (what the solid's term sees), f'', the adhesion gradient, and the energy sum."""
+    part (what the solid's term sees), f'', the adhesion gradient, and the energy sum, from the
+    pair sums of `density_pairs`."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     xi = x[i]
-    acc = kernel_w(0.0, P.h)
-    e_coh = float(0.0)
-    base = i * P.max_neighbors
-    h2 = P.h * P.h
-    cut2 = wp.max(h2, P.psi.support * P.psi.support)
-    for k in range(nbr_count[i]):
-        d = xi - x[nbr_index[base + k]]
-        r2 = wp.dot(d, d)
-        if r2 >= cut2:  # in the list's skin: every term below is zero
-            continue
-        r = wp.sqrt(r2)
-        if r2 < h2:
-            acc += kernel_w(r, P.h)
-        if P.surface != 0:
-            e_coh += cohesion_pair_energy(r, P.cohesion_weight, P.psi)
+    pairs = take_rows(pair_sums, i)
     b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
-    r_fluid = P.mass * acc
+    r_fluid = P.mass * (kernel_w(0.0, P.h) + pairs[0])
     r = r_fluid + P.rho0 * b.phi
     rho[i] = r
     normal_integral[i] = b.n_w
@@ -212,32 +258,87 @@ def density_energy(
                                                                                  P.expansion)
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
-        e += e_coh + P.volume * b.adhesion
+        e += pairs[1] + P.volume * b.adhesion
     wp.atomic_add(energy, chunk, 0, wp.float64(e))
 
 
 @wp.kernel
-def energy_gradient(
+def gradient_pairs(
     nbr_count: wp.array(dtype=wp.int32),
     nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    done: wp.array(dtype=wp.int32),
+    fp: wp.array(dtype=float),
+    fpp: wp.array(dtype=float),
+    pair_force: wp.array2d(dtype=wp.vec4),
+    pair_grad_w: wp.array2d(dtype=wp.vec4),
+    chunks: int,
+    chunk: int,
+):
+    """The pair sums of the gradient pass in this chunk's rows: the pairs' force on i,
+    V0 m (f'_i + f'_j) gradW_ij + the cohesion's gradient (xyz; w: sum_j f''_j |gradW_ij|^2, for D),
+    and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or, for the curvature, symmetric
+    with i and j swapped, so with half lists each pair adds its mirror to j."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    if done[0] != 0:
+        return
+    xi = x[i]
+    force = wp.vec3(0.0, 0.0, 0.0)
+    grad_w = wp.vec3(0.0, 0.0, 0.0)
+    curv = float(0.0)
+    base = i * P.max_neighbors
+    h2 = P.h * P.h
+    cut2 = wp.max(h2, P.psi.support * P.psi.support)
+    fp_i = fp[i]
+    fpp_i = fpp[i]
+    for k in range(nbr_count[i]):
+        j = nbr_index[base + k]
+        d = xi - x[j]
+        r2 = wp.dot(d, d)
+        if r2 >= cut2:  # in the list's skin: every term below is zero
+            continue
+        r = wp.sqrt(r2)
+        f = wp.vec3(0.0, 0.0, 0.0)
+        gw = wp.vec3(0.0, 0.0, 0.0)
+        gg = float(0.0)
+        if r2 < h2:
+            gw = kernel_grad(d, r, P.h)
+            f = (P.volume * P.mass * (fp_i + fp[j])) * gw
+            gg = wp.dot(gw, gw)
+        if P.surface != 0:
+            f += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
+        force += f
+        grad_w += gw
+        curv += fpp[j] * gg
+        if P.half_pairs != 0:
+            add_to_row(pair_force, chunk, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
+            add_to_row(pair_grad_w, chunk, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
+    add_to_row(pair_force, chunk, i, wp.vec4(force[0], force[1], force[2], curv))
+    add_to_row(pair_grad_w, chunk, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
+
+
+@wp.kernel
+def energy_gradient(
     x: wp.array(dtype=wp.vec3),
     x_pred: wp.array(dtype=wp.vec3),
     P: FluidParams,
     done: wp.array(dtype=wp.int32),
     normal_integral: wp.array(dtype=wp.vec3),
-    fp: wp.array(dtype=float),
     fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
+    pair_force: wp.array2d(dtype=wp.vec4),
+    pair_grad_w: wp.array2d(dtype=wp.vec4),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
     grad_prev: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
-
     chunks: int,
     chunk: int,
 ):
-    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_solid,i rho0 N_i] + surface, and D_i.
+    """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_solid,i rho0 N_i] + surface, and D_i,
+    from the pair sums of `gradient_pairs`.
 
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
@@ -246,35 +347,14 @@ def energy_gradient(
     if done[0] != 0:
         return
     xi = x[i]
-    pair = wp.vec3(0.0, 0.0, 0.0)
-    self_grad = wp.vec3(0.0, 0.0, 0.0)
-    cross_curv = float(0.0)
-    surf = wp.vec3(0.0, 0.0, 0.0)
-    base = i * P.max_neighbors
-    h2 = P.h * P.h
-    cut2 = wp.max(h2, P.psi.support * P.psi.support)
-    fp_i = fp[i]
-    for k in range(nbr_count[i]):
-        j = nbr_index[base + k]
-        d = xi - x[j]
-        r2 = wp.dot(d, d)
-        if r2 >= cut2:  # in the list's skin: every term below is zero
-            continue
-        r = wp.sqrt(r2)
-        if r2 < h2:
-            gw = kernel_grad(d, r, P.h)
-            pair += (fp_i + fp[j]) * gw
-            self_grad += gw
-            cross_curv += fpp[j] * wp.dot(gw, gw)
-        if P.surface != 0:
-            surf += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
-    drho_i = P.mass * self_grad - P.rho0 * normal_integral[i]
-    g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + P.volume * (
-        P.mass * pair - fp_solid[i] * P.rho0 * normal_integral[i]
-    )
+    pf = take_rows(pair_force, i)
+    pg = take_rows(pair_grad_w, i)
+    drho_i = P.mass * wp.vec3(pg[0], pg[1], pg[2]) - P.rho0 * normal_integral[i]
+    g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + wp.vec3(pf[0], pf[1], pf[2]) - (
+        P.volume * fp_solid[i] * P.rho0) * normal_integral[i]
     if P.surface != 0:
-        g += surf - P.volume * adhesion_n[i]
-    dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * cross_curv)
+        g -= P.volume * adhesion_n[i]
+    dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * pf[3])
     grad[i] = g
     diag[i] = dii
     z = g / dii
@@ -592,20 +672,19 @@ def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtyp
 
 
 @wp.kernel
-def xsph_viscosity(
+def xsph_pairs(
     nbr_count: wp.array(dtype=wp.int32),
     nbr_index: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     P: FluidParams,
-    factor: float,
-    v_out: wp.array(dtype=wp.vec3),
-
+    pair_sums: wp.array2d(dtype=wp.vec4),
     chunks: int,
     chunk: int,
 ):
-    """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
+    """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this chunk's row: antisymmetric, so
+    with half lists each pair adds its negative to j."""
     i = chunk_item(wp.tid(), chunk, chunks)
     xi = x[i]
     vi = v[i]
@@ -618,8 +697,20 @@ def xsph_viscosity(
         d = xi - x[j]
         r2 = wp.dot(d, d)
         if r2 < h2:
-            acc += (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
-    v_out[i] = vi + factor * acc
+            a = (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
+            acc += a
+            if P.half_pairs != 0:
+                add_to_row(pair_sums, chunk, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
+    add_to_row(pair_sums, chunk, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
+
+
+@wp.kernel
+def xsph_viscosity(v: wp.array(dtype=wp.vec3), factor: float, pair_sums: wp.array2d(dtype=wp.vec4),
+                   v_out: wp.array(dtype=wp.vec3), chunks: int, chunk: int):
+    """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    a = take_rows(pair_sums, i)
+    v_out[i] = v[i] + factor * wp.vec3(a[0], a[1], a[2])
 
 
 @wp.kernel

@@ -1,5 +1,7 @@
 """The Eq. 8 descent: exact gradient of the total energy, and an objective that never increases."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -223,3 +225,51 @@ def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density(
     assert errors["every_iteration"] > 0.002  # the drop is pressed against the ball
     assert abs(errors[4] - errors["every_iteration"]) < 0.2 * errors["every_iteration"], errors
     assert errors["every_step"] > 1.3 * errors["every_iteration"], errors  # what the anchoring prevents
+
+
+def test_cohesion_energy_matches_a_brute_force_pair_sum():
+    """The pair passes (each pair once, both sides summed, on the CPU) against sum_i sum_j!=i Psi(r_ij)
+    with Psi from its defining quadrature (tools/derive_surface_kernel.py), interpolated."""
+    from tools.derive_surface_kernel import psi as psi_reference
+
+    sim = make_sim(solids=(), cohesion=0.05, colour_support=0.625)
+    assert sim.neighbors.half
+    x, xp = perturbed(sim, seed=2, stretch=1.0)
+    e = energy_at(sim, x)
+    plain = Simulation(sim.scene)  # the same scene without its surface energy
+    plain.params.surface = 0
+    plain.x_pred.assign(xp)
+    e_bulk = energy_at(plain, x)
+    q = np.linspace(0.0, 1.0, 4001)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # quad's round-off notes near q = 0
+        table = np.array([psi_reference(t) for t in q])
+    support = sim.params.psi.support
+    r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    psi = np.interp(r / support, q, table) / support**5
+    np.fill_diagonal(psi, 0.0)
+    reference = sim.params.cohesion_weight * psi.sum()
+    assert abs(reference) > 0.1 * abs(e_bulk)  # the check is not lost in the bulk energy
+    assert e - e_bulk == pytest.approx(reference, rel=2e-4)
+
+
+def test_xsph_matches_a_brute_force_sum_and_conserves_momentum():
+    """v_i + c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, from the pair passes against numpy."""
+    from meniscus import solver as K
+
+    sim = make_sim(solids=())
+    x, _ = perturbed(sim, seed=3, stretch=1.0)
+    energy_at(sim, x)  # lists and densities at x
+    rng = np.random.default_rng(4)
+    v = rng.normal(0.0, 0.1, (sim.count, 3))
+    sim.v.assign(v.astype(np.float32))
+    sim.launch(K.xsph_pairs, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.fields.rho,
+                                         sim.params, sim.pair_sums])
+    sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.pair_sums, sim.v_smooth])
+    rho = sim.fields.rho.numpy()[: sim.count].astype(np.float64)
+    r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    weight = 2.0 * sim.params.mass / (rho[:, None] + rho[None, :]) * spline_w(r, 0.012)
+    expected = v + 0.02 * (weight[:, :, None] * (v[None, :, :] - v[:, None, :])).sum(axis=1)
+    got = sim.v_smooth.numpy()[: sim.count]
+    assert got == pytest.approx(expected, abs=1e-6 * np.abs(v).max())
+    assert got.sum(axis=0) == pytest.approx(v.sum(axis=0), abs=1e-5)

@@ -12,29 +12,31 @@ from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int) -> None:
+@pytest.mark.parametrize("threads, half", [(1, False), (2, False), (2, True)])
+def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: bool) -> None:
+    """Full lists hold every neighbour; half lists each pair once, under its lower index."""
     rng = np.random.default_rng(7)
     n, radius, support, inner = 1500, 0.018, 0.015, 0.012
     x = rng.uniform(0.0, 0.09, size=(n, 3)).astype(np.float32)
     launch = Launcher("cpu", threads)
-    lists = NeighborLists(n, radius, support, launch, max_neighbors=128, inner_support=inner)
+    lists = NeighborLists(n, radius, support, launch, max_neighbors=128, inner_support=inner, half=half)
     lists.build(wp.array(x, dtype=wp.vec3, device="cpu"), n)
     counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
     assert lists.overflow.numpy().sum() == 0
     xd = x.astype(np.float64)
     for i in range(0, n, 7):
         dist = np.linalg.norm(xd - xd[i], axis=1)
-        expected = set(np.flatnonzero(dist < radius)) - {i}
+        expected = set(np.flatnonzero((dist < radius) & (np.arange(n) > i if half else True))) - {i}
         row = indices[i, :counts[i]]
         assert sorted(row) == sorted(expected)
         band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
         assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
 
 
-def pairs_within(x: np.ndarray, i: int, radius: float) -> set[int]:
+def pairs_within(x: np.ndarray, i: int, radius: float, half: bool = False) -> set[int]:
+    """The particles within `radius` of particle i (with `half`, of those only the ones of higher index)."""
     dist = np.linalg.norm(x.astype(np.float64) - x[i], axis=1)
-    return set(np.flatnonzero(dist < radius)) - {i}
+    return set(np.flatnonzero(dist < radius)) - set(range(i + 1 if half else 0)) - {i}
 
 
 def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> None:
@@ -67,7 +69,8 @@ def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> 
 
 def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -> None:
     """The invariant the step relies on, checked by brute force at each step's final positions:
-    every pair within the pair loops' reach is in the lists, though they are not rebuilt every step."""
+    every pair within the pair loops' reach is in the lists (once: the CPU's lists are half), though
+    they are not rebuilt every step."""
     scene = Scene.from_dict({
         "simulation": {"device": "cpu", "gravity": [0.0, 0.0, -1.0]},
         "surface_tension": {"cohesion": 0.07102},
@@ -76,6 +79,7 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
     })
     sim = Simulation(scene, threads=2)
     lists = sim.neighbors
+    assert lists.half
     reach = max(scene.support, scene.psi_support)
     steps = 40  # the fall and the landing
     for _ in range(steps):
@@ -83,5 +87,5 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
         x, n, width = sim.positions(), sim.count, lists.max_neighbors
         counts, indices = lists.counts.numpy(), lists.indices.numpy()[: n * width].reshape(n, width)
         for i in range(0, n, 3):
-            assert pairs_within(x, i, reach) <= set(indices[i, :counts[i]])
+            assert pairs_within(x, i, reach, half=True) <= set(indices[i, :counts[i]])
     assert 1 < lists.builds <= 0.75 * steps  # 23 of 40 when written

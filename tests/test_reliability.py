@@ -131,21 +131,25 @@ def test_resolving_a_resolved_scene_changes_nothing(drop: Path):
 
 def test_threads_split_the_work_and_repeat_exactly():
     """On the CPU, particles are split over threads (meniscus.parallel): the same thread count repeats
-    bit for bit, and a different one agrees to rounding (its sums are added in other groups)."""
+    bit for bit, and a different one agrees to rounding at first (its sums are added in other groups:
+    the pair passes' rows, one per thread). Like any rounding difference it grows as the drop moves
+    (measured: 4e-9 m after one step, 2e-8 after four, 6e-6 after twelve), so it is checked early."""
     scene = Scene.from_dict({
         "simulation": {"device": "cpu"}, "surface_tension": {"cohesion": 0.05},
         "fluid": [{"shape": "sphere", "particles": 600, "center": [0.0, 0.0, 0.02]}],
         "solid": [{"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.05}],
     })
-    runs = {}
+    runs, early = {}, {}
     for key, threads in (("one", 1), ("two", 2), ("two again", 2)):
         sim = Simulation(scene, threads=threads)
         assert sim.launch.chunks(sim.count) == threads
-        for _ in range(12):
+        for step in range(12):
             sim.step()
+            if step == 3:
+                early[key] = sim.positions()
         runs[key] = sim.positions()
     assert np.array_equal(runs["two"], runs["two again"])
-    assert np.abs(runs["one"] - runs["two"]).max() < 1e-3 * 0.005
+    assert np.abs(early["one"] - early["two"]).max() < 1e-5 * 0.005
 
 
 def test_chunks_cover_every_particle_once():
