@@ -306,11 +306,11 @@ def gradient_pairs(
             gw = kernel_grad(d, r, P.h)
             f = (P.volume * P.mass * (fp_i + fp[j])) * gw
             gg = wp.dot(gw, gw)
+            grad_w += gw
+            curv += fpp[j] * gg
         if P.surface != 0:
             f += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
         force += f
-        grad_w += gw
-        curv += fpp[j] * gg
         if P.half_pairs != 0:
             add_to_row(pair_force, chunk, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
             add_to_row(pair_grad_w, chunk, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
