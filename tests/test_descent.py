@@ -253,11 +253,15 @@ def test_cohesion_energy_matches_a_brute_force_pair_sum():
     assert e - e_bulk == pytest.approx(reference, rel=2e-4)
 
 
-def test_xsph_matches_a_brute_force_sum_and_conserves_momentum():
-    """v_i + c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, from the pair passes against numpy."""
+@pytest.mark.parametrize("half", [True, False])
+def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool):
+    """v_i + c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, from the pair passes against numpy, with
+    each pair once (the CPU's lists) and under both particles (CUDA's)."""
     from meniscus import solver as K
 
     sim = make_sim(solids=())
+    sim.neighbors.half = half
+    sim.params.half_pairs = int(half)
     x, _ = perturbed(sim, seed=3, stretch=1.0)
     energy_at(sim, x)  # lists and densities at x
     rng = np.random.default_rng(4)
@@ -273,3 +277,19 @@ def test_xsph_matches_a_brute_force_sum_and_conserves_momentum():
     got = sim.v_smooth.numpy()[: sim.count]
     assert got == pytest.approx(expected, abs=1e-6 * np.abs(v).max())
     assert got.sum(axis=0) == pytest.approx(v.sum(axis=0), abs=1e-5)
+
+
+def test_full_lists_give_the_energy_and_gradient_of_half_lists():
+    """CUDA's way (every pair under both particles, each gathering its own sums) against the CPU's
+    (each pair once, its mirror added to the other particle), run here on the CPU at the same positions."""
+    half = make_sim(solids=(FLOOR,), cohesion=0.05, colour_support=0.625)
+    full = make_sim(solids=(FLOOR,), cohesion=0.05, colour_support=0.625)
+    full.neighbors.half = False  # before the first launch: the parameters are packed once
+    full.params.half_pairs = 0
+    x, xp = perturbed(half, stretch=1.1)
+    full.x_pred.assign(xp)
+    assert energy_at(full, x) == pytest.approx(energy_at(half, x), rel=1e-6)
+    assert half.neighbors.counts.numpy()[: half.count].sum() * 2 == full.neighbors.counts.numpy()[: full.count].sum()
+    g_half, g_full = gradient_at(half, x), gradient_at(full, x)
+    assert np.abs(g_full - g_half).max() < 1e-5 * np.abs(g_half).max()
+    assert np.abs(full.diag.numpy() - half.diag.numpy()).max() < 1e-5 * np.abs(half.diag.numpy()).max()
