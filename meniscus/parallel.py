@@ -6,12 +6,13 @@ The particles are dealt to `chunks` launches in blocks of BLOCK, round-robin, so
 gets a share of every region of the fluid (particles are seeded in order, e.g. a sphere from its
 centre outwards, and cost differs between the inside, the surface and the walls). Every
 per-particle kernel takes two last parameters, `chunks` and `chunk`, and finds its particle with
-`chunk_item`. Sums that many particles add to are kept per chunk (one row each, `rows` in all)
-and added up, in a fixed order, by the single-thread kernel that reads them: no two threads write
-the same value, and the result depends only on the number of chunks, never on thread timing.
-The pair passes do the same per particle (each pair is listed once and adds to both of its
-particles, meniscus.solver): a run repeats bit for bit with the same thread count, and another
-count rounds differently. On CUDA there is one chunk.
+`chunk_item`. Floating-point sums that many particles add to (the objective, the descent's sums, and the pair
+passes' per-particle sums: each pair is listed once and adds to both of its particles,
+meniscus.solver) are kept in `rows` rows, one per block modulo `rows` (`chunk_row`), and added up
+in a fixed order by the kernel that reads them. The number of chunks always divides `rows`, so
+each row is written by one thread only, in the order of its blocks, whatever the number of
+chunks: runs on 1, 2 and 4 threads (any count dividing ROWS) give the same bits, and never depend
+on thread timing. On CUDA there is one chunk and one row.
 """
 
 from __future__ import annotations
@@ -24,12 +25,20 @@ import warp as wp
 MIN_PARTICLES_PER_CHUNK = 256  # below this a thread costs more than it saves
 BLOCK = 64  # particles dealt at a time (whole cache lines per thread: no false sharing)
 ROW_WIDTH = 16  # float64 slots per row of a per-chunk sum: two cache lines, never shared by two threads
+ROWS = 4  # rows of the floating-point sums on the CPU (more where more threads run, a multiple of their count)
 
 
 @wp.func
 def chunk_item(tid: int, chunk: int, chunks: int) -> int:
     """The particle that launch thread `tid` of chunk `chunk` handles."""
     return ((tid // BLOCK) * chunks + chunk) * BLOCK + tid % BLOCK
+
+
+@wp.func
+def chunk_row(tid: int, chunk: int, chunks: int, rows: int) -> int:
+    """The row of a sum that launch thread `tid` of chunk `chunk` adds to: its block's modulo `rows`
+    (with chunks dividing rows, a row belongs to one chunk)."""
+    return ((tid // BLOCK) * chunks + chunk) % rows
 
 
 def chunk_size(n: int, chunk: int, chunks: int) -> int:
@@ -52,14 +61,18 @@ class Launcher:
     def __init__(self, device: str, threads: int) -> None:
         self.device = device
         self.threads = threads if device == "cpu" else 1
-        self.rows = self.threads  # rows of every per-chunk sum
+        self.rows = self.threads * -(-ROWS // self.threads) if device == "cpu" else 1  # rows of every sum
         self.pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="meniscus") if self.threads > 1 else None
         self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
 
     def chunks(self, n: int) -> int:
-        """How many ranges n particles are split into: fixed for a run, so results repeat exactly."""
-        return max(1, min(self.threads, n // MIN_PARTICLES_PER_CHUNK))
+        """How many ranges n particles are split into: at most one per thread and at least
+        MIN_PARTICLES_PER_CHUNK each, and a divisor of `rows` (chunk_row)."""
+        parts = max(1, min(self.threads, n // MIN_PARTICLES_PER_CHUNK))
+        while self.rows % parts:
+            parts -= 1
+        return parts
 
     def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False) -> None:
         """Launch over n particles; `light` kernels (a few ns per particle) run as one chunk, as a

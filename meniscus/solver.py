@@ -26,7 +26,7 @@ from meniscus.energies.bulk import bulk_curvature, bulk_energy, compression_deri
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
 from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
 from meniscus.kernels import kernel_grad, kernel_w
-from meniscus.parallel import chunk_item
+from meniscus.parallel import chunk_item, chunk_row
 from meniscus.surface_kernel import PsiKernel
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
@@ -158,14 +158,14 @@ def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3)
 
 
 @wp.func
-def add_to_row(rows: wp.array2d(dtype=wp.vec4), chunk: int, j: int, value: wp.vec4):
-    rows[chunk, j] = rows[chunk, j] + value
+def add_to_row(rows: wp.array2d(dtype=wp.vec4), row: int, j: int, value: wp.vec4):
+    rows[row, j] = rows[row, j] + value
 
 
 @wp.func
 def take_rows(rows: wp.array2d(dtype=wp.vec4), i: int) -> wp.vec4:
-    """Particle i's pair sums, added over the chunks' rows in a fixed order, and the rows cleared
-    for the next pass."""
+    """Particle i's pair sums, added over the rows in a fixed order, and the rows cleared for the
+    next pass."""
     total = wp.vec4(0.0, 0.0, 0.0, 0.0)
     for r in range(rows.shape[0]):
         total += rows[r, i]
@@ -185,9 +185,11 @@ def density_pairs(
     chunk: int,
 ):
     """The pair sums of the density pass, (sum_j W_ij, particle i's half of the cohesion energy), in
-    this chunk's row. Both terms are symmetric, so with half lists each pair adds to j as well:
-    half the kernel evaluations (the gather of full lists would count every pair twice)."""
+    this block's row (meniscus.parallel.chunk_row). Both terms are symmetric, so with half lists
+    each pair adds to j as well: half the kernel evaluations (the gather of full lists would count
+    every pair twice)."""
     i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
     if done[0] != 0:
         return
     xi = x[i]
@@ -212,8 +214,8 @@ def density_pairs(
         acc += w
         e_coh += e
         if P.half_pairs != 0:
-            add_to_row(pair_sums, chunk, j, wp.vec4(w, e, 0.0, 0.0))
-    add_to_row(pair_sums, chunk, i, wp.vec4(acc, e_coh, 0.0, 0.0))
+            add_to_row(pair_sums, row, j, wp.vec4(w, e, 0.0, 0.0))
+    add_to_row(pair_sums, row, i, wp.vec4(acc, e_coh, 0.0, 0.0))
 
 
 @wp.kernel
@@ -259,7 +261,7 @@ def density_energy(
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
         e += pairs[1] + P.volume * b.adhesion
-    wp.atomic_add(energy, chunk, 0, wp.float64(e))
+    wp.atomic_add(energy, chunk_row(wp.tid(), chunk, chunks, energy.shape[0]), 0, wp.float64(e))
 
 
 @wp.kernel
@@ -276,11 +278,12 @@ def gradient_pairs(
     chunks: int,
     chunk: int,
 ):
-    """The pair sums of the gradient pass in this chunk's rows: the pairs' force on i,
+    """The pair sums of the gradient pass in this block's rows: the pairs' force on i,
     V0 m (f'_i + f'_j) gradW_ij + the cohesion's gradient (xyz; w: sum_j f''_j |gradW_ij|^2, for D),
     and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or, for the curvature, symmetric
     with i and j swapped, so with half lists each pair adds its mirror to j."""
     i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
     if done[0] != 0:
         return
     xi = x[i]
@@ -312,10 +315,10 @@ def gradient_pairs(
             f += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
         force += f
         if P.half_pairs != 0:
-            add_to_row(pair_force, chunk, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
-            add_to_row(pair_grad_w, chunk, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
-    add_to_row(pair_force, chunk, i, wp.vec4(force[0], force[1], force[2], curv))
-    add_to_row(pair_grad_w, chunk, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
+            add_to_row(pair_force, row, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
+            add_to_row(pair_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
+    add_to_row(pair_force, row, i, wp.vec4(force[0], force[1], force[2], curv))
+    add_to_row(pair_grad_w, row, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
 
 
 @wp.kernel
@@ -358,11 +361,12 @@ def energy_gradient(
     grad[i] = g
     diag[i] = dii
     z = g / dii
-    wp.atomic_add(sums, chunk, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
-    wp.atomic_add(sums, chunk, SUM_ZG, wp.float64(wp.dot(z, g)))
-    wp.atomic_add(sums, chunk, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
+    row = chunk_row(wp.tid(), chunk, chunks, sums.shape[0])
+    wp.atomic_add(sums, row, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
+    wp.atomic_add(sums, row, SUM_ZG, wp.float64(wp.dot(z, g)))
+    wp.atomic_add(sums, row, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
     for c in range(3):
-        wp.atomic_add(sums, chunk, SUM_FORCE + c, wp.float64(g[c]))
+        wp.atomic_add(sums, row, SUM_FORCE + c, wp.float64(g[c]))
     grad_prev[i] = g
 
 
@@ -683,9 +687,10 @@ def xsph_pairs(
     chunks: int,
     chunk: int,
 ):
-    """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this chunk's row: antisymmetric, so
+    """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this block's row: antisymmetric, so
     with half lists each pair adds its negative to j."""
     i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
     xi = x[i]
     vi = v[i]
     acc = wp.vec3(0.0, 0.0, 0.0)
@@ -700,8 +705,8 @@ def xsph_pairs(
             a = (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
             acc += a
             if P.half_pairs != 0:
-                add_to_row(pair_sums, chunk, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
-    add_to_row(pair_sums, chunk, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
+                add_to_row(pair_sums, row, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
+    add_to_row(pair_sums, row, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
 
 
 @wp.kernel

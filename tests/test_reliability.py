@@ -131,25 +131,27 @@ def test_resolving_a_resolved_scene_changes_nothing(drop: Path):
 
 def test_threads_split_the_work_and_repeat_exactly():
     """On the CPU, particles are split over threads (meniscus.parallel): the same thread count repeats
-    bit for bit, and a different one agrees to rounding at first (its sums are added in other groups:
-    the pair passes' rows, one per thread). Like any rounding difference it grows as the drop moves
-    (measured: 4e-9 m after one step, 2e-8 after four, 6e-6 after twelve), so it is checked early."""
+    bit for bit, and so do 1, 2 and 4 threads, whose sums are kept in the same rows (chunk_row);
+    3 threads keep 6 rows, so they round differently, and the descent may stop one iteration
+    earlier or later (measured: 11 against 12 in the first step): they agree to within the
+    descent's tolerance after a step, a difference that grows as the drop moves."""
     scene = Scene.from_dict({
         "simulation": {"device": "cpu"}, "surface_tension": {"cohesion": 0.05},
-        "fluid": [{"shape": "sphere", "particles": 600, "center": [0.0, 0.0, 0.02]}],
+        "fluid": [{"shape": "sphere", "particles": 1100, "center": [0.0, 0.0, 0.02]}],
         "solid": [{"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.05}],
     })
     runs, early = {}, {}
-    for key, threads in (("one", 1), ("two", 2), ("two again", 2)):
+    for key, threads in (("one", 1), ("two", 2), ("two again", 2), ("four", 4), ("three", 3)):
         sim = Simulation(scene, threads=threads)
         assert sim.launch.chunks(sim.count) == threads
         for step in range(12):
             sim.step()
-            if step == 3:
+            if step == 0:
                 early[key] = sim.positions()
         runs[key] = sim.positions()
     assert np.array_equal(runs["two"], runs["two again"])
-    assert np.abs(early["one"] - early["two"]).max() < 1e-5 * 0.005
+    assert np.array_equal(runs["one"], runs["two"]) and np.array_equal(runs["one"], runs["four"])
+    assert np.abs(early["one"] - early["three"]).max() < 1e-3 * 0.005
 
 
 def test_chunks_cover_every_particle_once():
