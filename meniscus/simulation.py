@@ -206,7 +206,7 @@ class Simulation:
         self.neighbors = NeighborLists(n, radius, reach, self.launch, capacity, inner_support=h, slack=slack, half=half)
         self.params.max_neighbors = self.neighbors.max_neighbors
         self.params.half_pairs = int(half)
-        rows = (self.launch.rows, n)  # the pair passes' sums, one row per chunk, cleared by the kernel that reads them
+        rows = (self.launch.rows, n)  # the pair passes' sums (rows: parallel.chunk_row), cleared by the kernel that reads them
         self.pair_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended

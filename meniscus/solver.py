@@ -158,6 +158,12 @@ def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3)
 
 
 @wp.func
+def pair_reach_sq(P: FluidParams) -> float:
+    """The squared distance beyond which a listed pair adds nothing: the larger of W's and Psi's supports."""
+    return wp.max(P.h * P.h, P.psi.support * P.psi.support)
+
+
+@wp.func
 def add_to_row(rows: wp.array2d(dtype=wp.vec4), row: int, j: int, value: wp.vec4):
     rows[row, j] = rows[row, j] + value
 
@@ -197,7 +203,7 @@ def density_pairs(
     e_coh = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
-    cut2 = wp.max(h2, P.psi.support * P.psi.support)
+    cut2 = pair_reach_sq(P)
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
         d = xi - x[j]
@@ -292,7 +298,7 @@ def gradient_pairs(
     curv = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
-    cut2 = wp.max(h2, P.psi.support * P.psi.support)
+    cut2 = pair_reach_sq(P)
     fp_i = fp[i]
     fpp_i = fpp[i]
     for k in range(nbr_count[i]):
