@@ -20,11 +20,12 @@ MAX_NEIGHBORS = 192
 
 @wp.func
 def split_band(xi: wp.vec3, x: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32), base: int, count: int,
-               r2: float):
-    """Reorder indices[base, base + count) so that the particles within sqrt(r2) of xi come first."""
+               r2: float) -> int:
+    """Reorder indices[base, base + count) so that the particles within sqrt(r2) of xi come first;
+    returns how many they are."""
     lo = int(0)
     hi = count - 1
-    while lo < hi:
+    while lo <= hi:  # [0, lo) within, (hi, count) beyond
         a = indices[base + lo]
         da = xi - x[a]
         if wp.dot(da, da) < r2:
@@ -39,6 +40,7 @@ def split_band(xi: wp.vec3, x: wp.array(dtype=wp.vec3), indices: wp.array(dtype=
                 indices[base + hi] = a
                 lo += 1
                 hi -= 1
+    return lo
 
 
 @wp.kernel
@@ -52,18 +54,22 @@ def build_lists(
     max_neighbors: int,
     half: int,
     counts: wp.array(dtype=wp.int32),
+    counts_inner: wp.array(dtype=wp.int32),
     indices: wp.array(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
-    """Every other particle within `radius` (with `half`, only those of higher index) in three
-    bands: within `inner_support`, then within `support`, then the skin.
+    """Every other particle within `radius` (with `half`, only those of higher index) in bands by
+    distance: within `inner_support`, then within `support`, then the skin; and counts_inner[i]
+    entries from the start that hold every particle that can come within `inner_support` while
+    the lists stay valid (those within inner_support + radius - support: the skin's width).
 
     The pair loops test each entry against the supports; with the list in that order each test goes
     the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
-    for the loop alone). The skin entries are gathered at the end of the row and moved up after;
-    the first band is then split off by a two-pointer partition."""
+    for the loop alone). A loop over pairs within `inner_support` alone stops at counts_inner. The
+    skin entries are gathered at the end of the row and moved up after; the bands are then split
+    by two-pointer partitions."""
     i = chunk_item(wp.tid(), chunk, chunks)
     xi = x[i]
     r2 = radius * radius
@@ -90,8 +96,15 @@ def build_lists(
     for k in range(skin):  # forwards: each write lands below every entry still to be read
         indices[base + inner + k] = indices[base + max_neighbors - skin + k]
     counts[i] = inner + skin
+    near = inner_support + radius - support
+    near_count = inner + skin
+    if near < support:
+        near_count = split_band(xi, x, indices, base, inner, near * near)
+    elif near < radius:
+        near_count = inner + split_band(xi, x, indices, base + inner, skin, near * near)
+    counts_inner[i] = near_count
     if inner_support < support:
-        split_band(xi, x, indices, base, inner, inner_support * inner_support)
+        split_band(xi, x, indices, base, wp.min(inner, near_count), inner_support * inner_support)
 
 
 @wp.kernel
@@ -108,7 +121,9 @@ def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), sla
 
 class NeighborLists:
     """Per-particle lists of every other particle within `radius` (self excluded): those within
-    `inner_support` first, then those within `support`, then the rest. With `half`, each pair is
+    `inner_support` first, then those within `support`, then the rest; the first counts_inner[i]
+    entries of particle i hold all that can be within `inner_support` while the lists are valid
+    (the pairs may shrink by radius - support until then). With `half`, each pair is
     listed once, under its lower index: pair loops then add each pair's mirror to the other
     particle (meniscus.solver), half the kernel evaluations; CPU loops do so (threads summing into
     their own rows: no two write the same value), CUDA keeps full lists and gathers.
@@ -130,6 +145,7 @@ class NeighborLists:
         self.max_neighbors = max_neighbors
         self.grid = wp.HashGrid(64, 64, 64, device=device)
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.counts_inner = wp.zeros(capacity, dtype=wp.int32, device=device)  # the entries that can be within inner_support
         self.indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
         self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
         self.x_built = wp.zeros(capacity if self.slack > 0.0 else 0, dtype=wp.vec3, device=device)
@@ -162,5 +178,5 @@ class NeighborLists:
         self.grid.build(x[:count], self.radius)
         self.launch(build_lists, count,
                     [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors,
-                     int(self.half), self.counts, self.indices, self.overflow])
+                     int(self.half), self.counts, self.counts_inner, self.indices, self.overflow])
         self.builds += 1

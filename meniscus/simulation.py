@@ -67,7 +67,7 @@ def resolve_device(requested: str) -> str:
 class ParticleFields:
     """Per-particle quantities the descent evaluates at one set of positions."""
 
-    NAMES = ("rho", "normal_integral", "fp", "fp_solid", "fpp", "adhesion_n")
+    NAMES = ("rho", "normal_integral", "fp", "fp_solid", "fpp", "adhesion_n", "cohesion_grad")
 
     def __init__(self, n: int, device: str) -> None:
         self.rho = wp.zeros(n, dtype=float, device=device)
@@ -76,6 +76,7 @@ class ParticleFields:
         self.fp_solid = wp.zeros(n, dtype=float, device=device)
         self.fpp = wp.zeros(n, dtype=float, device=device)
         self.adhesion_n = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.cohesion_grad = wp.zeros(n, dtype=wp.vec3, device=device)
 
     def arrays(self) -> list[wp.array]:
         return [getattr(self, name) for name in self.NAMES]
@@ -209,6 +210,7 @@ class Simulation:
         rows = (self.launch.rows, n)  # the pair passes' sums (rows: parallel.chunk_row), cleared by the kernel that reads them
         self.pair_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)
+        self.pair_energy = scal()  # each particle's share of the cohesion energy (solver.density_pairs)
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
         self.health_monitor = HealthMonitor(self.launch, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
@@ -217,9 +219,11 @@ class Simulation:
     # --- the step -----------------------------------------------------------------------
     def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
         nb = self.neighbors
-        self.launch(K.density_pairs, self.count, [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums])
+        self.launch(K.density_pairs, self.count,
+                    [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
         self.launch(K.density_energy, self.count,
-                    [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, *fields.arrays(), energy,
+                    [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,
+                     *fields.arrays(), energy,
                      self.boundary_mode, self.model_x, self.model])
 
     def _descend(self) -> None:
@@ -285,10 +289,11 @@ class Simulation:
         """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""
         nb, f = self.neighbors, self.fields
         self.launch(K.gradient_pairs, self.count,
-                    [nb.counts, nb.indices, self.x, self.params, skip, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
+                    [nb.counts_inner, nb.indices, self.x, self.params, skip, f.fp, f.fpp, self.pair_sums,
+                     self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
                     [self.x, self.x_pred, self.params, skip, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
-                     self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.grad_prev, self.sums])
+                     f.cohesion_grad, self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.grad_prev, self.sums])
 
     def _final_residual(self) -> None:
         """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
@@ -333,7 +338,7 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            self.launch(K.xsph_pairs, n, [nb.counts, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
+            self.launch(K.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
             self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums, self.v_smooth])
             self.v, self.v_smooth = self.v_smooth, self.v
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
@@ -351,6 +356,9 @@ class Simulation:
                 if self.device == "cpu" or k == self.steps_per_frame - 1:
                     self.health_monitor.raise_if_unstable(self.frame + 1, self.x, self.v, self.fields.rho)
             self._set_count(self.sources.drain(self.count, [self.x, self.v, self.correction], self.x_trial))
+            # the next frame starts with fresh lists, as one continued from a checkpoint (restore) or after its
+            # output (densities) does: the lists' order decides the rounding, so all three step alike
+            self.neighbors.invalidate()
             self.frame += 1
 
     def descent_report(self) -> dict:
@@ -378,7 +386,7 @@ class Simulation:
         if n > self.capacity or (not self.sources.nozzles and not self.sources.sinks and n != self.count):
             raise ValueError(f"the checkpoint holds {n} particles, the scene makes {self.count}")
         self._set_count(n)
-        self.neighbors.invalidate()  # as after the frame this state was saved at (its output rebuilt them)
+        self.neighbors.invalidate()  # as after the frame this state was saved at (advance)
         for name in ("x", "v", "correction"):
             getattr(self, name)[:n].assign(state[name])
         self.sources.restore(state["emitters"])

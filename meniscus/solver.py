@@ -24,7 +24,7 @@ import warp as wp
 from meniscus.boundary import BoundaryTerms, boundary_integrals
 from meniscus.energies.bulk import bulk_curvature, bulk_energy, compression_derivative, expansion_derivative
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
-from meniscus.energies.surface import cohesion_pair_energy, cohesion_pair_gradient
+from meniscus.energies.surface import cohesion_pair_terms
 from meniscus.kernels import kernel_grad, kernel_w
 from meniscus.parallel import chunk_item, chunk_row
 from meniscus.surface_kernel import PsiKernel
@@ -187,19 +187,23 @@ def density_pairs(
     P: FluidParams,
     done: wp.array(dtype=wp.int32),
     pair_sums: wp.array2d(dtype=wp.vec4),
+    pair_energy: wp.array(dtype=float),
     chunks: int,
     chunk: int,
 ):
-    """The pair sums of the density pass, (sum_j W_ij, particle i's half of the cohesion energy), in
-    this block's row (meniscus.parallel.chunk_row). Both terms are symmetric, so with half lists
-    each pair adds to j as well: half the kernel evaluations (the gather of full lists would count
-    every pair twice)."""
+    """The pair sums of the density pass in this block's row (meniscus.parallel.chunk_row):
+    (sum_j W_ij, the cohesion's gradient on i) and, in pair_energy[i], i's share of the cohesion
+    energy. The cohesion's gradient depends on the positions alone, so it is taken here, from the
+    same evaluation of Psi as its energy, and the gradient pass needs only the pairs within h.
+    W is symmetric and the gradient antisymmetric, so with half lists each pair adds its mirror to
+    j (half the kernel evaluations; the gather of full lists would count every pair twice), and
+    i keeps the whole pair's energy."""
     i = chunk_item(wp.tid(), chunk, chunks)
     row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
     if done[0] != 0:
         return
     xi = x[i]
-    acc = float(0.0)
+    sums = wp.vec4(0.0, 0.0, 0.0, 0.0)
     e_coh = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
@@ -214,14 +218,15 @@ def density_pairs(
         w = float(0.0)
         if r2 < h2:
             w = kernel_w(r, P.h)
-        e = float(0.0)
+        c = wp.vec4(0.0, 0.0, 0.0, 0.0)
         if P.surface != 0:
-            e = cohesion_pair_energy(r, P.cohesion_weight, P.psi)
-        acc += w
-        e_coh += e
+            c = cohesion_pair_terms(d, r, P.cohesion_weight, P.psi)
+        e_coh += c[0]
+        sums += wp.vec4(w, c[1], c[2], c[3])
         if P.half_pairs != 0:
-            add_to_row(pair_sums, row, j, wp.vec4(w, e, 0.0, 0.0))
-    add_to_row(pair_sums, row, i, wp.vec4(acc, e_coh, 0.0, 0.0))
+            add_to_row(pair_sums, row, j, wp.vec4(w, -c[1], -c[2], -c[3]))
+    add_to_row(pair_sums, row, i, sums)
+    pair_energy[i] = e_coh * float(1 + P.half_pairs)
 
 
 @wp.kernel
@@ -232,12 +237,14 @@ def density_energy(
     S: SolidParams,
     done: wp.array(dtype=wp.int32),
     pair_sums: wp.array2d(dtype=wp.vec4),
+    pair_energy: wp.array(dtype=float),
     rho: wp.array(dtype=float),
     normal_integral: wp.array(dtype=wp.vec3),
     fp: wp.array(dtype=float),
     fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
+    cohesion_grad: wp.array(dtype=wp.vec3),
     energy: wp.array2d(dtype=wp.float64),
     boundary_mode: wp.array(dtype=wp.int32),
     model_x: wp.array(dtype=wp.vec3),
@@ -246,8 +253,8 @@ def density_energy(
     chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
-    part (what the solid's term sees), f'', the adhesion gradient, and the energy sum, from the
-    pair sums of `density_pairs`."""
+    part (what the solid's term sees), f'', the adhesion and cohesion gradients, and the energy
+    sum, from the pair sums of `density_pairs`."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
@@ -266,7 +273,8 @@ def density_energy(
                                                                                  P.expansion)
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
-        e += pairs[1] + P.volume * b.adhesion
+        cohesion_grad[i] = wp.vec3(pairs[1], pairs[2], pairs[3])
+        e += pair_energy[i] + P.volume * b.adhesion
     wp.atomic_add(energy, chunk_row(wp.tid(), chunk, chunks, energy.shape[0]), 0, wp.float64(e))
 
 
@@ -284,10 +292,11 @@ def gradient_pairs(
     chunks: int,
     chunk: int,
 ):
-    """The pair sums of the gradient pass in this block's rows: the pairs' force on i,
-    V0 m (f'_i + f'_j) gradW_ij + the cohesion's gradient (xyz; w: sum_j f''_j |gradW_ij|^2, for D),
-    and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or, for the curvature, symmetric
-    with i and j swapped, so with half lists each pair adds its mirror to j."""
+    """The pair sums of the gradient pass in this block's rows, over the pairs within h (nbr_count:
+    the lists' counts_inner): the bulk's force on i, V0 m (f'_i + f'_j) gradW_ij (xyz; w: sum_j
+    f''_j |gradW_ij|^2, for D), and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or,
+    for the curvature, symmetric with i and j swapped, so with half lists each pair adds its
+    mirror to j."""
     i = chunk_item(wp.tid(), chunk, chunks)
     row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
     if done[0] != 0:
@@ -298,28 +307,20 @@ def gradient_pairs(
     curv = float(0.0)
     base = i * P.max_neighbors
     h2 = P.h * P.h
-    cut2 = pair_reach_sq(P)
     fp_i = fp[i]
     fpp_i = fpp[i]
     for k in range(nbr_count[i]):
         j = nbr_index[base + k]
         d = xi - x[j]
         r2 = wp.dot(d, d)
-        if r2 >= cut2:  # in the list's skin: every term below is zero
+        if r2 >= h2:
             continue
-        r = wp.sqrt(r2)
-        f = wp.vec3(0.0, 0.0, 0.0)
-        gw = wp.vec3(0.0, 0.0, 0.0)
-        gg = float(0.0)
-        if r2 < h2:
-            gw = kernel_grad(d, r, P.h)
-            f = (P.volume * P.mass * (fp_i + fp[j])) * gw
-            gg = wp.dot(gw, gw)
-            grad_w += gw
-            curv += fpp[j] * gg
-        if P.surface != 0:
-            f += cohesion_pair_gradient(d, r, P.cohesion_weight, P.psi)
+        gw = kernel_grad(d, wp.sqrt(r2), P.h)
+        f = (P.volume * P.mass * (fp_i + fp[j])) * gw
+        gg = wp.dot(gw, gw)
         force += f
+        grad_w += gw
+        curv += fpp[j] * gg
         if P.half_pairs != 0:
             add_to_row(pair_force, row, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
             add_to_row(pair_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
@@ -337,6 +338,7 @@ def energy_gradient(
     fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
+    cohesion_grad: wp.array(dtype=wp.vec3),
     pair_force: wp.array2d(dtype=wp.vec4),
     pair_grad_w: wp.array2d(dtype=wp.vec4),
     grad: wp.array(dtype=wp.vec3),
@@ -347,7 +349,7 @@ def energy_gradient(
     chunk: int,
 ):
     """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_solid,i rho0 N_i] + surface, and D_i,
-    from the pair sums of `gradient_pairs`.
+    from the pair sums of `gradient_pairs` (the surface terms' gradients come from the density pass).
 
     Also the sums the stopping rule and the conjugate direction need (z = g / D):
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
@@ -362,7 +364,7 @@ def energy_gradient(
     g = inertia_gradient(xi, x_pred[i], P.inertia_weight) + wp.vec3(pf[0], pf[1], pf[2]) - (
         P.volume * fp_solid[i] * P.rho0) * normal_integral[i]
     if P.surface != 0:
-        g -= P.volume * adhesion_n[i]
+        g += cohesion_grad[i] - P.volume * adhesion_n[i]
     dii = P.inertia_weight + P.volume * (fpp[i] * wp.dot(drho_i, drho_i) + P.mass * P.mass * pf[3])
     grad[i] = g
     diag[i] = dii
@@ -549,6 +551,7 @@ def commit_trial(
     fp_solid_trial: wp.array(dtype=float),
     fpp_trial: wp.array(dtype=float),
     adh_trial: wp.array(dtype=wp.vec3),
+    coh_trial: wp.array(dtype=wp.vec3),
     x: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     n: wp.array(dtype=wp.vec3),
@@ -556,7 +559,7 @@ def commit_trial(
     fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     adh: wp.array(dtype=wp.vec3),
-
+    coh: wp.array(dtype=wp.vec3),
     chunks: int,
     chunk: int,
 ):
@@ -571,6 +574,7 @@ def commit_trial(
     fp_solid[i] = fp_solid_trial[i]
     fpp[i] = fpp_trial[i]
     adh[i] = adh_trial[i]
+    coh[i] = coh_trial[i]
 
 
 @wp.func

@@ -79,24 +79,23 @@ def psi_kernel(support: float, device: str) -> PsiKernel:
 
 
 @wp.func
-def hermite(q: float, table: wp.array(dtype=wp.vec4)) -> float:
-    """The Hermite pieces `table` at q, clamped to [0, 1]; a non-finite q reads piece 0 (a particle
-    gone bad, which the health check stops the run for, stays inside the table)."""
+def hermite_with_slope(q: float, table: wp.array(dtype=wp.vec4)) -> wp.vec2:
+    """(value, d/dq) of the Hermite pieces `table` at q, clamped to [0, 1] (the slope holds for
+    q < 1); a non-finite q reads piece 0 (a particle gone bad, which the health check stops the run
+    for, stays inside the table)."""
     x = wp.clamp(q, 0.0, 1.0) * float(PSI_INTERVALS)
     k = wp.min(wp.max(int(x), 0), PSI_INTERVALS - 1)
     t = x - float(k)
     c = table[k]
-    return ((c[3] * t + c[2]) * t + c[1]) * t + c[0]
+    value = ((c[3] * t + c[2]) * t + c[1]) * t + c[0]
+    slope = ((3.0 * c[3] * t + 2.0 * c[2]) * t + c[1]) * float(PSI_INTERVALS)
+    return wp.vec2(value, slope)
 
 
 @wp.func
-def hermite_slope(q: float, table: wp.array(dtype=wp.vec4)) -> float:
-    """d/dq of the same pieces, for q < 1."""
-    x = wp.clamp(q, 0.0, 1.0) * float(PSI_INTERVALS)
-    k = wp.min(wp.max(int(x), 0), PSI_INTERVALS - 1)
-    t = x - float(k)
-    c = table[k]
-    return ((3.0 * c[3] * t + 2.0 * c[2]) * t + c[1]) * float(PSI_INTERVALS)
+def hermite(q: float, table: wp.array(dtype=wp.vec4)) -> float:
+    """The value alone (the compiler drops the unused slope)."""
+    return hermite_with_slope(q, table)[0]
 
 
 @wp.func
@@ -111,7 +110,7 @@ def dpsi_of_q(q: float, K: PsiKernel) -> float:
     """d psi / dq."""
     if q >= 1.0:
         return 0.0
-    return hermite_slope(q, K.psi)
+    return hermite_with_slope(q, K.psi)[1]
 
 
 @wp.func
@@ -127,17 +126,14 @@ def eta_psi_of_q(q: float, K: PsiKernel) -> float:
 
 
 @wp.func
-def pair_energy(r: float, K: PsiKernel) -> float:
-    """Psi(r) = psi(r/h) / h^5."""
-    inv_h2 = K.inv_support * K.inv_support
-    return psi_of_q(r * K.inv_support, K) * (inv_h2 * inv_h2 * K.inv_support)
-
-
-@wp.func
-def pair_force_along(d: wp.vec3, r: float, K: PsiKernel) -> wp.vec3:
-    """grad_x_i Psi(|x_i - x_j|) for d = x_i - x_j, r = |d|."""
+def pair_energy_and_force(d: wp.vec3, r: float, K: PsiKernel) -> wp.vec4:
+    """(Psi(r), grad_x_i Psi(|x_i - x_j|)) for d = x_i - x_j, r = |d|, from one read of the
+    pieces: Psi(r) = psi(r/h) / h^5."""
     q = r * K.inv_support
-    if q < 1.0e-9 or q >= 1.0:
-        return wp.vec3(0.0, 0.0, 0.0)
-    inv_h3 = K.inv_support * K.inv_support * K.inv_support
-    return d * (dpsi_of_q(q, K) * (inv_h3 * inv_h3) / r)
+    if q >= 1.0:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    vs = hermite_with_slope(q, K.psi)
+    inv_h2 = K.inv_support * K.inv_support
+    inv_h5 = inv_h2 * inv_h2 * K.inv_support
+    g = d * (vs[1] * (inv_h5 * K.inv_support) / wp.max(r, 1.0e-9 * K.support))  # d = 0 if r = 0
+    return wp.vec4(vs[0] * inv_h5, g[0], g[1], g[2])

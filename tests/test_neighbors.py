@@ -12,16 +12,21 @@ from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 
-@pytest.mark.parametrize("threads, half", [(1, False), (2, False), (2, True)])
-def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: bool) -> None:
-    """Full lists hold every neighbour; half lists each pair once, under its lower index."""
+@pytest.mark.parametrize("threads, half, support", [(1, False, 0.015), (2, False, 0.015), (2, True, 0.015),
+                                                    (2, True, 0.0165)])
+def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: bool, support: float) -> None:
+    """Full lists hold every neighbour; half lists each pair once, under its lower index. The first
+    counts_inner entries are those within inner + (radius - support), which lies within the skin
+    (support 0.015) or within the second band (0.0165)."""
     rng = np.random.default_rng(7)
-    n, radius, support, inner = 1500, 0.018, 0.015, 0.012
+    n, radius, inner = 1500, 0.018, 0.012
+    near = inner + radius - support
     x = rng.uniform(0.0, 0.09, size=(n, 3)).astype(np.float32)
     launch = Launcher("cpu", threads)
     lists = NeighborLists(n, radius, support, launch, max_neighbors=128, inner_support=inner, half=half)
     lists.build(wp.array(x, dtype=wp.vec3, device="cpu"), n)
     counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
+    counts_inner = lists.counts_inner.numpy()
     assert lists.overflow.numpy().sum() == 0
     xd = x.astype(np.float64)
     for i in range(0, n, 7):
@@ -31,6 +36,7 @@ def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: 
         assert sorted(row) == sorted(expected)
         band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
         assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
+        assert np.all(dist[row[:counts_inner[i]]] < near) and np.all(dist[row[counts_inner[i]:]] >= near)
 
 
 def pairs_within(x: np.ndarray, i: int, radius: float, half: bool = False) -> set[int]:
@@ -69,8 +75,9 @@ def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> 
 
 def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -> None:
     """The invariant the step relies on, checked by brute force at each step's final positions:
-    every pair within the pair loops' reach is in the lists (once: the CPU's lists are half), though
-    they are not rebuilt every step."""
+    every pair within the pair loops' reach is in the lists (once: the CPU's lists are half), and
+    every pair within h among the first counts_inner entries (the gradient pass's), though they are
+    not rebuilt every step."""
     scene = Scene.from_dict({
         "simulation": {"device": "cpu", "gravity": [0.0, 0.0, -1.0]},
         "surface_tension": {"cohesion": 0.07102},
@@ -86,6 +93,8 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
         sim.step()
         x, n, width = sim.positions(), sim.count, lists.max_neighbors
         counts, indices = lists.counts.numpy(), lists.indices.numpy()[: n * width].reshape(n, width)
+        counts_inner = lists.counts_inner.numpy()
         for i in range(0, n, 3):
             assert pairs_within(x, i, reach, half=True) <= set(indices[i, :counts[i]])
+            assert pairs_within(x, i, scene.support, half=True) <= set(indices[i, :counts_inner[i]])
     assert 1 < lists.builds <= 0.75 * steps  # 23 of 40 when written

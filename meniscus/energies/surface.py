@@ -17,16 +17,13 @@ docs/method.md.
 
 import warp as wp
 
-from meniscus.surface_kernel import PsiKernel, pair_energy, pair_force_along
+from meniscus.surface_kernel import PsiKernel, pair_energy_and_force
 
 
 @wp.func
-def cohesion_pair_energy(r: float, weight: float, K: PsiKernel) -> float:
-    """Particle i's half of the pair (i, j) energy at distance r; weight = K_f V^2 / 2."""
-    return weight * pair_energy(r, K)
-
-
-@wp.func
-def cohesion_pair_gradient(d: wp.vec3, r: float, weight: float, K: PsiKernel) -> wp.vec3:
-    """d/dx_i of the pair's whole energy (both ordered halves), d = x_i - x_j, r = |d|: 2 weight grad Psi."""
-    return (2.0 * weight) * pair_force_along(d, r, K)
+def cohesion_pair_terms(d: wp.vec3, r: float, weight: float, K: PsiKernel) -> wp.vec4:
+    """(particle i's half of the pair (i, j) energy, d/dx_i of the pair's whole energy) at d = x_i - x_j,
+    r = |d|, weight = K_f V^2 / 2: (weight Psi, 2 weight grad Psi), from one evaluation of Psi (the
+    density pass takes both, as the gradient depends on the positions alone)."""
+    t = pair_energy_and_force(d, r, K)
+    return wp.vec4(weight * t[0], (2.0 * weight) * t[1], (2.0 * weight) * t[2], (2.0 * weight) * t[3])
