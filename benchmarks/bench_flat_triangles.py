@@ -7,35 +7,25 @@ Run: .venv/bin/python -m benchmarks.bench_flat_triangles [blocks] [steps]   (def
 
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from benchmarks.alternating import alternate
 from meniscus.bench import droplet_over_plane
 from meniscus.simulation import Simulation
 
-SIZES = (1000, 1_000_000)
 
-
-def main(blocks: int = 8, steps: int = 5) -> None:
+def main(blocks: int = 8, steps: int = 5) -> dict:
     folder = Path(tempfile.mkdtemp())
-    sims = {t: Simulation(droplet_over_plane(t, False, "cpu", folder)) for t in SIZES}
-    for sim in sims.values():
-        for _ in range(steps):
-            sim.step()
-    seconds = dict.fromkeys(sims, 0.0)
-    for _ in range(blocks):
-        for t, sim in sims.items():
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                sim.step()
-            seconds[t] += time.perf_counter() - t0
-    for t, sim in sims.items():
-        print(f"{sim.solids.triangle_count:>8} triangles ({sim.solids.device_triangles} simulated): "
-              f"{seconds[t] / (blocks * steps) * 1e3:.2f} ms per step")
-    print(f"1M against 1k: {seconds[SIZES[1]] / seconds[SIZES[0]]:.3f}x")
+    sims = {f"{t} triangles": Simulation(droplet_over_plane(t, False, "cpu", folder)) for t in (1000, 1_000_000)}
+    result = alternate(sims, blocks, steps)
+    for name, sim in sims.items():
+        result[name]["simulated_triangles"] = sim.solids.device_triangles
+    small, large = (r["ms_per_step"] for r in result.values())
+    return {**result, "ratio_1M_to_1k": round(large / small, 3)}
 
 
 if __name__ == "__main__":
-    main(*map(int, sys.argv[1:3]))
+    print(json.dumps(main(*map(int, sys.argv[1:3])), indent=1))
