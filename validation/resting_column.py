@@ -2,7 +2,8 @@
 
 Shows that the boundary integral does not depend on how finely the walls are meshed, and that
 the fluid stays at rest density (including the particles touching the walls) without drifting.
-Run: .venv/bin/python validation/resting_column.py  (prints a JSON line per mesh)
+Run: .venv/bin/python validation/resting_column.py [seconds] [segments ...] [KEY=VALUE ...]
+(segments 1 = 12 triangles, 41 = 20,172; KEY=VALUE as `meniscus run --set`; prints a JSON line per mesh)
 """
 
 from __future__ import annotations
@@ -20,13 +21,13 @@ SIZE = 0.04
 DEPTH = 0.06
 
 
-def column_scene(segments: int) -> Scene:
+def column_scene(segments: int, settings: list[str] | None = None) -> Scene:
     return Scene.from_dict({
         "simulation": {"device": "cpu"},
         "fluid": [{"shape": "box", "center": [0.0, 0.0, DEPTH / 2], "size": [SIZE, SIZE, DEPTH]}],
         "solid": [{"shape": "box", "size": [SIZE, SIZE, 0.2], "translation": [0.0, 0.0, 0.1], "container": True,
                    "segments": segments}],
-    })
+    }, overrides=settings)
 
 
 def static_comparison() -> dict:
@@ -36,8 +37,8 @@ def static_comparison() -> dict:
             "mean_density_error_12": float(rho[0].mean()), "mean_density_error_20172": float(rho[1].mean())}
 
 
-def run(segments: int, seconds: float) -> dict:
-    scene = column_scene(segments)
+def run(segments: int, seconds: float, settings: list[str] | None = None) -> dict:
+    scene = column_scene(segments, settings)
     sim = Simulation(scene)
     frames = int(round(seconds * scene.model.simulation.frame_rate))
     t0 = time.perf_counter()
@@ -61,12 +62,15 @@ def run(segments: int, seconds: float) -> dict:
         "max_speed": float(np.linalg.norm(sim.velocities(), axis=1).max()),
         "min_distance_to_walls": sim.min_distance_to_solids(),
         "wall_seconds": time.perf_counter() - t0,
+        "iterations_per_step": sim.descent_report()["mean_iterations"],
+        "settings": settings or [],
     }
 
 
 if __name__ == "__main__":
-    # usage: resting_column.py [seconds] [segments ...]; segments 1 = 12 triangles, 41 = 20,172
-    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
+    settings = [a for a in sys.argv[1:] if "=" in a]
+    numbers = [a for a in sys.argv[1:] if "=" not in a]
+    seconds = float(numbers[0]) if numbers else 2.0
     print(json.dumps(static_comparison()), flush=True)
-    for segments in [int(a) for a in sys.argv[2:]] or [1, 41]:
-        print(json.dumps(run(segments, seconds)), flush=True)
+    for segments in [int(a) for a in numbers[1:]] or [1, 41]:
+        print(json.dumps(run(segments, seconds, settings)), flush=True)
