@@ -4,7 +4,8 @@ A Warp hash grid finds, for every particle, all others within h + skin + 2 slack
 position; the descent then loops over these compact lists. The lists stay exact for a step because
 the descent keeps every particle within skin/2 of its predicted position (a trust region,
 `meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
-lists were built: on the CPU they are rebuilt only when some particle has drifted further.
+lists were built: on the CPU they are rebuilt only when some particle has drifted further, and
+at the start of every frame (`Simulation.advance`, so that a resumed run rounds as an unbroken one).
 """
 
 from __future__ import annotations
