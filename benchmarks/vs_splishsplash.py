@@ -6,7 +6,8 @@ NaN) on Akinci 2012 boundary particles sampled on the same 2-triangle plane; its
 initial particles of scenes/droplet.toml, filled by SPlisHSPlasH with particles of radius d0/2, with
 the same gravity and 2 OpenMP threads. meniscus runs the scene as
 shipped on 2 threads. Each is timed over the same simulated time after its set-up.
-Run: .venv/bin/python benchmarks/vs_splishsplash.py [seconds]   (needs `pip install pysplishsplash`)
+Run: .venv/bin/python benchmarks/vs_splishsplash.py [seconds] [KEY=VALUE ...]   (needs `pip install pysplishsplash`;
+KEY=VALUE as `meniscus run --set`, for meniscus's side)
 """
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ def run_splishsplash(scene_file: Path, folder: Path, threads: int = 2, save_at: 
     return json.loads(lines[-1])
 
 
-def main(seconds: float = 0.5) -> dict:
-    scene = Scene.load(ROOT / "scenes" / "droplet.toml", ['simulation.device="cpu"', "simulation.threads=2"])
+def main(seconds: float = 0.5, settings: tuple[str, ...] = ()) -> dict:
+    scene = Scene.load(ROOT / "scenes" / "droplet.toml", ['simulation.device="cpu"', "simulation.threads=2", *settings])
     Simulation(scene).step()  # loads (or compiles) the kernels, which SPlisHSPlasH's set-up also leaves out
     t0 = time.perf_counter()
     sim = Simulation(scene)
@@ -125,11 +126,12 @@ def main(seconds: float = 0.5) -> dict:
     sim.advance(frames)
     ours = {"setup_s": setup, "run_s": time.perf_counter() - t0, "particles": sim.count, "time": sim.time,
             "triangles": sim.solids.triangle_count}
-    return {"simulated_seconds": seconds, "meniscus": ours, "splishsplash": theirs,
+    return {"simulated_seconds": seconds, "settings": list(settings), "meniscus": ours, "splishsplash": theirs,
             "wall_per_simulated_second": {"meniscus": ours["run_s"] / ours["time"],
                                           "splishsplash": theirs["run_s"] / theirs["time"]},
             "ratio_meniscus_to_splishsplash": (ours["run_s"] / ours["time"]) / (theirs["run_s"] / theirs["time"])}
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(*(float(a) for a in sys.argv[1:2])), indent=1))
+    numbers = [float(a) for a in sys.argv[1:] if "=" not in a]
+    print(json.dumps(main(*numbers[:1], settings=tuple(a for a in sys.argv[1:] if "=" in a)), indent=1))
