@@ -25,6 +25,7 @@ from meniscus.analysis.contact_angle import drop_angle, sessile_drop
 from meniscus.scene import COLOUR_SUPPORT, Scene
 from meniscus.simulation import Simulation
 from validation.fig2_sweep import sweep_settings
+from validation.surface_energy import same_sigma_cohesion
 
 SETTLE, RAMP, QUIET = 60, 30, 30  # frames
 WINDOW = 20  # frames averaged
@@ -42,7 +43,7 @@ def drop_settings(particles: int) -> list[str]:
 def agitated_drop(ratio: float, amplitude: float, particles: int = DROPLET, seed: int = 1) -> dict:
     settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1",
                 *drop_settings(particles)]
-    cohesion = Scene.load("scenes/droplet.toml", settings).cohesion
+    cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)  # the sweep's kappa_f (sweep_settings)
     scene = Scene.load("scenes/droplet.toml", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
     sim = Simulation(scene)
     rng = np.random.default_rng(seed)
