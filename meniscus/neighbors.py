@@ -130,8 +130,8 @@ class NeighborLists:
     their own rows: no two write the same value), CUDA keeps full lists and gathers.
 
     `refresh` keeps the lists while every particle is within `slack` of where they were built
-    (`radius` must include twice the slack); on CUDA it rebuilds every time, as the test would read
-    a flag back to the host inside the step."""
+    (`radius` must include twice the slack); on CUDA it rebuilds every step (no slack).
+    `builds` counts the builds issued from the host: a captured step's replays are not counted."""
 
     def __init__(self, capacity: int, radius: float, support: float, launch: Launcher,
                  max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None, slack: float = 0.0,
@@ -164,16 +164,20 @@ class NeighborLists:
         self.current = False
 
     def refresh(self, x: wp.array, count: int) -> None:
-        """Lists valid for positions within `slack` of x plus the trust region: kept if they are."""
+        """Lists valid for positions within `slack` of x plus the trust region: kept if they are.
+        The drift test's outcome stays on the device (a conditional node in a captured step)."""
         if self.current and self.slack > 0.0:
             self.drifted.zero_()
             self.launch(find_drift, count, [x, self.x_built, self.slack, self.drifted], light=True)
-            if not self.drifted.numpy()[0]:
-                return
+            wp.capture_if(self.drifted, on_true=self._rebuild, x=x, count=count)
+        else:
+            self._rebuild(x, count)
+        self.current = True
+
+    def _rebuild(self, x: wp.array, count: int) -> None:
         self._build(x, count)
         if self.slack > 0.0:
             wp.copy(self.x_built, x, count=count)
-        self.current = True
 
     def _build(self, x: wp.array, count: int) -> None:
         self.grid.build(x[:count], self.radius)

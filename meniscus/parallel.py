@@ -65,6 +65,7 @@ class Launcher:
         self.pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="meniscus") if self.threads > 1 else None
         self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
+        self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: at most one per thread and at least
@@ -77,7 +78,7 @@ class Launcher:
     def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False) -> None:
         """Launch over n particles; `light` kernels (a few ns per particle) run as one chunk, as a
         thread hand-off costs more than they do (the same kernel is always launched the same way)."""
-        parts = 1 if light else self.chunks(n)
+        parts = 1 if light or self.serial else self.chunks(n)
         if parts == 1:
             self._command(kernel, n, args, 1, 0).launch()
             return

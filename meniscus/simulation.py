@@ -19,6 +19,7 @@ from meniscus import emitters, health, motion, neighbors, solver, wetness
 from meniscus import solver as K
 from meniscus.boundary import BoundaryTerms
 from meniscus.emitters import ParticleSources
+from meniscus.graphs import StepGraphs
 from meniscus.health import HealthMonitor
 from meniscus.kernels import lattice_correction
 from meniscus.motion import SolidMotion, follow_solids
@@ -93,6 +94,7 @@ class Simulation:
         self.device = resolve_device(device or sim.device)
         set_atomic_order(self.device, sim.deterministic)
         self.launch = Launcher(self.device, threads or sim.threads or default_threads())
+        self.graphs = StepGraphs(self.launch, sim.graph)
         for module in (solver, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
@@ -166,7 +168,6 @@ class Simulation:
         self.x, self.v = vec(), vec()
         self.x[: self.count].assign(x)
         self.v[: self.count].assign(v)
-        self.v_smooth = vec()
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
         self.correction = vec()  # x - x* of the last step: where the next descent starts
         self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
@@ -186,6 +187,7 @@ class Simulation:
         self.alpha = wp.ones(1, dtype=float, device=dev)
         self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
+        self.loop, self.running, self.anchor_now = i32(), i32(), i32()  # the descent's loop (solver.next_iteration)
         self.gradient_current = i32()
         self.keep_gradient = i32()  # 1 after a rejected trial: x did not move (solver.line_search_decide)
         self.boundary_mode = i32()  # solver.py EXACT, RECORD or MODEL
@@ -227,8 +229,6 @@ class Simulation:
                      self.boundary_mode, self.model_x, self.model])
 
     def _descend(self) -> None:
-        cfg = self.scene.model.solver
-        n, P = self.count, self.params
         self.done.zero_()
         self.status.zero_()
         self.iterations.zero_()
@@ -245,34 +245,44 @@ class Simulation:
             self.boundary_mode.fill_(K.MODEL)
         if self.energy_trace is not None:
             self.energy_trace.append(float(self.energy.numpy().sum()))
-        tol = cfg.tolerance * self.scene.spacing
-        for it in range(cfg.max_iterations):
-            if self.boundary_refresh > 1 and it > 0 and it % self.boundary_refresh == 0:
-                self._anchor_boundary_model()
-            self.launch.single(K.start_iteration, [self.sums, self.keep_gradient])
-            self.energy_trial.zero_()
-            self._gradient(self.keep_gradient)
-            self.launch.single(K.check_converged, [self.sums, n, tol, self.done, self.status, self.iterations,
-                                                   self.residual])
-            if self.device == "cpu" and self.done.numpy()[0]:
-                break
-            self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
-            self.launch(K.trial_positions, n,
-                        [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
-                         self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
-            self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
-            self.launch.single(K.line_search_decide,
-                               [self.energy, self.energy_trial, self.sums, cfg.max_iterations, self.beta,
-                                self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])
-            self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
-                        light=True)
-            if self.energy_trace is not None and self.accept.numpy()[0]:
-                self.energy_trace.append(float(self.energy.numpy().sum()))
-            if self.device == "cpu" and self.done.numpy()[0]:
-                break
+        self.loop.zero_()
+        self.running.fill_(1)
+        self.anchor_now.zero_()
+        wp.capture_while(self.running, self._descent_iteration)
         self._final_residual()
         if modelled:
             self.boundary_mode.fill_(K.EXACT)  # outside the descent
+
+    def _descent_iteration(self) -> None:
+        """One iteration: the gradient, the stopping test, and unless it stops, a trial and its
+        decision. Outside a graph the host reads the conditions (on the CPU a read costs nothing);
+        inside one they are the graph's conditional nodes, so a captured step never waits on the host."""
+        if self.boundary_refresh > 1:
+            wp.capture_if(self.anchor_now, on_true=self._anchor_boundary_model)
+        self.launch.single(K.start_iteration, [self.sums, self.keep_gradient])
+        self.energy_trial.zero_()
+        self._gradient(self.keep_gradient)
+        self.launch.single(K.check_converged, [self.sums, self.count, self.scene.model.solver.tolerance * self.scene.spacing,
+                                               self.done, self.status, self.iterations, self.residual])
+        wp.capture_if(self.done, on_false=self._trial)
+        self.launch.single(K.next_iteration, [self.done, self.loop, self.scene.model.solver.max_iterations,
+                                              self.boundary_refresh, self.running, self.anchor_now])
+
+    def _trial(self) -> None:
+        """A trial along the conjugate direction, its energy, and the line search's decision."""
+        n, P = self.count, self.params
+        self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
+        self.launch(K.trial_positions, n,
+                    [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
+                     self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
+        self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
+        self.launch.single(K.line_search_decide,
+                           [self.energy, self.energy_trial, self.sums, self.scene.model.solver.max_iterations, self.beta,
+                            self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])
+        self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
+                    light=True)
+        if self.energy_trace is not None and self.accept.numpy()[0]:
+            self.energy_trace.append(float(self.energy.numpy().sum()))
 
     def _anchor_boundary_model(self) -> None:
         """Integrate the triangles exactly at the current iterate and model them around it from now on.
@@ -307,10 +317,12 @@ class Simulation:
         if count != self.count:
             self.count = count
             self.launch.forget()  # launches are recorded for one particle count
+            self.graphs.clear()
             self.neighbors.invalidate()
 
     def step(self) -> None:
-        """One time step of length dt."""
+        """One time step of length dt: the host's part (emitters, moving solids), then the device's,
+        replayed from a captured graph where the scene allows (meniscus.graphs)."""
         if self.sources.nozzles:
             self._set_count(self.sources.emit(self.time, self.count, self.x, self.v, self.correction))
         n = self.count
@@ -321,10 +333,18 @@ class Simulation:
         if n == 0:
             self.time += self.dt
             return
-        if self.motion.active:
+        if self.motion.active:  # its reach changes from step to step: launched outside the graph
             d0 = self.scene.spacing
             self.launch(follow_solids, n, [self.x, self.v, self.solid_params, self.motion.largest_move + d0 + 2 * self.gap,
                                            d0, self.gap, 1.0 / self.dt, self.carry], light=True)
+        key = (n, self.neighbors.current, self.warm_start, self.skip_clear_collisions)
+        self.graphs.run(key, self._device_step, undo=self.neighbors.invalidate, allowed=self.energy_trace is None)
+        self.neighbors.current = True  # as the step's refresh leaves it, replayed or not
+        self.time += self.dt
+
+    def _device_step(self) -> None:
+        """Everything of a step after the host's part: launches only, the same ones for the same key."""
+        n = self.count
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
                                    self.gap, self.correction, self.params.trust * self.warm_start, self.carry,
                                    (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear],
@@ -339,14 +359,12 @@ class Simulation:
         if visc > 0.0:
             nb = self.neighbors
             self.launch(K.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
-            self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums, self.v_smooth])
-            self.v, self.v_smooth = self.v_smooth, self.v
+            self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums])
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)
         if self.wet:
             self.wet.dry()
             self.wet.touch(self.x, n)
-        self.time += self.dt
 
     def advance(self, frames: int = 1) -> None:
         """Advance by whole frames (1 / frame_rate each); raises SimulationUnstable (meniscus.health)."""

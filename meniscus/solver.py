@@ -13,8 +13,9 @@ The descent minimises E(x) = sum_i [ m/(2 dt^2) |x_i - x*_i|^2 + V0 f(rho_i) ] o
      reject (alpha halves). So the objective never increases within a step.
 It stops when the RMS preconditioned step is below `tolerance * d0` (converged), when the
 possible decrease is below float resolution (stalled), or at `max_iterations` (capped).
-All decisions are taken on the device; the host only launches kernels (on the CPU it also
-reads the `done` flag to skip launches that would return at once).
+All decisions are taken on the device. The loop and its early exit are Warp's capture_while and
+capture_if on device flags: in a captured step (meniscus.graphs) they are the graph's conditional
+nodes, so the host only launches the graph; outside one the host reads the flags.
 """
 
 from __future__ import annotations
@@ -491,6 +492,22 @@ def check_converged(
 
 
 @wp.kernel
+def next_iteration(done: wp.array(dtype=wp.int32), loop: wp.array(dtype=wp.int32), max_iterations: int,
+                   anchor_every: int, running: wp.array(dtype=wp.int32), anchor: wp.array(dtype=wp.int32)):
+    """After an iteration: running = 1 while the descent is not done and below max_iterations
+    iterations; anchor = 1 before every anchor_every-th (> 1) iteration (Simulation._descend)."""
+    k = loop[0] + 1
+    loop[0] = k
+    go = int(1)
+    if done[0] != 0 or k >= max_iterations:
+        go = 0
+    running[0] = go
+    anchor[0] = 0
+    if go == 1 and anchor_every > 1 and k % anchor_every == 0:
+        anchor[0] = 1
+
+
+@wp.kernel
 def line_search_decide(
     energy: wp.array2d(dtype=wp.float64),
     energy_trial: wp.array2d(dtype=wp.float64),
@@ -720,12 +737,13 @@ def xsph_pairs(
 
 
 @wp.kernel
-def xsph_viscosity(v: wp.array(dtype=wp.vec3), factor: float, pair_sums: wp.array2d(dtype=wp.vec4),
-                   v_out: wp.array(dtype=wp.vec3), chunks: int, chunk: int):
-    """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved."""
+def xsph_viscosity(v: wp.array(dtype=wp.vec3), factor: float, pair_sums: wp.array2d(dtype=wp.vec4), chunks: int,
+                   chunk: int):
+    """v_i += c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij: symmetric, so momentum is conserved. In
+    place: xsph_pairs has read every v_j (and a captured step keeps one velocity array)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     a = take_rows(pair_sums, i)
-    v_out[i] = v[i] + factor * wp.vec3(a[0], a[1], a[2])
+    v[i] = v[i] + factor * wp.vec3(a[0], a[1], a[2])
 
 
 @wp.kernel

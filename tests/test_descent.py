@@ -269,12 +269,12 @@ def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool):
     sim.v.assign(v.astype(np.float32))
     sim.launch(K.xsph_pairs, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.fields.rho,
                                          sim.params, sim.pair_sums])
-    sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.pair_sums, sim.v_smooth])
+    sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.pair_sums])
     rho = sim.fields.rho.numpy()[: sim.count].astype(np.float64)
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     weight = 2.0 * sim.params.mass / (rho[:, None] + rho[None, :]) * spline_w(r, 0.012)
     expected = v + 0.02 * (weight[:, :, None] * (v[None, :, :] - v[:, None, :])).sum(axis=1)
-    got = sim.v_smooth.numpy()[: sim.count]
+    got = sim.v.numpy()[: sim.count]
     assert got == pytest.approx(expected, abs=1e-6 * np.abs(v).max())
     assert got.sum(axis=0) == pytest.approx(v.sum(axis=0), abs=1e-5)
 

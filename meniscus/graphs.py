@@ -1,0 +1,74 @@
+"""A step's device work captured once as a Warp graph and replayed (CUDA graphs; Warp's CPU graphs too).
+
+Why: a step is 50-400 launches (a few per descent iteration, up to `solver.max_iterations`). On
+CUDA each eager launch costs the host several microseconds, more than a small scene's kernel
+takes, and the descent's early exit would need the host to read a flag. Captured, the step is one
+graph launch and the descent's loop and exit are conditional nodes (Warp's capture_while and
+capture_if, CUDA 12.4+), so the host never waits inside a step.
+
+A graph replays the launches of the step it was captured from, with the same arguments, so it is
+kept per `key`: the particle count and whatever host state decides which launches a step makes.
+The first step with a new key runs eagerly (any allocation a launch needs, such as the hash grid's,
+happens then, never inside a capture); the next one is captured and every later one replays it.
+If a capture fails (an older driver without conditional nodes, an operation Warp cannot record),
+graphs are switched off with one warning and the step runs eagerly, as with `simulation.graph =
+"off"`. On the CPU a graph runs on one thread (its launches are replayed in order), so "auto"
+captures on CUDA only; "on" captures on the CPU as well, which is how the tests check that a
+replayed step gives the same bits as an eager one.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import warp as wp
+
+from meniscus.parallel import Launcher
+
+
+class StepGraphs:
+    """Captured steps by key, for one device."""
+
+    def __init__(self, launch: Launcher, mode: str) -> None:
+        self.launch = launch
+        self.enabled = mode == "on" or (mode == "auto" and launch.device != "cpu")
+        self.graphs: dict[tuple, wp.Graph] = {}
+        self.seen: tuple | None = None  # the key of the last eager step
+        self.captures = 0
+        self.replays = 0
+
+    def clear(self) -> None:
+        """Forget every graph (the particle count changed: their launches cover the old one)."""
+        self.graphs.clear()
+        self.seen = None
+
+    def run(self, key: tuple, body: Callable[[], None], undo: Callable[[], None], allowed: bool = True) -> None:
+        """Run `body` (the step's device work) for `key`: replayed from its graph, captured now, or
+        eagerly. `undo` resets the host state a failed capture may have left half-changed."""
+        graph = self.graphs.get(key) if self.enabled and allowed else None
+        if graph is None and self.enabled and allowed and self.seen == key:
+            graph = self._capture(key, body, undo)
+        if graph is None:
+            self.seen = key
+            body()
+            return
+        wp.capture_launch(graph)
+        self.replays += 1
+
+    def _capture(self, key: tuple, body: Callable[[], None], undo: Callable[[], None]) -> wp.Graph | None:
+        self.launch.serial = True  # one launch per kernel, from this thread: what a capture records
+        try:
+            with wp.ScopedCapture(device=self.launch.device, force_module_load=False) as capture:
+                body()
+        except Exception as error:  # noqa: BLE001 - any failure leaves the eager path, which always works
+            self.enabled = False
+            undo()
+            warnings.warn(f"simulation.graph: capturing a step failed ({type(error).__name__}: {error}); "
+                          "stepping without graphs", RuntimeWarning, stacklevel=3)
+            return None
+        finally:
+            self.launch.serial = False
+        self.graphs[key] = capture.graph
+        self.captures += 1
+        return capture.graph
