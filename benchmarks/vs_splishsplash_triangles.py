@@ -45,7 +45,7 @@ def splishsplash_over(mesh: trimesh.Trimesh, sampling: int, steps: int, scene: S
 def meniscus_over(triangles: int, jitter: bool, steps: int, folder: Path) -> dict:
     """meniscus's set-up and ms per step for the droplet over the bench's plane of `triangles`."""
     t0 = time.perf_counter()
-    sim = Simulation(droplet_over_plane(triangles, jitter, "cpu", folder))
+    sim = Simulation(droplet_over_plane(triangles, jitter, ['simulation.device="cpu"'], folder))
     setup = time.perf_counter() - t0
     row = time_steps(sim, steps, warmup=3)
     return {"setup_s": round(setup, 3), "ms_per_step": row["ms_per_step"],

@@ -63,19 +63,19 @@ def time_steps(sim: Simulation, steps: int, warmup: int) -> dict:
     }
 
 
-def resting_block(particles: int, device: str) -> Scene:
+def resting_block(particles: int, settings: list[str]) -> Scene:
     """About `particles` particles as a cube of water at rest in a closed tank of 12 triangles."""
     d0 = 0.005
     side = round(particles ** (1.0 / 3.0)) * d0
     return Scene.from_dict({
-        "simulation": {"device": device, "gravity": [0.0, 0.0, -9.81]},
+        "simulation": {"gravity": [0.0, 0.0, -9.81]},
         "fluid": [{"shape": "box", "center": [0.0, 0.0, side / 2], "size": [side, side, side]}],
         "solid": [{"shape": "box", "size": [side + 2 * d0, side + 2 * d0, 2 * side], "translation": [0.0, 0.0, side],
                    "container": True}],
-    })
+    }, overrides=settings)
 
 
-def droplet_over_plane(triangles: int, jitter: bool, device: str, folder: Path) -> Scene:
+def droplet_over_plane(triangles: int, jitter: bool, settings: list[str], folder: Path) -> Scene:
     """The droplet scene over a plane of about `triangles` triangles (a mesh file in `folder`)."""
     segments = max(1, round((triangles / 2) ** 0.5))
     plane = grid_plane(0.3, 0.3, segments)
@@ -84,17 +84,17 @@ def droplet_over_plane(triangles: int, jitter: bool, device: str, folder: Path) 
         plane.vertices[:, 2] += rng.uniform(-5e-7, 5e-7, len(plane.vertices))  # 1e-4 d0: no two triangles coplanar
     path = folder / f"plane_{segments}_{int(jitter)}.ply"
     trimesh.Trimesh(plane.vertices, plane.faces, process=False).export(path)
-    scene = Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])
+    scene = Scene.load(SCENES / "droplet.toml", settings)
     data = scene.resolved_dict()
     data["solid"] = [{"name": "plane", "mesh": str(path), "adhesion": data["solid"][0]["adhesion"]}]
     return Scene.from_dict(data, base_dir=folder)
 
 
-def drops_on_face(device: str, update: str | int) -> Scene:
+def drops_on_face(settings: list[str], update: str | int) -> Scene:
     """scenes/teardrops.toml with 6 drops of 6 mm radius (about 5,400 particles) 1 mm off the skin."""
     from meniscus.face import head_landmarks
 
-    scene = Scene.load(SCENES / "teardrops.toml", [f'simulation.device="{device}"', f"solver.boundary_update={json.dumps(update)}"])
+    scene = Scene.load(SCENES / "teardrops.toml", [*settings, f"solver.boundary_update={json.dumps(update)}"])
     data = scene.resolved_dict()
     radius = 0.006
     data["fluid"] = [{"shape": "sphere", "radius": radius, "center": [float(c) for c in p + (radius + 0.001) * n]}
@@ -103,25 +103,26 @@ def drops_on_face(device: str, update: str | int) -> Scene:
     return Scene.from_dict(data)
 
 
-def cases(device: str, max_particles: int, max_triangles: int, steps: int) -> Iterator[tuple[str, Callable[[], dict]]]:
-    yield "droplet", lambda: time_steps(Simulation(Scene.load(SCENES / "droplet.toml", [f'simulation.device="{device}"'])),
-                                        steps, warmup=17)
+def cases(settings: list[str], max_particles: int, max_triangles: int, steps: int) -> Iterator[tuple[str, Callable[[], dict]]]:
+    """Every case, by name, with what measures it; `settings` (device, graphs) apply to every scene."""
+    yield "droplet", lambda: time_steps(Simulation(Scene.load(SCENES / "droplet.toml", settings)), steps, warmup=17)
     for update in ("every_iteration", 4, "every_step"):
-        yield f"teardrops {update}", lambda u=update: time_steps(Simulation(drops_on_face(device, u)), steps, warmup=5)
+        yield f"teardrops {update}", lambda u=update: time_steps(Simulation(drops_on_face(settings, u)), steps, warmup=5)
     for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
-        yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, device)), steps, warmup=2)
+        yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, settings)), steps, warmup=2)
     folder = Path(tempfile.mkdtemp(prefix="meniscus-bench-"))
     for jitter in (False, True):
         for t in (c for c in TRIANGLE_COUNTS if c <= max_triangles):
             name = f"triangles {t} {'jittered' if jitter else 'flat'}"
-            yield name, lambda t=t, j=jitter: time_steps(Simulation(droplet_over_plane(t, j, device, folder)), steps,
+            yield name, lambda t=t, j=jitter: time_steps(Simulation(droplet_over_plane(t, j, settings, folder)), steps,
                                                          warmup=17)
 
 
 def run(device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000, steps: int = 5,
-        only: str | None = None, report: Callable[[dict], None] = print) -> list[dict]:
+        only: str | None = None, report: Callable[[dict], None] = print, graph: str = "auto") -> list[dict]:
     rows = []
-    for name, measure in cases(device, max_particles, max_triangles, steps):
+    settings = [f'simulation.device="{device}"', f'simulation.graph="{graph}"']
+    for name, measure in cases(settings, max_particles, max_triangles, steps):
         if only is not None and not name.startswith(only):
             continue
         row = {"case": name, **measure()}

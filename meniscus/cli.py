@@ -247,6 +247,7 @@ def bench(
     steps: int = typer.Option(5, "--steps", help="Timed steps per case (after warm-up steps)."),
     only: Optional[str] = typer.Option(None, "--only", help="Run only the cases whose name starts with this "
                                                           "('droplet', 'teardrops', 'particles', 'triangles')."),
+    graph: str = typer.Option("auto", "--graph", help="Steps captured as graphs: auto, on or off (simulation.graph)."),
     out: Optional[Path] = typer.Option(None, "--out", help="Also write the results to this JSON file."),
 ) -> None:
     """Time a step: the droplet, drops on the teardrops face, and the cost against particle count and
@@ -258,6 +259,8 @@ def bench(
 
     if steps < 1:
         fail(f"--steps: expected a number >= 1, got {steps}")
+    if graph not in ("auto", "on", "off"):
+        fail(f"--graph: expected auto, on or off, got {graph!r}")
     try:
         resolved = resolve_device(device)
     except SceneError as exc:
@@ -268,7 +271,7 @@ def bench(
                    f"{row['ms_per_step']:>9.2f} ms/step {row['ms_per_frame']:>9.1f} ms/frame "
                    f"{row['particle_steps_per_second']:>10} particle-steps/s  {row['peak_rss_mib']:.0f} MiB")
 
-    rows = run_bench(resolved, max_particles, max_triangles, steps, only, report)
+    rows = run_bench(resolved, max_particles, max_triangles, steps, only, report, graph)
     if out is not None:
         out.write_text(json.dumps(rows, indent=2))
 

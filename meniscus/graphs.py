@@ -13,8 +13,10 @@ happens then, never inside a capture); the next one is captured and every later 
 If a capture fails (an older driver without conditional nodes, an operation Warp cannot record),
 graphs are switched off with one warning and the step runs eagerly, as with `simulation.graph =
 "off"`. On the CPU a graph runs on one thread (its launches are replayed in order), so "auto"
-captures on CUDA only; "on" captures on the CPU as well, which is how the tests check that a
-replayed step gives the same bits as an eager one.
+captures there only where the launches would run on one thread anyway (one thread, or too few
+particles to share out: meniscus.parallel), saving Python's part of each launch (droplet on one
+thread 1.06x, BENCHMARKS.md); "on" captures on the CPU whatever the threads, which is how the
+tests check that a replayed step gives the same bits as an eager one.
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ class StepGraphs:
 
     def __init__(self, launch: Launcher, mode: str) -> None:
         self.launch = launch
-        self.enabled = mode == "on" or (mode == "auto" and launch.device != "cpu")
+        self.mode = mode
+        self.failed = False
         self.graphs: dict[tuple, wp.Graph] = {}
         self.seen: tuple | None = None  # the key of the last eager step
         self.captures = 0
@@ -43,11 +46,19 @@ class StepGraphs:
         self.graphs.clear()
         self.seen = None
 
+    def enabled(self, particles: int) -> bool:
+        """Whether steps over this many particles are captured."""
+        if self.failed or self.mode == "off":
+            return False
+        return self.mode == "on" or self.launch.device != "cpu" or self.launch.chunks(particles) == 1
+
     def run(self, key: tuple, body: Callable[[], None], undo: Callable[[], None], allowed: bool = True) -> None:
-        """Run `body` (the step's device work) for `key`: replayed from its graph, captured now, or
-        eagerly. `undo` resets the host state a failed capture may have left half-changed."""
-        graph = self.graphs.get(key) if self.enabled and allowed else None
-        if graph is None and self.enabled and allowed and self.seen == key:
+        """Run `body` (the step's device work) for `key`, whose first entry is the particle count:
+        replayed from its graph, captured now, or eagerly. `undo` resets the host state a failed
+        capture may have left half-changed."""
+        use = allowed and self.enabled(key[0])
+        graph = self.graphs.get(key) if use else None
+        if graph is None and use and self.seen == key:
             graph = self._capture(key, body, undo)
         if graph is None:
             self.seen = key
@@ -62,7 +73,7 @@ class StepGraphs:
             with wp.ScopedCapture(device=self.launch.device, force_module_load=False) as capture:
                 body()
         except Exception as error:  # noqa: BLE001 - any failure leaves the eager path, which always works
-            self.enabled = False
+            self.failed = True
             undo()
             warnings.warn(f"simulation.graph: capturing a step failed ({type(error).__name__}: {error}); "
                           "stepping without graphs", RuntimeWarning, stacklevel=3)

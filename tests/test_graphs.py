@@ -57,8 +57,11 @@ def test_a_new_particle_count_is_never_replayed_from_an_old_graph():
     assert all(key[0] == sim.count for key in sim.graphs.graphs)
 
 
-def test_auto_captures_on_cuda_only():
-    assert Simulation(busy_scene("auto")).graphs.enabled is False  # device = "cpu"
+def test_auto_captures_on_the_cpu_only_what_would_run_on_one_thread():
+    graphs = Simulation(busy_scene("auto")).graphs  # two threads
+    assert not graphs.enabled(4096)  # shared out between the threads: eager
+    assert graphs.enabled(300)  # too few to share out: one thread either way
+    assert Simulation(busy_scene("off")).graphs.enabled(300) is False
 
 
 def test_a_failed_capture_warns_once_and_steps_eagerly(monkeypatch):
@@ -70,5 +73,5 @@ def test_a_failed_capture_warns_once_and_steps_eagerly(monkeypatch):
         failed = run(busy_scene("on"), 3)
     assert len([w for w in caught if "capturing" in str(w.message)]) == 1
     eager = run(busy_scene("off"), 3)
-    assert failed.graphs.enabled is False
+    assert failed.graphs.enabled(100) is False
     assert np.array_equal(failed.positions(), eager.positions())
