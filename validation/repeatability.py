@@ -7,8 +7,9 @@ shifts of up to half a particle spacing) in the sweep's set-up
 (validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
-Run: .venv/bin/python -m validation.repeatability [--reuse] [RATIO ...]   (default ratios 0.25 0.5 0.75 1.0;
-24 runs, two at a time: about 15 min on 2 cores)
+Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [RATIO ...]   (default ratios 0.25 0.5
+0.75 1.0; 24 runs, two at a time: about 10-15 min on 2 cores at the sweep's 60 frames; with --frames N the
+runs last N frames, the angle is taken over the last third, and the results go to OUT/frames_N)
 """
 
 from __future__ import annotations
@@ -29,16 +30,16 @@ REPEATABLE = 3.0  # degrees (METHOD.md section 7)
 OUT = Path("validation/out/repeatability")
 
 
-def runs(ratios: list[float], cohesion: float, reuse: bool) -> list[dict]:
+def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, frames: int = 60) -> list[dict]:
     """Every (ratio, start) run of the sweep's set-up, with its folder."""
     if reuse:
-        rows = json.loads((OUT / "sweep.json").read_text())
+        rows = json.loads((out / "sweep.json").read_text())
     else:
         settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1"]
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
-                                                 f"fluid[0].center={','.join(STARTS)}"], OUT, frames=60,
+                                                 f"fluid[0].center={','.join(STARTS)}"], out, frames=frames,
                          overrides=settings, jobs=2)
-    return [{**r, "folder": str(OUT / r["run"])} for r in rows]
+    return [{**r, "folder": str(out / r["run"])} for r in rows]
 
 
 def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
@@ -63,11 +64,14 @@ def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
 
 def main(argv: list[str]) -> None:
     reuse = "--reuse" in argv
-    ratios = [float(a) for a in argv if a != "--reuse"] or [0.25, 0.5, 0.75, 1.0]
+    frames = int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 60
+    out = OUT if frames == 60 else OUT / f"frames_{frames}"
+    numbers = [a for i, a in enumerate(argv) if not a.startswith("--") and (i == 0 or argv[i - 1] != "--frames")]
+    ratios = [float(a) for a in numbers] or [0.25, 0.5, 0.75, 1.0]
     cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
-    lines, ok = table(runs(ratios, cohesion, reuse), cohesion)
+    lines, ok = table(runs(ratios, cohesion, reuse, out, frames), cohesion)
     lines += ["", f"Means of three starts within {REPEATABLE:g} degrees of each other at every ratio: {'yes' if ok else 'NO'}."]
-    (OUT / "angles.md").write_text("\n".join(lines) + "\n")
+    (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
