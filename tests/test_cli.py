@@ -122,7 +122,8 @@ def test_help_lists_commands():
 
 def test_bench_reports_each_case(tmp_path: Path):
     out = tmp_path / "bench.json"
-    res = meniscus("bench", "--only", "particles", "--max-particles", "1000", "--steps", "1", "--out", str(out))
+    res = meniscus("bench", "--only", "particles", "--max-particles", "1000", "--steps", "1", "--graph", "on",
+                   "--out", str(out))
     assert res.returncode == 0, res.stderr
     rows = json.loads(out.read_text())
     assert [r["case"] for r in rows] == ["particles 1000"] and "ms/step" in res.stdout
