@@ -35,7 +35,7 @@ class StepGraphs:
     def __init__(self, launch: Launcher, mode: str) -> None:
         self.launch = launch
         self.mode = mode
-        self.failed = False
+        self.failure: str | None = None  # why the capture failed, once it has
         self.graphs: dict[tuple, wp.Graph] = {}
         self.seen: tuple | None = None  # the key of the last eager step
         self.captures = 0
@@ -48,7 +48,7 @@ class StepGraphs:
 
     def enabled(self, particles: int) -> bool:
         """Whether steps over this many particles are captured."""
-        if self.failed or self.mode == "off":
+        if self.failure is not None or self.mode == "off":
             return False
         return self.mode == "on" or self.launch.device != "cpu" or self.launch.chunks(particles) == 1
 
@@ -73,13 +73,17 @@ class StepGraphs:
             with wp.ScopedCapture(device=self.launch.device, force_module_load=False) as capture:
                 body()
         except Exception as error:  # noqa: BLE001 - any failure leaves the eager path, which always works
-            self.failed = True
+            self.failure = f"{type(error).__name__}: {error}"
             undo()
-            warnings.warn(f"simulation.graph: capturing a step failed ({type(error).__name__}: {error}); "
-                          "stepping without graphs", RuntimeWarning, stacklevel=3)
+            warnings.warn(f"simulation.graph: capturing a step failed ({self.failure}); stepping without graphs",
+                          RuntimeWarning, stacklevel=3)
             return None
         finally:
             self.launch.serial = False
         self.graphs[key] = capture.graph
         self.captures += 1
         return capture.graph
+
+    def report(self) -> dict:
+        """For summary.json: how the steps ran."""
+        return {"mode": self.mode, "captures": self.captures, "replays": self.replays, "failure": self.failure}

@@ -32,6 +32,7 @@ def test_run_writes_the_contracted_outputs(scene: Path, tmp_path: Path):
                 "max_density_error", "min_distance_to_solids", "neighbor_overflow"):
         assert key in summary
     assert summary["frames"] == 3 and len(summary["seconds_per_frame"]) == 3 and summary["device"] == "cpu"
+    assert summary["graphs"]["replays"] > 0 and summary["graphs"]["failure"] is None  # 64 particles: one thread anyway
     floor = trimesh.load(out / "solids" / "floor.ply")
     assert len(floor.faces) == 2
     resolved = (out / "scene.toml").read_text()

@@ -74,4 +74,5 @@ def test_a_failed_capture_warns_once_and_steps_eagerly(monkeypatch):
     assert len([w for w in caught if "capturing" in str(w.message)]) == 1
     eager = run(busy_scene("off"), 3)
     assert failed.graphs.enabled(100) is False
+    assert failed.graphs.report()["failure"] == "RuntimeError: no conditional nodes here"
     assert np.array_equal(failed.positions(), eager.positions())

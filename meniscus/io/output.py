@@ -150,6 +150,7 @@ class RunOutput:
             "device_triangles": sim.solids.device_triangles,
             "seconds_per_frame": self.seconds_per_frame,
             "descent": descent,
+            "graphs": sim.graphs.report(),
             **sim.health(),
             "warnings": sim.warnings,
         }
