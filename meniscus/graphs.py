@@ -54,35 +54,40 @@ class StepGraphs:
 
     def run(self, key: tuple, body: Callable[[], None], undo: Callable[[], None], allowed: bool = True) -> None:
         """Run `body` (the step's device work) for `key`, whose first entry is the particle count:
-        replayed from its graph, captured now, or eagerly. `undo` resets the host state a failed
-        capture may have left half-changed."""
+        replayed from its graph, captured now and launched, or eagerly. `undo` resets the host state
+        a failed capture may have left half-changed."""
         use = allowed and self.enabled(key[0])
         graph = self.graphs.get(key) if use else None
-        if graph is None and use and self.seen == key:
-            graph = self._capture(key, body, undo)
-        if graph is None:
-            self.seen = key
-            body()
+        if graph is not None:
+            wp.capture_launch(graph)
+            self.replays += 1
             return
-        wp.capture_launch(graph)
-        self.replays += 1
+        if use and self.seen == key and self._capture_and_launch(key, body, undo):
+            return
+        self.seen = key
+        body()
 
-    def _capture(self, key: tuple, body: Callable[[], None], undo: Callable[[], None]) -> wp.Graph | None:
+    def _capture_and_launch(self, key: tuple, body: Callable[[], None], undo: Callable[[], None]) -> bool:
+        """Capture the step and launch it (a CUDA graph is instantiated at its first launch, where
+        it can still fail); False, with graphs off from now on, if either fails."""
         self.launch.serial = True  # one launch per kernel, from this thread: what a capture records
         try:
             with wp.ScopedCapture(device=self.launch.device, force_module_load=False) as capture:
                 body()
+            wp.capture_launch(capture.graph)
         except Exception as error:  # noqa: BLE001 - any failure leaves the eager path, which always works
             self.failure = f"{type(error).__name__}: {error}"
+            self.graphs.clear()
             undo()
             warnings.warn(f"simulation.graph: capturing a step failed ({self.failure}); stepping without graphs",
-                          RuntimeWarning, stacklevel=3)
-            return None
+                          RuntimeWarning, stacklevel=4)
+            return False
         finally:
             self.launch.serial = False
         self.graphs[key] = capture.graph
         self.captures += 1
-        return capture.graph
+        self.replays += 1
+        return True
 
     def report(self) -> dict:
         """For summary.json: how the steps ran."""
