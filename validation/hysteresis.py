@@ -7,7 +7,10 @@ kappa_s/kappa_f in RATIOS. A drop that starts flatter than its equilibrium must 
 starts steeper must advance. If the final angle depends on the start, the contact line is pinned
 (contact-angle hysteresis), and the equilibrium (Young) angle lies between the two. The table
 puts beside them the sphere-start angle of the shipped calibration and the Young-Dupre
-prediction acos(W_adh/sigma - 1) from the slab energies of validation/surface_energy.py.
+prediction acos(W_adh/sigma - 1) from the slab energies of validation/surface_energy.py. Where the
+study's drops sag as a liquid (fig2_sweep.SAGS), every angle is the true one, read through the run's
+own drop and gravity as the calibration's `true_angle_degrees` are (fig2_sweep.angle_row), so all
+columns compare with Young-Dupre alike.
 
 Run: .venv/bin/python -m validation.hysteresis [--reuse] [--jobs N] [--colour-support C]
 Writes validation/out/hysteresis_colour_C/{angles.md, angles.json} and prints the table.
@@ -26,7 +29,7 @@ import trimesh
 from meniscus.calibration import table_path
 from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
-from validation.fig2_sweep import sweep_settings
+from validation.fig2_sweep import angle_row, sweep_settings
 from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma
 
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0]
@@ -102,6 +105,7 @@ def scene_for(start: float, out: Path) -> Path:
 
 
 def sweep(start: float, reuse: bool, jobs: int, study: Study) -> dict[float, dict]:
+    """The runs from one start, by ratio, each with its folder."""
     out = study.out / f"start_{start:.0f}"
     if reuse:
         rows = json.loads((out / "sweep.json").read_text())
@@ -109,12 +113,21 @@ def sweep(start: float, reuse: bool, jobs: int, study: Study) -> dict[float, dic
         values = ",".join(str(r * study.cohesion) for r in RATIOS)
         rows = run_sweep(scene_for(start, study.out), [f"solid[0].adhesion={values}"], out, frames=FRAMES,
                          overrides=study.settings, jobs=jobs)
-    return {round(float(r["solid[0].adhesion"]) / study.cohesion, 3): r for r in rows}
+    return {round(float(r["solid[0].adhesion"]) / study.cohesion, 3): {**r, "folder": str(out / r["run"])} for r in rows}
 
 
 def calibration_angles(colour_support: float) -> dict[float, float]:
+    """The shipped calibration's angle per ratio: true angles where it has them, else readings."""
     data = json.loads(table_path(colour_support).read_text())
-    return {round(r, 3): a for r, a in zip(data["ratio"], data["angle_degrees"])}
+    return {round(r, 3): a for r, a in zip(data["ratio"], data.get("true_angle_degrees", data["angle_degrees"]))}
+
+
+def run_angle(row: dict, study: Study) -> float | None:
+    """One run's angle as the calibration states it (true where the drops sag); None if it has none."""
+    if row.get("contact_angle") is None:
+        return None
+    true = angle_row(row, study.cohesion, study.colour_support)[-1]
+    return None if math.isnan(true) else true
 
 
 def main(reuse: bool = False, jobs: int = 2, colour_support: float = COLOUR_SUPPORT) -> list[dict]:
@@ -127,7 +140,7 @@ def main(reuse: bool = False, jobs: int = 2, colour_support: float = COLOUR_SUPP
         row = {"ratio": ratio, "young_dupre": young_dupre(ratio, slab_sigma, study), "sphere_start": sphere.get(round(ratio, 3))}
         for start in START_ANGLES:
             r = runs[start].get(round(ratio, 3), {})
-            row[f"start_{start:.0f}"] = r.get("contact_angle")
+            row[f"start_{start:.0f}"] = run_angle(r, study) if r else None
             row[f"start_{start:.0f}_std"] = r.get("contact_angle_std")
         table.append(row)
     fmt = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
