@@ -1,5 +1,7 @@
 """The device check for a machine with a GPU, in one run: is the CUDA path right, and how fast is it.
 
+0. tests/test_cuda.py (skipped where no GPU is): CUDA against the CPU at the same positions and
+   over a few frames, repeated runs, graphs against eager steps.
 1. Right: the droplet on CUDA with graphs and without (the same bits expected: deterministic
    atomics, the same launches), and against the CPU (another summation order and full lists
    instead of half lists, so close, not equal): centroid height, its spread and the largest
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import json
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -68,12 +71,19 @@ def speed(device: str, quick: bool) -> list[dict]:
     return rows
 
 
+def cuda_tests() -> dict:
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rs", "tests/test_cuda.py"], capture_output=True,
+                          text=True, timeout=600)
+    print(done.stdout[-2000:], flush=True)
+    return {"returncode": done.returncode, "tail": done.stdout[-2000:]}
+
+
 def main(out: Path, device: str, quick: bool) -> dict:
     import warp as wp
 
     report = {"machine": platform.processor() or platform.machine(), "warp": wp.__version__,
               "device_name": wp.get_device(device if device != "cuda" else "cuda:0").name,
-              "correctness": correctness(device, 3 if quick else FRAMES)}
+              "tests": cuda_tests(), "correctness": correctness(device, 3 if quick else FRAMES)}
     print(json.dumps(report["correctness"], indent=1), flush=True)
     report["speed"] = speed(device, quick)
     out.mkdir(parents=True, exist_ok=True)
