@@ -13,12 +13,19 @@ in a fixed order by the kernel that reads them. The number of chunks always divi
 each row is written by one thread only, in the order of its blocks, whatever the number of
 chunks: runs on 1, 2 and 4 threads (any count dividing ROWS) give the same bits, and never depend
 on thread timing. On CUDA there is one chunk and one row.
+
+Handing a share to a pool thread and waiting for it costs 100-130 us on a 2-core virtual machine
+(benchmarks/bench_thread_handoff.py), more than a cheap kernel over a few thousand particles takes
+on one thread. So each kernel's launches are timed, shared and unshared (`ShareChoice`), and the
+faster way is taken; the bits are the same either way, as above.
 """
 
 from __future__ import annotations
 
 import os
+import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 
 import warp as wp
 
@@ -26,6 +33,8 @@ MIN_PARTICLES_PER_CHUNK = 256  # below this a thread costs more than it saves
 BLOCK = 64  # particles dealt at a time (whole cache lines per thread: no false sharing)
 ROW_WIDTH = 16  # float64 slots per row of a per-chunk sum: two cache lines, never shared by two threads
 ROWS = 4  # rows of the floating-point sums on the CPU (more where more threads run, a multiple of their count)
+EXPLORE_EVERY = 64  # launches of a kernel between two tries of the way it is not launched now
+DRIFT = 0.05  # how far a kernel's cost estimate may rise per launch (a slower launch counts only this much)
 
 
 @wp.func
@@ -55,6 +64,34 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+@dataclass
+class ShareChoice:
+    """Whether one kernel runs faster shared between the threads or on the calling thread alone:
+    an estimate of seconds per particle each way that follows a faster launch at once and a slower
+    one by at most DRIFT (a thread that the machine took away for a moment must not decide; a
+    cost that really grew, as the boundary integrals do when the liquid reaches a wall, is followed
+    within a few launches). The first launch each way is not counted (it packs the arguments), and
+    every EXPLORE_EVERY-th launch goes the other way, to see whether that has become faster."""
+
+    seconds: dict[bool, float] = field(default_factory=dict)  # shared? -> estimated seconds per particle
+    launches: dict[bool, int] = field(default_factory=lambda: {True: 0, False: 0})
+
+    def shared(self) -> bool:
+        for way in (True, False):  # each way tried twice (its first launch is not timed)
+            if self.launches[way] < 2:
+                return way
+        best = self.seconds[True] <= self.seconds[False]
+        total = self.launches[True] + self.launches[False]
+        return (not best) if total % EXPLORE_EVERY == 0 else best
+
+    def learn(self, shared: bool, seconds_per_particle: float) -> None:
+        self.launches[shared] += 1
+        if self.launches[shared] == 1:
+            return
+        old = self.seconds.get(shared)
+        self.seconds[shared] = seconds_per_particle if old is None else min(seconds_per_particle, old * (1.0 + DRIFT))
+
+
 class Launcher:
     """Launches per-particle kernels over [0, n) as `chunks(n)` interleaved shares."""
 
@@ -66,6 +103,8 @@ class Launcher:
         self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
         self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
+        self.choices: dict[wp.Kernel, ShareChoice] = {}
+        self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: at most one per thread and at least
@@ -82,6 +121,16 @@ class Launcher:
         if parts == 1:
             self._command(kernel, n, args, 1, 0).launch()
             return
+        choice = self.choices.setdefault(kernel, ShareChoice())
+        shared = choice.shared() or not self.choose
+        t0 = time.perf_counter()
+        if shared:
+            self._shared(kernel, n, args, parts)
+        else:
+            self._command(kernel, n, args, 1, 0).launch()
+        choice.learn(shared, (time.perf_counter() - t0) / n)
+
+    def _shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> None:
         commands = [self._command(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(parts)]
         futures = [self.pool.submit(cmd.launch) for cmd in commands[1:]]
         commands[0].launch()  # chunk 0 on the calling thread

@@ -296,7 +296,11 @@ class Simulation:
         self.keep_gradient.zero_()  # the fields at x changed
 
     def _gradient(self, skip: wp.array) -> None:
-        """grad, diag and the sums at the current x (nothing where skip[0] != 0)."""
+        """grad, diag and the sums at the current x, unless skip[0] != 0 (the gradient is current:
+        the launches are left out, on the device's decision in a graph)."""
+        wp.capture_if(skip, on_false=self._gradient_passes, skip=skip)
+
+    def _gradient_passes(self, skip: wp.array) -> None:
         nb, f = self.neighbors, self.fields
         self.launch(K.gradient_pairs, self.count,
                     [nb.counts_inner, nb.indices, self.x, self.params, skip, f.fp, f.fpp, self.pair_sums,

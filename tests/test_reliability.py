@@ -154,6 +154,31 @@ def test_threads_split_the_work_and_repeat_exactly():
     assert np.abs(early["one"] - early["three"]).max() < 1e-3 * 0.005
 
 
+def test_a_kernel_is_shared_between_threads_only_where_that_is_faster():
+    """meniscus.parallel.ShareChoice on made-up timings (seconds per particle): both ways tried,
+    the faster kept, the other tried every EXPLORE_EVERY launches; one slow launch (the machine
+    took the thread away) moves the estimate by DRIFT only, a lasting rise within a few launches."""
+    from meniscus.parallel import DRIFT, EXPLORE_EVERY, ShareChoice
+
+    choice = ShareChoice()
+    cost = {True: 3.0, False: 2.0}  # alone is faster
+
+    def launch() -> bool:
+        way = choice.shared()
+        choice.learn(way, cost[way])
+        return way
+
+    first = [launch() for _ in range(4)]
+    assert first == [True, True, False, False]  # each way twice (the first not timed)
+    ways = [launch() for _ in range(3 * EXPLORE_EVERY)]
+    assert ways.count(True) == 3 and choice.seconds == {True: 3.0, False: 2.0}  # alone, shared now and then
+    choice.learn(False, 100.0)  # one launch far slower than the rest
+    assert choice.seconds[False] == pytest.approx(2.0 * (1.0 + DRIFT))
+    cost[False] = 4.0  # alone became slower for good
+    ways = [launch() for _ in range(40)]
+    assert not ways[0] and ways[-10:] == [True] * 10
+
+
 def test_chunks_cover_every_particle_once():
     from meniscus.parallel import BLOCK, chunk_size
 
