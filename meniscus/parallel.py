@@ -115,8 +115,9 @@ class Launcher:
         return parts
 
     def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False) -> None:
-        """Launch over n particles; `light` kernels (a few ns per particle) run as one chunk, as a
-        thread hand-off costs more than they do (the same kernel is always launched the same way)."""
+        """Launch over n particles: `light` kernels (a few ns per particle) as one chunk always, as a
+        thread hand-off costs more than they do; the others shared between the threads or not,
+        whichever their ShareChoice has found faster (the same bits either way)."""
         parts = 1 if light or self.serial else self.chunks(n)
         if parts == 1:
             self._command(kernel, n, args, 1, 0).launch()
