@@ -60,6 +60,7 @@ def time_steps(sim: Simulation, steps: int, warmup: int) -> dict:
         "particle_steps_per_second": round(sim.count / seconds),
         "iterations_per_step": round((after["iterations"] - before["iterations"]) / steps, 2),
         "peak_rss_mib": round(peak_rss_mib(), 1),
+        "graphs": sim.graphs.report(),  # whether the timed steps were replayed graphs
     }
 
 
