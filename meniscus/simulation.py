@@ -340,7 +340,7 @@ class Simulation:
         if self.motion.active:  # its reach changes from step to step: launched outside the graph
             d0 = self.scene.spacing
             self.launch(follow_solids, n, [self.x, self.v, self.solid_params, self.motion.largest_move + d0 + 2 * self.gap,
-                                           d0, self.gap, 1.0 / self.dt, self.carry], light=True)
+                                           d0, self.gap, 1.0 / self.dt, self.carry])  # mesh queries: shared if faster
         key = (n, self.neighbors.current, self.warm_start, self.skip_clear_collisions)
         self.graphs.run(key, self._device_step, undo=self.neighbors.invalidate, allowed=self.energy_trace is None)
         self.neighbors.current = True  # as the step's refresh leaves it, replayed or not
@@ -351,8 +351,7 @@ class Simulation:
         n = self.count
         self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
                                    self.gap, self.correction, self.params.trust * self.warm_start, self.carry,
-                                   (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear],
-                    light=True)
+                                   (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear])
         self.neighbors.refresh(self.x_pred, n)
         self._descend()
         self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)
