@@ -7,9 +7,10 @@ shifts of up to half a particle spacing) in the sweep's set-up
 (validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
-Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [RATIO ...]   (default ratios 0.25 0.5
-0.75 1.0; 24 runs, two at a time: about 10-15 min on 2 cores at the sweep's 60 frames; with --frames N the
-runs last N frames, the angle is taken over the last third, and the results go to OUT/frames_N)
+Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [--particles N] [RATIO ...]   (default
+ratios 0.25 0.5 0.75 1.0; 24 runs, two at a time: about 10-15 min on 2 cores at the sweep's 60 frames; with
+--frames N the runs last N frames and the angle is taken over the last third; with --particles N the drop
+has N particles and starts as far above the plane; results then go to OUT/frames_F_particles_N)
 """
 
 from __future__ import annotations
@@ -26,23 +27,37 @@ from validation.fig2_sweep import STARTS, angle_row, sweep_settings
 from validation.surface_energy import same_sigma_cohesion
 
 GROUP = 3  # starts per mean: the first GROUP against the rest
+DROPLET_PARTICLES = 2196  # scenes/droplet.toml's drop, which STARTS place
+D0 = 0.005  # its spacing
 REPEATABLE = 3.0  # degrees (METHOD.md section 7)
 OUT = Path("validation/out/repeatability")
 
 
-def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, frames: int = 60) -> list[dict]:
+def starts_for(particles: int) -> list[str]:
+    """fig2_sweep's STARTS for a drop of `particles`, raised by the growth of its radius so that it
+    starts as far above the plane (6000 particles: z = 0.061, as the larger drop of VALIDATION.md)."""
+    lift = ((3.0 / (4.0 * np.pi)) ** (1.0 / 3.0) * D0 * (particles ** (1.0 / 3.0) - DROPLET_PARTICLES ** (1.0 / 3.0)))
+    centres = [json.loads(s) for s in STARTS]
+    return [json.dumps([x, y, round(z + lift, 4)], separators=(",", ":")) for x, y, z in centres]
+
+
+def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, frames: int = 60,
+         particles: int = DROPLET_PARTICLES) -> list[dict]:
     """Every (ratio, start) run of the sweep's set-up, with its folder."""
     if reuse:
         rows = json.loads((out / "sweep.json").read_text())
     else:
         settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1"]
+        if particles != DROPLET_PARTICLES:
+            settings.append(f"fluid[0].particles={particles}")
+        starts = STARTS if particles == DROPLET_PARTICLES else starts_for(particles)
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
-                                                 f"fluid[0].center={','.join(STARTS)}"], out, frames=frames,
+                                                 f"fluid[0].center={','.join(starts)}"], out, frames=frames,
                          overrides=settings, jobs=2)
     return [{**r, "folder": str(out / r["run"])} for r in rows]
 
 
-def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
+def table(rows: list[dict], cohesion: float, starts: list[str] | tuple[str, ...] = STARTS) -> tuple[list[str], bool]:
     """The markdown table of true angles per ratio and start, the two means and their gap; and
     whether every gap is within REPEATABLE."""
     angles: dict[float, dict[str, float]] = {}
@@ -54,7 +69,7 @@ def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
              "|---" * (len(STARTS) + 5) + "|"]
     ok = True
     for ratio, by_start in sorted(angles.items()):
-        a = np.array([by_start[s] for s in STARTS])
+        a = np.array([by_start[s] for s in starts])
         first, rest = a[:GROUP].mean(), a[GROUP:].mean()
         ok &= bool(abs(first - rest) <= REPEATABLE)
         lines.append(f"| {ratio:g} | " + " | ".join(f"{v:.1f}" for v in a)
@@ -65,11 +80,17 @@ def table(rows: list[dict], cohesion: float) -> tuple[list[str], bool]:
 def main(argv: list[str]) -> None:
     reuse = "--reuse" in argv
     frames = int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 60
-    out = OUT if frames == 60 else OUT / f"frames_{frames}"
-    numbers = [a for i, a in enumerate(argv) if not a.startswith("--") and (i == 0 or argv[i - 1] != "--frames")]
+    particles = int(argv[argv.index("--particles") + 1]) if "--particles" in argv else DROPLET_PARTICLES
+    out = OUT
+    if particles != DROPLET_PARTICLES:
+        out = OUT / f"frames_{frames}_particles_{particles}"
+    elif frames != 60:
+        out = OUT / f"frames_{frames}"
+    numbers = [a for i, a in enumerate(argv) if not a.startswith("--") and (i == 0 or argv[i - 1] not in ("--frames", "--particles"))]
     ratios = [float(a) for a in numbers] or [0.25, 0.5, 0.75, 1.0]
     cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
-    lines, ok = table(runs(ratios, cohesion, reuse, out, frames), cohesion)
+    starts = STARTS if particles == DROPLET_PARTICLES else starts_for(particles)
+    lines, ok = table(runs(ratios, cohesion, reuse, out, frames, particles), cohesion, starts)
     lines += ["", f"Means of three starts within {REPEATABLE:g} degrees of each other at every ratio: {'yes' if ok else 'NO'}."]
     (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
