@@ -6,7 +6,8 @@
    atomics, the same launches), and against the CPU (another summation order and full lists
    instead of half lists, so close, not equal): centroid height, its spread and the largest
    density error after FRAMES frames.
-2. Fast: issue 5's three targets, each with graphs on and off, from `meniscus bench`'s cases:
+2. Fast: issue 5's three targets, each with graphs on and off (and the droplet without
+   deterministic atomics), from `meniscus bench`'s cases:
    the droplet (target over 500 frames per second), drops on the teardrops face (over 200) and
    one million particles at rest in a tank (over 10).
 Writes cuda_check.json in OUT (or the current folder) and prints it.
@@ -58,16 +59,19 @@ def correctness(device: str, frames: int) -> dict:
 
 
 def speed(device: str, quick: bool) -> list[dict]:
+    """The three targets with graphs on and off, and the droplet also without deterministic atomics
+    (what their fixed order costs on CUDA)."""
     rows = []
     particles = 10_000 if quick else 1_000_000
-    for graph in ("on", "off"):
-        for case in ("droplet", "teardrops 4", f"particles {particles}"):
-            for row in run_bench(device, particles, 1000, 5 if quick else 30, case, lambda r: None, graph):
-                row.update(graph=graph, frames_per_second=round(1000.0 / row["ms_per_frame"], 1))
-                if case in TARGET_FPS:
-                    row.update(target_fps=TARGET_FPS[case], target_met=row["frames_per_second"] > TARGET_FPS[case])
-                rows.append(row)
-                print(json.dumps(row), flush=True)
+    runs = [(graph, case, ()) for graph in ("on", "off") for case in ("droplet", "teardrops 4", f"particles {particles}")]
+    runs.append(("on", "droplet", ("simulation.deterministic=false",)))
+    for graph, case, settings in runs:
+        for row in run_bench(device, particles, 1000, 5 if quick else 30, case, lambda r: None, graph, settings):
+            row.update(graph=graph, settings=list(settings), frames_per_second=round(1000.0 / row["ms_per_frame"], 1))
+            if case in TARGET_FPS:
+                row.update(target_fps=TARGET_FPS[case], target_met=row["frames_per_second"] > TARGET_FPS[case])
+            rows.append(row)
+            print(json.dumps(row), flush=True)
     return rows
 
 

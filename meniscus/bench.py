@@ -120,9 +120,12 @@ def cases(settings: list[str], max_particles: int, max_triangles: int, steps: in
 
 
 def run(device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000, steps: int = 5,
-        only: str | None = None, report: Callable[[dict], None] = print, graph: str = "auto") -> list[dict]:
+        only: str | None = None, report: Callable[[dict], None] = print, graph: str = "auto",
+        settings: tuple[str, ...] = ()) -> list[dict]:
+    """Every case (or those whose name starts with `only`), with `settings` (KEY=VALUE as `meniscus
+    run --set`) applied to every scene after the device and graph mode."""
     rows = []
-    settings = [f'simulation.device="{device}"', f'simulation.graph="{graph}"']
+    settings = [f'simulation.device="{device}"', f'simulation.graph="{graph}"', *settings]
     for name, measure in cases(settings, max_particles, max_triangles, steps):
         if only is not None and not name.startswith(only):
             continue
