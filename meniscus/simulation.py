@@ -298,15 +298,14 @@ class Simulation:
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x, unless skip[0] != 0 (the gradient is current:
         the launches are left out, on the device's decision in a graph)."""
-        wp.capture_if(skip, on_false=self._gradient_passes, skip=skip)
+        wp.capture_if(skip, on_false=self._gradient_passes)
 
-    def _gradient_passes(self, skip: wp.array) -> None:
+    def _gradient_passes(self) -> None:
         nb, f = self.neighbors, self.fields
         self.launch(K.gradient_pairs, self.count,
-                    [nb.counts_inner, nb.indices, self.x, self.params, skip, f.fp, f.fpp, self.pair_sums,
-                     self.pair_grad_w])
+                    [nb.counts_inner, nb.indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
-                    [self.x, self.x_pred, self.params, skip, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
+                    [self.x, self.x_pred, self.params, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
                      f.cohesion_grad, self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.grad_prev, self.sums])
 
     def _final_residual(self) -> None:

@@ -285,7 +285,6 @@ def gradient_pairs(
     nbr_index: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     P: FluidParams,
-    done: wp.array(dtype=wp.int32),
     fp: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
     pair_force: wp.array2d(dtype=wp.vec4),
@@ -300,8 +299,6 @@ def gradient_pairs(
     mirror to j."""
     i = chunk_item(wp.tid(), chunk, chunks)
     row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
-    if done[0] != 0:
-        return
     xi = x[i]
     force = wp.vec3(0.0, 0.0, 0.0)
     grad_w = wp.vec3(0.0, 0.0, 0.0)
@@ -334,7 +331,6 @@ def energy_gradient(
     x: wp.array(dtype=wp.vec3),
     x_pred: wp.array(dtype=wp.vec3),
     P: FluidParams,
-    done: wp.array(dtype=wp.int32),
     normal_integral: wp.array(dtype=wp.vec3),
     fp_solid: wp.array(dtype=float),
     fpp: wp.array(dtype=float),
@@ -356,8 +352,6 @@ def energy_gradient(
     sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
     the net force the descent has not yet balanced (zero at the minimum)."""
     i = chunk_item(wp.tid(), chunk, chunks)
-    if done[0] != 0:
-        return
     xi = x[i]
     pf = take_rows(pair_force, i)
     pg = take_rows(pair_grad_w, i)
