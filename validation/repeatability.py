@@ -42,7 +42,7 @@ def starts_for(particles: int) -> list[str]:
 
 
 def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, frames: int = 60,
-         particles: int = DROPLET_PARTICLES) -> list[dict]:
+         particles: int = DROPLET_PARTICLES, starts: list[str] | tuple[str, ...] = STARTS) -> list[dict]:
     """Every (ratio, start) run of the sweep's set-up, with its folder."""
     if reuse:
         rows = json.loads((out / "sweep.json").read_text())
@@ -50,7 +50,6 @@ def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, fra
         settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1"]
         if particles != DROPLET_PARTICLES:
             settings.append(f"fluid[0].particles={particles}")
-        starts = STARTS if particles == DROPLET_PARTICLES else starts_for(particles)
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
                                                  f"fluid[0].center={','.join(starts)}"], out, frames=frames,
                          overrides=settings, jobs=2)
@@ -90,7 +89,7 @@ def main(argv: list[str]) -> None:
     ratios = [float(a) for a in numbers] or [0.25, 0.5, 0.75, 1.0]
     cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
     starts = STARTS if particles == DROPLET_PARTICLES else starts_for(particles)
-    lines, ok = table(runs(ratios, cohesion, reuse, out, frames, particles), cohesion, starts)
+    lines, ok = table(runs(ratios, cohesion, reuse, out, frames, particles, starts), cohesion, starts)
     lines += ["", f"Means of three starts within {REPEATABLE:g} degrees of each other at every ratio: {'yes' if ok else 'NO'}."]
     (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
