@@ -15,7 +15,7 @@ graphs are switched off with one warning and the step runs eagerly, as with `sim
 "off"`. On the CPU a graph runs on one thread (its launches are replayed in order), so "auto"
 captures there only where the launches would run on one thread anyway (one thread, or too few
 particles to share out: meniscus.parallel), saving Python's part of each launch (droplet on one
-thread 1.06x, BENCHMARKS.md); "on" captures on the CPU whatever the threads, which is how the
+thread 1.02-1.075x, BENCHMARKS.md); "on" captures on the CPU whatever the threads, which is how the
 tests check that a replayed step gives the same bits as an eager one.
 """
 
