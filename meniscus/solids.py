@@ -14,7 +14,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
-from meniscus.flat_patches import merge_flat_patches
+from meniscus.flat_patches import manifold_pairs, merge_flat_patches
 from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
 
@@ -30,6 +30,7 @@ class SolidMesh:
     adhesion: float = 0.0  # K_s, J/m
     friction: float = 0.0  # share of the tangential velocity relative to the solid removed in contact
     deforms: bool = False  # a mesh sequence: its flat regions need not stay flat
+    flat_tolerance: float = 0.0  # m: how far re-triangulated flat regions may depart from the mesh
 
 
 def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
@@ -131,34 +132,22 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{source.stem}{index}")
     adhesion = scene.solid_adhesion(index) * scene.surface_unit
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion, spec.friction,
-                     spec.mesh_sequence is not None)
+                     spec.mesh_sequence is not None, spec.flat_tolerance * scene.spacing)
 
 
-def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, ...]:
+def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6,
+                        pairs: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, ...]:
     """Pairs of triangles (f, g) sharing an edge, in one plane and consistently oriented, with the
     edge's slot k in each (edge k runs from corner k to corner k+1 mod 3)."""
+    f, g, slot_f, slot_g = manifold_pairs(faces) if pairs is None else pairs
     tri = vertices[faces]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.einsum("ij,ij->i", normals, tri[:, 0])
     scale = max(float(np.ptp(vertices, axis=0).max()), 1e-30)
-    flat = np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1).reshape(-1, 2)
-    owner = np.repeat(np.arange(len(faces)), 3)
-    slot = np.tile(np.arange(3), len(faces))
-    key = np.minimum(flat[:, 0], flat[:, 1]) * len(vertices) + np.maximum(flat[:, 0], flat[:, 1])
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    first = np.flatnonzero(ks[1:] == ks[:-1])
-    # only edges shared by exactly two triangles (manifold), traversed in opposite directions
-    alone = np.ones(len(first), bool)
-    alone &= (first + 2 >= len(ks)) | (ks[np.minimum(first + 2, len(ks) - 1)] != ks[first])
-    alone &= (first == 0) | (ks[np.maximum(first - 1, 0)] != ks[first])
-    i, j = order[first[alone]], order[first[alone] + 1]
-    f, g = owner[i], owner[j]
-    ok = (flat[i, 0] == flat[j, 1]) & (f != g)
-    ok &= np.einsum("ij,ij->i", normals[f], normals[g]) > 1.0 - tol
+    ok = np.einsum("ij,ij->i", normals[f], normals[g]) > 1.0 - tol
     ok &= np.abs(offsets[f] - offsets[g]) < tol * scale
-    return f[ok], g[ok], slot[i[ok]], slot[j[ok]]
+    return f[ok], g[ok], slot_f[ok], slot_g[ok]
 
 
 def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
@@ -182,10 +171,10 @@ def simulated_faces(solid: SolidMesh, merge_flat: bool) -> tuple[np.ndarray, np.
     the same surface) and their coplanar-edge masks."""
     if solid.deforms:  # no edge may be skipped on a surface that bends
         return solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
-    pairs = coplanar_neighbours(solid.vertices, solid.faces)
-    faces = merge_flat_patches(solid.vertices, solid.faces, pairs[:2]) if merge_flat else solid.faces
+    pairs = manifold_pairs(solid.faces)
+    faces = merge_flat_patches(solid.vertices, solid.faces, solid.flat_tolerance, pairs) if merge_flat else solid.faces
     if faces is solid.faces:  # nothing merged: the pairs found above still hold
-        return faces, coplanar_interior_edges(solid.vertices, faces, pairs)
+        return faces, coplanar_interior_edges(solid.vertices, faces, coplanar_neighbours(solid.vertices, faces, pairs=pairs))
     return faces, coplanar_interior_edges(solid.vertices, faces)
 
 

@@ -56,13 +56,12 @@ def test_mesh_files(ext, tmp_path):
 
 def test_flat_regions_are_merged_with_their_holes_and_orientation():
     from meniscus.flat_patches import merge_flat_patches
-    from meniscus.solids import coplanar_neighbours, grid_plane
+    from meniscus.solids import grid_plane
 
     plane = grid_plane(1.0, 1.0, 10)
     centre = np.abs(plane.triangles_center[:, :2]).max(axis=1) < 0.2  # a 4 x 4 quad hole
     faces = plane.faces[~centre]
-    f, g, _, _ = coplanar_neighbours(plane.vertices, faces)
-    merged = merge_flat_patches(plane.vertices, faces, (f, g))
+    merged = merge_flat_patches(plane.vertices, faces)
     before = trimesh.Trimesh(plane.vertices, faces, process=False)
     after = trimesh.Trimesh(plane.vertices, merged, process=False)
     assert len(merged) == 8 and after.area == pytest.approx(before.area, rel=1e-12)  # 4 outer + 4 hole corners
