@@ -19,7 +19,7 @@ from meniscus.simulation import Simulation
 
 def main(blocks: int = 8, steps: int = 5) -> dict:
     folder = Path(tempfile.mkdtemp())
-    sims = {f"{t} triangles": Simulation(droplet_over_plane(t, False, ['simulation.device="cpu"'], folder)) for t in (1000, 1_000_000)}
+    sims = {f"{t} triangles": Simulation(droplet_over_plane(t, "flat", ['simulation.device="cpu"'], folder)) for t in (1000, 1_000_000)}
     result = alternate(sims, blocks, steps)
     for name, sim in sims.items():
         result[name]["simulated_triangles"] = sim.solids.device_triangles

@@ -5,9 +5,9 @@ cases (the same 0.3 m plane cut into n triangles): SPlisHSPlasH 2.19 (Akinci 201
 particles, 2 OpenMP threads; a comparison tool, never a dependency) samples the mesh with boundary
 particles, in its default regular triangle sampling and in Poisson disk sampling, and reports how
 many it made, its set-up with the first step, and its wall time per step; meniscus (2 threads)
-reports its set-up, its time per step over the flat mesh and over the same mesh jittered by
-1e-4 d0 out of plane (no two triangles coplanar, so no flat region merges: what a curved mesh of
-that size costs). Both drops fall freely over the plane for the steps timed, so any cost that
+reports its set-up and its time per step over the flat mesh, the same mesh jittered by 1e-4 d0
+out of plane (within the default flat tolerance: merged as the flat one) and a wavy one, curved
+everywhere (what a finely meshed curved surface costs; meniscus.bench). Both drops fall freely over the plane for the steps timed, so any cost that
 grows with the mesh is the boundary's alone.
 The last row is the teardrops face (67,280 triangles, 1 mm particles) with one drop of 6 mm
 radius resting 1 mm off the cheek, as scenes/teardrops.toml's solver runs it.
@@ -26,7 +26,7 @@ from pathlib import Path
 import trimesh
 
 from benchmarks.vs_splishsplash import ROOT, run_splishsplash, splishsplash_scene
-from meniscus.bench import TRIANGLE_COUNTS, droplet_over_plane, time_steps
+from meniscus.bench import SURFACES, TRIANGLE_COUNTS, droplet_over_plane, time_steps
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 from meniscus.solids import grid_plane
@@ -42,10 +42,10 @@ def splishsplash_over(mesh: trimesh.Trimesh, sampling: int, steps: int, scene: S
             "ms_per_step": round(info["ms_per_step"], 2)}
 
 
-def meniscus_over(triangles: int, jitter: bool, steps: int, folder: Path) -> dict:
+def meniscus_over(triangles: int, surface: str, steps: int, folder: Path) -> dict:
     """meniscus's set-up and ms per step for the droplet over the bench's plane of `triangles`."""
     t0 = time.perf_counter()
-    sim = Simulation(droplet_over_plane(triangles, jitter, ['simulation.device="cpu"'], folder))
+    sim = Simulation(droplet_over_plane(triangles, surface, ['simulation.device="cpu"'], folder))
     setup = time.perf_counter() - t0
     row = time_steps(sim, steps, warmup=3)
     return {"setup_s": round(setup, 3), "ms_per_step": row["ms_per_step"],
@@ -95,8 +95,8 @@ def main(max_triangles: int = 1_000_000, steps: int = 20) -> list[dict]:
             with tempfile.TemporaryDirectory() as tmp:
                 row[f"splishsplash_{name}"] = splishsplash_over(plane, sampling, steps, scene, x0, Path(tmp))
         with tempfile.TemporaryDirectory() as tmp:
-            for jitter in (False, True):
-                row["meniscus_" + ("jittered" if jitter else "flat")] = meniscus_over(n, jitter, steps, Path(tmp))
+            for surface in SURFACES:
+                row[f"meniscus_{surface}"] = meniscus_over(n, surface, steps, Path(tmp))
         print(json.dumps(row), flush=True)
         rows.append(row)
     rows.append(face_row(steps))

@@ -8,9 +8,12 @@ first neighbour lists excluded):
     from none), with solver.boundary_update exact ("every_iteration"), every 4 iterations (the
     scene's) and "every_step";
   - particles: a block of water resting in a 12-triangle tank, 1k to 1M particles;
-  - triangles: the droplet's 2196 particles over a plane of 1k to 1M triangles, flat (edges between
-    coplanar triangles cancel and are skipped) and jittered by 1e-4 d0 out of plane (nothing
-    cancels: the cost of a curved mesh of that size).
+  - triangles: the droplet's 2196 particles over a plane of 1k to 1M triangles: flat (simulated as
+    the 2 triangles of its outline, meniscus.flat_patches), jittered by 1e-4 d0 out of plane (no
+    two triangles coplanar, yet flat to within the default solid.flat_tolerance of 1e-3 d0, so
+    also simulated as 2), and wavy: z = d0 sin(2 pi x / 20 d0) sin(2 pi y / 20 d0), curved
+    everywhere (radius of curvature down to 10 d0), so that only patches of a few triangles are
+    flat to within the tolerance: the cost of a finely meshed curved surface.
 Each case reports ms per step and per 1/60 s frame, particle-steps per second, descent iterations
 and the process's peak resident memory so far (cases run from small to large, so it is the
 largest case's). The paper's claim is the triangles group: a boundary integral over the mesh, not
@@ -76,14 +79,22 @@ def resting_block(particles: int, settings: list[str]) -> Scene:
     }, overrides=settings)
 
 
-def droplet_over_plane(triangles: int, jitter: bool, settings: list[str], folder: Path) -> Scene:
-    """The droplet scene over a plane of about `triangles` triangles (a mesh file in `folder`)."""
+SURFACES = ("flat", "jittered", "wavy")
+
+
+def droplet_over_plane(triangles: int, surface: str, settings: list[str], folder: Path) -> Scene:
+    """The droplet scene over a plane of about `triangles` triangles (a mesh file in `folder`),
+    `surface` one of SURFACES (see the module's docstring)."""
     segments = max(1, round((triangles / 2) ** 0.5))
     plane = grid_plane(0.3, 0.3, segments)
-    if jitter:
+    d0 = 0.005
+    if surface == "jittered":
         rng = np.random.default_rng(0)
-        plane.vertices[:, 2] += rng.uniform(-5e-7, 5e-7, len(plane.vertices))  # 1e-4 d0: no two triangles coplanar
-    path = folder / f"plane_{segments}_{int(jitter)}.ply"
+        plane.vertices[:, 2] += rng.uniform(-1e-4 * d0, 1e-4 * d0, len(plane.vertices))
+    elif surface == "wavy":
+        x, y = plane.vertices[:, 0], plane.vertices[:, 1]
+        plane.vertices[:, 2] += d0 * np.sin(2 * np.pi * x / (20 * d0)) * np.sin(2 * np.pi * y / (20 * d0))
+    path = folder / f"plane_{segments}_{surface}.ply"
     trimesh.Trimesh(plane.vertices, plane.faces, process=False).export(path)
     scene = Scene.load(SCENES / "droplet.toml", settings)
     data = scene.resolved_dict()
@@ -112,11 +123,10 @@ def cases(settings: list[str], max_particles: int, max_triangles: int, steps: in
     for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
         yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, settings)), steps, warmup=2)
     folder = Path(tempfile.mkdtemp(prefix="meniscus-bench-"))
-    for jitter in (False, True):
+    for surface in SURFACES:
         for t in (c for c in TRIANGLE_COUNTS if c <= max_triangles):
-            name = f"triangles {t} {'jittered' if jitter else 'flat'}"
-            yield name, lambda t=t, j=jitter: time_steps(Simulation(droplet_over_plane(t, j, settings, folder)), steps,
-                                                         warmup=17)
+            yield f"triangles {t} {surface}", lambda t=t, s=surface: time_steps(
+                Simulation(droplet_over_plane(t, s, settings, folder)), steps, warmup=17)
 
 
 def run(device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000, steps: int = 5,

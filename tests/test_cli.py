@@ -54,6 +54,7 @@ BAD_SCENES = {
     "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 20.0\n",
                                          "solid[0].contact_angle", "wetting transition"),
     "adhesion and contact angle": (SMALL_SCENE + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
+    "flat tolerance too large": (SMALL_SCENE + "flat_tolerance = 0.5\n", "solid[0].flat_tolerance", "less than or equal to 0.1"),
 }
 
 
