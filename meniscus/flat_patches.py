@@ -62,9 +62,11 @@ def manifold_pairs(faces: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def flat_patch_labels(vertices: np.ndarray, faces: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
-                      tolerance: float) -> np.ndarray:
+                      tolerance: float, min_size: int = 1) -> np.ndarray:
     """A patch label per triangle: connected (through `pairs`), within `tolerance` of one plane
-    (area-weighted through the centroids), and no triangle tilted past MIN_ALIGNMENT from it."""
+    (area-weighted through the centroids), and no triangle tilted past MIN_ALIGNMENT from it;
+    a connected set of fewer than `min_size` triangles is one label, flat or not (finer cells could
+    only split it into patches too small to use)."""
     n = len(faces)
     tri = vertices[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -97,7 +99,7 @@ def flat_patch_labels(vertices: np.ndarray, faces: np.ndarray, pairs: tuple[np.n
         np.maximum.at(worst, comp, gap)
         np.minimum.at(aligned, comp, np.einsum("ij,ij->i", normal, plane_n[comp]))
         size = np.bincount(comp, minlength=count)
-        flat = (worst <= limit) & (aligned >= MIN_ALIGNMENT) | (size == 1)
+        flat = (worst <= limit) & (aligned >= MIN_ALIGNMENT) | (size < max(min_size, 2))
         done = open_ & flat[comp]
         _, fresh = np.unique(comp[done], return_inverse=True)
         label[done] = labels_used + fresh
@@ -200,7 +202,8 @@ def outline_corners(vertices: np.ndarray, boundary: tuple[np.ndarray, ...], labe
         first_key[v] = side_key
     pin &= degree > 0
     keep |= pin
-    for chain in boundary_chains(vertices, edges, pin):
+    loose = ~(pin[edges[:, 0]] & pin[edges[:, 1]])  # an edge between two corners is a chain of its own
+    for chain in boundary_chains(vertices, edges[loose], pin):
         if len(chain) > 2:  # the ends are kept anyway
             keep[np.asarray(chain)[douglas_peucker(vertices[chain], tolerance)]] = True
     return keep
@@ -285,7 +288,7 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
     pairs = manifold_pairs(faces) if pairs is None else pairs
     if len(pairs[0]) == 0:
         return faces
-    label = flat_patch_labels(vertices, faces, pairs[:2], tolerance)
+    label = flat_patch_labels(vertices, faces, pairs[:2], tolerance, MIN_PATCH)
     count = int(label.max()) + 1
     kept = np.bincount(label, minlength=count) < MIN_PATCH  # patches that keep their triangles
     if kept.all():
