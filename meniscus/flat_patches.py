@@ -35,11 +35,6 @@ LEVELS = 21  # octree levels tried, down to cells of 1/2**20 of the mesh's exten
 AREA_TOLERANCE = 1e-9  # relative: the ear-cut triangles must cover the thinned outline to this
 
 
-def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    tri = vertices[faces]
-    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-
-
 def manifold_pairs(faces: np.ndarray) -> tuple[np.ndarray, ...]:
     """Pairs of triangles (f, g) sharing an edge used by those two only, traversed in opposite
     directions (consistent orientation), with the edge's slot k in each (edge k runs from corner k
@@ -195,11 +190,11 @@ def outline_corners(vertices: np.ndarray, boundary: tuple[np.ndarray, ...], labe
     pin = pinned | (degree != 2)
     pin[odd] = True
     side_key = sides[:, 0] * (label_count + 3) + sides[:, 1]
-    first_key = np.full(len(vertices), -2, np.int64)
-    for column in (0, 1):  # a vertex whose two edges part different pairs of patches is a junction
-        v = edges[:, column]
-        pin[v[(first_key[v] != -2) & (first_key[v] != side_key)]] = True
-        first_key[v] = side_key
+    low, high = np.full(len(vertices), np.iinfo(np.int64).max), np.full(len(vertices), -1, np.int64)
+    for column in (0, 1):  # a vertex whose edges part different pairs of patches is a junction
+        np.minimum.at(low, edges[:, column], side_key)
+        np.maximum.at(high, edges[:, column], side_key)
+    pin |= (high >= 0) & (low != high)
     pin &= degree > 0
     keep |= pin
     loose = ~(pin[edges[:, 0]] & pin[edges[:, 1]])  # an edge between two corners is a chain of its own

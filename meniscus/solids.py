@@ -167,8 +167,8 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
 
 
 def simulated_faces(solid: SolidMesh, merge_flat: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The triangles the device integrates (the solid's, flat regions merged unless not merge_flat:
-    the same surface) and their coplanar-edge masks."""
+    """The triangles the device integrates (the solid's, with regions flat to within its
+    flat_tolerance merged unless not merge_flat) and their coplanar-edge masks."""
     if solid.deforms:  # no edge may be skipped on a surface that bends
         return solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
     pairs = manifold_pairs(solid.faces)
