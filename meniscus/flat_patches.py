@@ -32,6 +32,7 @@ COPLANAR = 1e-7  # relative to the mesh's extent: the tolerance used for "exactl
 MIN_ALIGNMENT = 0.7  # cosine between a patch's triangles and its plane, and between neighbours in it
 MIN_PATCH = 8  # triangles: smaller patches save too little for the work of re-triangulating them
 LEVELS = 21  # octree levels tried, down to cells of 1/2**20 of the mesh's extent
+DEGENERATE = 1e-12  # relative to the patch's area: a new triangle this small is left out
 AREA_TOLERANCE = 1e-9  # relative: the ear-cut triangles must cover the thinned outline to this
 
 
@@ -264,15 +265,18 @@ def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarr
     rings = np.concatenate([planar[k] for k in order])
     ring_ends = np.cumsum([len(loops[k]) for k in order]).astype(np.uint32)
     local = np.asarray(mapbox_earcut.triangulate_float64(rings, ring_ends), dtype=np.int64).reshape(-1, 3)
-    if len(local) == 0:
-        return None
+    if len(local) == 0 or len(np.unique(local)) < len(rings):
+        return None  # ear-cutting dropped a corner in line with its neighbours: the patch would not meet theirs
     corners = rings[local]
     twice = ((corners[:, 1, 0] - corners[:, 0, 0]) * (corners[:, 2, 1] - corners[:, 0, 1])
              - (corners[:, 1, 1] - corners[:, 0, 1]) * (corners[:, 2, 0] - corners[:, 0, 0]))
     local[twice < 0.0] = local[twice < 0.0][:, ::-1]
     if abs(0.5 * float(np.abs(twice).sum()) - sum(signed)) > AREA_TOLERANCE * abs(sum(signed)):
         return None  # the thinned outline crosses itself
-    return np.concatenate([np.asarray(loops[k]) for k in order])[local]
+    new = np.concatenate([np.asarray(loops[k]) for k in order])[local]
+    tri = vertices[new]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return new[area > DEGENERATE * projected]  # ears on three corners in a line: nothing to integrate
 
 
 def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 0.0,

@@ -94,3 +94,20 @@ def test_flat_tolerance_zero_simulates_the_triangles_as_given(tmp_path):
     solid = {"mesh": str(tmp_path / "plane.ply")}
     assert solid_set([{**solid, "flat_tolerance": 0.0}], merge_flat=True).device_triangles == 800
     assert solid_set([solid], merge_flat=True).device_triangles == 2
+
+
+def test_no_simulated_triangle_is_degenerate():
+    """Ear-cutting may close an ear on three corners in a line (here on the wave's straight nodal
+    line x = 0, vertices rounded to float32 as a PLY file stores them): such a triangle has no
+    normal and is left out, which leaves no gap."""
+    d0 = 0.005
+    plane = grid_plane(0.3, 0.3, 224)
+    x, y = plane.vertices[:, 0], plane.vertices[:, 1]
+    vertices = np.asarray(plane.vertices).copy()
+    vertices[:, 2] += d0 * np.sin(2 * np.pi * x / (20 * d0)) * np.sin(2 * np.pi * y / (20 * d0))
+    vertices = vertices.astype(np.float32).astype(np.float64)
+    merged = merge_flat_patches(vertices, plane.faces, 1e-3 * d0)
+    assert len(merged) < len(plane.faces)
+    after = trimesh.Trimesh(vertices, merged, process=False)
+    assert after.area_faces.min() > 0.0
+    assert after.area == pytest.approx(trimesh.Trimesh(vertices, plane.faces, process=False).area, rel=1e-6)
