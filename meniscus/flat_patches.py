@@ -16,9 +16,10 @@ Each patch is then ear-cut in its plane from its thinned outline (outer loop and
 the vertices' own positions. The new surface lies within about twice the tolerance of the given
 one (both within `tolerance` of the patch plane, the outline within `tolerance` of the old one).
 
-A patch keeps its triangles when its projection folds over itself, when its thinned outline is
-not a simple polygon, or when re-triangulating saves nothing; its vertices are then pinned, so
-that the neighbours' chains stay its edges, and the neighbours are done again.
+A patch of fewer than MIN_PATCH triangles keeps its triangles, and so does one whose projection
+folds over itself, whose thinned outline is not a simple polygon, or whose ear-cut leaves out a
+corner; their vertices are pinned, so that the neighbours' chains stay their edges (a patch that
+fails is found only after the chains were thinned: the neighbours are then done again).
 """
 
 from __future__ import annotations
