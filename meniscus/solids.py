@@ -15,8 +15,13 @@ import trimesh
 import warp as wp
 
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
-from meniscus.mesh_repair import repair, why_not_closed
+from meniscus.mesh_repair import repair, warn, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
+
+# a solid simulated with this many triangles or more, smaller on average than this many particle
+# spacings across, gets a hint that a larger flat_tolerance would make its steps cheaper
+FINE_MESH_TRIANGLES = 20_000
+FINE_MESH_SIZE = 0.25
 
 
 @dataclass
@@ -204,6 +209,7 @@ class SolidSet:
             friction = np.zeros(1, np.float32)
             offsets = np.zeros(1, np.int64)
         self.vertex_ranges = list(zip(offsets[:-1], offsets[1:]))  # each solid's vertices in `points`
+        self.simulated_counts = [len(f) for f in simulated] if solids else []  # each solid's triangles on the device
         self.triangle_count = sum(len(s.faces) for s in solids)  # as given; the device holds device_triangles
         self.device_triangles = len(faces) if solids else 0
         self.points = wp.array(verts, dtype=wp.vec3, device=device)
@@ -217,4 +223,11 @@ class SolidSet:
 
     @classmethod
     def from_scene(cls, scene: Scene, device: str) -> "SolidSet":
-        return cls([build_solid(scene, i) for i in range(len(scene.model.solid))], device)
+        solids = cls([build_solid(scene, i) for i in range(len(scene.model.solid))], device)
+        for index, (solid, count) in enumerate(zip(solids.solids, solids.simulated_counts)):
+            area = float(trimesh.triangles.area(solid.vertices[solid.faces]).sum())
+            if count >= FINE_MESH_TRIANGLES and area / count < (FINE_MESH_SIZE * scene.spacing) ** 2:
+                warn(f"{scene.source}: solid[{index}]: {count} triangles simulated, {math.sqrt(area / count) / scene.spacing:.2f} "
+                     f"d0 across on average: a particle near it integrates many of them; a larger flat_tolerance "
+                     f"(now {scene.model.solid[index].flat_tolerance}, at most 0.1) merges more, moving the surface by up to twice it")
+        return solids

@@ -6,6 +6,8 @@ where two patches meet), and the boundary integrals over it differ from the exac
 the given triangles by no more than moving a surface by that distance can change them.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 import trimesh
@@ -111,3 +113,24 @@ def test_no_simulated_triangle_is_degenerate():
     after = trimesh.Trimesh(vertices, merged, process=False)
     assert after.area_faces.min() > 0.0
     assert after.area == pytest.approx(trimesh.Trimesh(vertices, plane.faces, process=False).area, rel=1e-6)
+
+
+def test_a_solid_of_many_triangles_smaller_than_the_particles_gets_a_hint(tmp_path):
+    """The hint names the solid and the setting; a jittered plane as fine, merged to 2, gets none."""
+    from meniscus.scene import Scene, SceneWarning
+    from meniscus.solids import SolidSet
+
+    fine = grid_plane(0.2, 0.2, 100)  # 20,000 triangles 0.14 d0 across on average, at d0 = 1 cm
+    x, y = fine.vertices[:, 0], fine.vertices[:, 1]
+    fine.vertices[:, 2] += 1e-3 * np.sin(x / 0.01) * np.sin(y / 0.01)  # curved both ways: nothing merges
+    fine.export(tmp_path / "wavy.ply")
+    jittered_plane(100, 1e-7).export(tmp_path / "jittered.ply")
+    for name, hinted in (("wavy", True), ("jittered", False)):
+        scene = Scene.from_dict({"simulation": {"particle_spacing": 0.01}, "fluid": [{"shape": "sphere", "radius": 0.03}],
+                                 "solid": [{"mesh": str(tmp_path / f"{name}.ply")}]})
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            SolidSet.from_scene(scene, "cpu")
+        hints = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
+        assert bool(hints) == hinted, hints
+        assert not hints or ("solid[0]" in hints[0] and "flat_tolerance" in hints[0])
