@@ -29,6 +29,7 @@ def touch(a: wp.array(dtype=float), chunks: int, chunk: int):
 def launch_us(threads: int, launches: int, n: int = 2196) -> float:
     a = wp.zeros(n, dtype=float, device="cpu")
     launch = Launcher("cpu", threads)
+    launch.choose = False  # every launch shared: the hand-off is what is measured
     for _ in range(100):
         launch(touch, n, [a])
     t0 = time.perf_counter()

@@ -14,17 +14,23 @@ each row is written by one thread only, in the order of its blocks, whatever the
 chunks: runs on 1, 2 and 4 threads (any count dividing ROWS) give the same bits, and never depend
 on thread timing. On CUDA there is one chunk and one row.
 
-Handing a share to a pool thread and waiting for it costs 100-130 us on a 2-core virtual machine
-(benchmarks/bench_thread_handoff.py), more than a cheap kernel over a few thousand particles takes
-on one thread. So each kernel's launches are timed, shared and unshared (`ShareChoice`), and the
-faster way is taken; the bits are the same either way, as above.
+Handing a share to a thread that sleeps on a lock and waiting for it costs 100-130 us on a 2-core
+virtual machine (benchmarks/bench_thread_handoff.py): the operating system takes that long to wake
+a thread. So the helper threads (`Crew`) wait by spinning inside a Warp kernel (which runs without
+Python's lock) on a flag that the caller sets, for about a millisecond before they sleep, and the
+caller waits for them the same way; a share then costs tens of microseconds. Even so it costs more
+than a cheap kernel over a few thousand particles takes on one thread, so each kernel's launches are
+timed, shared and unshared (`ShareChoice`), and the faster way is taken; the bits are the same
+either way, as above. Where there are more threads than cores, nothing spins (a spinning thread
+would take a core from one with work).
 """
 
 from __future__ import annotations
 
 import os
+import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+import weakref
 from dataclasses import dataclass, field
 
 import warp as wp
@@ -34,6 +40,7 @@ BLOCK = 64  # particles dealt at a time (whole cache lines per thread: no false 
 ROW_WIDTH = 16  # float64 slots per row of a per-chunk sum: two cache lines, never shared by two threads
 ROWS = 4  # rows of the floating-point sums on the CPU (more where more threads run, a multiple of their count)
 EXPLORE_EVERY = 64  # launches of a kernel between two tries of the way it is not launched now
+SPIN = 4_000_000  # turns of wait_for's loop (a millisecond or so) before a waiting helper sleeps
 DRIFT = 0.05  # how far a kernel's cost estimate may rise per launch (a slower launch counts only this much)
 
 
@@ -62,6 +69,112 @@ def default_threads() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+@wp.kernel
+def wait_for(flags: wp.array(dtype=wp.int32), watch: int, target_at: int, report_to: int, report_from: int,
+             turns: int, scratch_at: int):
+    """Spin until flags[watch] reaches flags[target_at], for at most `turns` turns; first, when
+    report_to >= 0, copy flags[report_from] there (a helper reporting its last share done from
+    here, where it holds no Python lock that the caller would wait for). The store into `flags`
+    each turn makes the compiler load flags[watch] again (the two may alias)."""
+    if report_to >= 0:
+        flags[report_to] = flags[report_from]
+    target = flags[target_at]
+    k = int(0)
+    while k < turns:
+        flags[scratch_at] = k
+        if flags[watch] >= target:
+            break
+        k += 1
+
+
+class Crew:
+    """Helper threads 1..count-1, each launching the shares handed to it. Per helper w, 16 int32
+    slots of `flags` (a cache line): the number of shares handed to it, the number it has finished,
+    where its wait_for reads its target and its report, and scratch; the caller's waits use the
+    slots of row 0. With `spin` turns a helper reports each share done from the wait_for that
+    follows it, and the caller spins until it has; with none, both sleep on `wake`."""
+
+    GIVEN, DONE, TARGET, REPORT, SCRATCH = 0, 1, 2, 3, 4
+
+    def __init__(self, count: int, spin: int) -> None:
+        self.flags = wp.zeros(16 * count, dtype=wp.int32, device="cpu")
+        self.view = self.flags.numpy()  # the same memory: writes here are seen by the spinning kernels
+        self.spin = spin
+        self.given = [0] * count
+        self.tasks: list[wp.Launch | None] = [None] * count
+        self.errors: list[BaseException | None] = [None] * count
+        self.asleep = [False] * count
+        self.wake = threading.Condition()
+        self.stopped = False
+        self.caller_waits = [wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, spin,
+                                                     self.SCRATCH], device="cpu", record_cmd=True) for w in range(count)]
+        for w in range(1, count):
+            threading.Thread(target=self._serve, args=(w,), daemon=True, name=f"meniscus-{w}").start()
+
+    def slot(self, w: int, what: int) -> int:
+        return 16 * w + what
+
+    def hand(self, w: int, task: wp.Launch) -> None:
+        """Give helper w a share to launch now."""
+        self.tasks[w] = task
+        self.given[w] += 1
+        self.view[self.slot(w, self.GIVEN)] = self.given[w]
+        if self.asleep[w]:
+            with self.wake:
+                self.wake.notify_all()
+
+    def wait(self, w: int) -> None:
+        """Wait until helper w has launched its share; re-raises its launch's error."""
+        done = self.slot(w, self.DONE)
+        if self.spin:
+            self.view[self.TARGET] = self.given[w]
+            while self.view[done] < self.given[w]:
+                self.caller_waits[w].launch()
+        else:
+            with self.wake:
+                while self.view[done] < self.given[w]:
+                    self.wake.wait()
+        if self.errors[w] is not None:
+            error, self.errors[w] = self.errors[w], None
+            raise error
+
+    def stop(self) -> None:
+        """End the helpers (when their launcher is collected)."""
+        self.stopped = True
+        for w in range(1, len(self.tasks)):
+            self.given[w] += 1
+            self.view[self.slot(w, self.GIVEN)] = self.given[w]
+        with self.wake:
+            self.wake.notify_all()
+
+    def _serve(self, w: int) -> None:
+        view, given, done = self.view, self.slot(w, self.GIVEN), self.slot(w, self.DONE)
+        wait = wp.launch(wait_for, 1, [self.flags, given, self.slot(w, self.TARGET), done, self.slot(w, self.REPORT),
+                                       self.spin, self.slot(w, self.SCRATCH)], device="cpu", record_cmd=True)
+        count = 0
+        while True:
+            view[self.slot(w, self.REPORT)] = count  # the next wait reports it, from outside Python's lock
+            count += 1
+            view[self.slot(w, self.TARGET)] = count
+            wait.launch()
+            if view[given] < count:  # spun out: sleep until a share comes
+                with self.wake:
+                    self.asleep[w] = True
+                    while view[given] < count:
+                        self.wake.wait()
+                    self.asleep[w] = False
+            if self.stopped:
+                return
+            try:
+                self.tasks[w].launch()
+            except BaseException as exc:  # handed back to the caller by wait()
+                self.errors[w] = exc
+            if not self.spin:
+                with self.wake:
+                    view[done] = count
+                    self.wake.notify_all()
 
 
 @dataclass
@@ -99,12 +212,21 @@ class Launcher:
         self.device = device
         self.threads = threads if device == "cpu" else 1
         self.rows = self.threads * -(-ROWS // self.threads) if device == "cpu" else 1  # rows of every sum
-        self.pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="meniscus") if self.threads > 1 else None
+        self.crew: Crew | None = None
+        self.spin(self.threads <= default_threads())  # more threads than cores: no spinning
         self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
         self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
         self.choices: dict[wp.Kernel, ShareChoice] = {}
         self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
+
+    def spin(self, on: bool) -> None:
+        """(Re)start the helper threads, waiting by spinning or by sleeping (benchmarks compare the two)."""
+        if self.crew is not None:
+            self.crew.stop()
+        if self.threads > 1:
+            self.crew = Crew(self.threads, SPIN if on else 0)
+            weakref.finalize(self, self.crew.stop)  # the helpers end with the launcher
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: at most one per thread and at least
@@ -133,10 +255,11 @@ class Launcher:
 
     def _shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> None:
         commands = [self._command(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(parts)]
-        futures = [self.pool.submit(cmd.launch) for cmd in commands[1:]]
+        for c in range(1, parts):
+            self.crew.hand(c, commands[c])
         commands[0].launch()  # chunk 0 on the calling thread
-        for f in futures:
-            f.result()  # re-raises a launch error in the caller
+        for c in range(1, parts):
+            self.crew.wait(c)
 
     def forget(self) -> None:
         """Drop the recorded launches (the particle count changed: they would not be used again)."""
