@@ -1,8 +1,9 @@
 """What sharing a launch between threads costs on this machine, with no work to share.
 
 A per-particle kernel that does next to nothing, over the droplet's 2196 particles, launched through
-meniscus.parallel.Launcher on one thread and on two (one share on a pool thread: a hand-off and a
-wait), and a bare round trip between two Python threads through threading.Event for comparison.
+meniscus.parallel.Launcher on one thread and on two (every launch shared: one share handed to the
+helper thread and waited for), and a bare round trip between two Python threads through
+threading.Event for comparison (what a helper that sleeps until woken costs at least).
 A kernel is worth sharing only when half its one-thread time exceeds the difference.
 Run: .venv/bin/python -m benchmarks.bench_thread_handoff [launches]
 """

@@ -179,6 +179,38 @@ def test_a_kernel_is_shared_between_threads_only_where_that_is_faster():
     assert not ways[0] and ways[-10:] == [True] * 10
 
 
+@pytest.mark.parametrize("spin", [True, False], ids=["spinning", "sleeping"])
+def test_helper_threads_launch_every_share_after_sleeping_and_hand_back_errors(spin):
+    """meniscus.parallel.Crew: shares handed to a helper are launched once each, also after the
+    helper spun out and slept (a pause longer than its spin); a share whose launch raises re-raises
+    in the caller's wait, and the helper goes on."""
+    import warp as wp
+
+    from benchmarks.bench_thread_handoff import touch
+    from meniscus.parallel import Launcher
+
+    launch = Launcher("cpu", 2)
+    launch.spin(spin)
+    launch.choose = False  # every launch shared
+    n = 2196
+    a = wp.zeros(n, dtype=float, device="cpu")
+    for k in range(60):
+        launch(touch, n, [a])
+        if k % 20 == 19:
+            time.sleep(0.05)  # the helper spins about 1 ms, then sleeps
+    assert np.all(a.numpy() == 60.0)
+
+    class Failing:
+        def launch(self) -> None:
+            raise RuntimeError("share failed")
+
+    launch.crew.hand(1, Failing())
+    with pytest.raises(RuntimeError, match="share failed"):
+        launch.crew.wait(1)
+    launch(touch, n, [a])
+    assert np.all(a.numpy() == 61.0)
+
+
 def test_chunks_cover_every_particle_once():
     from meniscus.parallel import BLOCK, chunk_size
 
