@@ -10,11 +10,11 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import os
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
+from meniscus.parallel import default_threads
 from meniscus.scene import Scene, SceneError, parse_override
 
 
@@ -95,8 +95,12 @@ def run_sweep(scene: str | Path, vary: list[str], out: str | Path, frames: int |
         with Client(scheduler) as client:
             results = client.gather([client.submit(run_one, *t, pure=False) for t in tasks])
     else:
-        workers = jobs or os.cpu_count() or 1
-        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=get_context("spawn")) as pool:
+        workers = min(jobs or default_threads(), len(tasks))
+        # the cores shared out between the processes (the bits do not depend on it, meniscus.parallel):
+        # more threads than cores would take turns, and spinning helper threads would take cores from them
+        share = f"simulation.threads={max(1, default_threads() // workers)}"
+        tasks = [(path, [share, *settings], folder, count) for path, settings, folder, count in tasks]
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             results = list(pool.map(run_one, *zip(*tasks)))
     rows = []
     for n, (combo, result) in enumerate(zip(grid, results)):
