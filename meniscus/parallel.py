@@ -108,8 +108,9 @@ class Crew:
         self.asleep = [False] * count
         self.wake = threading.Condition()
         self.stopped = False
-        self.caller_waits = [wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, spin,
-                                                     self.SCRATCH], device="cpu", record_cmd=True) for w in range(count)]
+        self.caller_waits = {w: wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, spin,
+                                                        self.SCRATCH], device="cpu", record_cmd=True)
+                             for w in range(1, count)}
         for w in range(1, count):
             threading.Thread(target=self._serve, args=(w,), daemon=True, name=f"meniscus-{w}").start()
 
