@@ -11,6 +11,7 @@ import sys
 import time
 from typing import Callable
 
+from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 
@@ -31,6 +32,20 @@ def alternate(sims: dict[str, Simulation], blocks: int, steps: int) -> dict[str,
     return {name: {"ms_per_step": round(seconds[name] / n * 1e3, 1),
                    "iterations_per_step": round((sim.descent_report()["iterations"] - before[name]) / n, 2)}
             for name, sim in sims.items()}
+
+
+def against(scene_file: str, change: Callable[[Simulation], None], names: tuple[str, str], blocks: int, steps: int,
+            warm: int) -> dict[str, dict]:
+    """A scene's simulation as it is (names[0]) against one changed by `change` (names[1]), on the
+    CPU, after `warm` frames each; "speedup": the changed one's ms per step over the first's."""
+    scene = Scene.load(scene_file, ['simulation.device="cpu"'])
+    sims = {names[0]: Simulation(scene), names[1]: Simulation(scene)}
+    change(sims[names[1]])
+    for sim in sims.values():
+        sim.advance(warm)
+    result = alternate(sims, blocks, steps)
+    result["speedup"] = round(result[names[1]]["ms_per_step"] / result[names[0]]["ms_per_step"], 3)
+    return result
 
 
 def command_line(main: Callable[..., dict]) -> None:

@@ -10,20 +10,15 @@ from __future__ import annotations
 import json
 import sys
 
-from benchmarks.alternating import alternate
-from meniscus.scene import Scene
+from benchmarks.alternating import against
 from meniscus.simulation import Simulation
 
 
 def main(scene_file: str = "scenes/droplet.toml", blocks: int = 6, steps: int = 17, warm: int = 5) -> dict:
-    scene = Scene.load(scene_file, ['simulation.device="cpu"'])
-    sims = {"chosen": Simulation(scene), "always shared": Simulation(scene)}
-    sims["always shared"].launch.choose = False
-    for sim in sims.values():
-        sim.advance(warm)
-    result = alternate(sims, blocks, steps)
-    result["speedup"] = round(result["always shared"]["ms_per_step"] / result["chosen"]["ms_per_step"], 3)
-    return result
+    def share_always(sim: Simulation) -> None:
+        sim.launch.choose = False
+
+    return against(scene_file, share_always, ("chosen", "always shared"), blocks, steps, warm)
 
 
 if __name__ == "__main__":

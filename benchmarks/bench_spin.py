@@ -11,20 +11,11 @@ from __future__ import annotations
 import json
 import sys
 
-from benchmarks.alternating import alternate
-from meniscus.scene import Scene
-from meniscus.simulation import Simulation
+from benchmarks.alternating import against
 
 
 def main(scene_file: str = "scenes/droplet.toml", blocks: int = 6, steps: int = 17, warm: int = 5) -> dict:
-    scene = Scene.load(scene_file, ['simulation.device="cpu"'])
-    sims = {"spinning": Simulation(scene), "sleeping": Simulation(scene)}
-    sims["sleeping"].launch.spin(False)
-    for sim in sims.values():
-        sim.advance(warm)
-    result = alternate(sims, blocks, steps)
-    result["speedup"] = round(result["sleeping"]["ms_per_step"] / result["spinning"]["ms_per_step"], 3)
-    return result
+    return against(scene_file, lambda sim: sim.launch.spin(False), ("spinning", "sleeping"), blocks, steps, warm)
 
 
 if __name__ == "__main__":

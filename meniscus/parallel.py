@@ -93,22 +93,22 @@ class Crew:
     """Helper threads 1..count-1, each launching the shares handed to it. Per helper w, 16 int32
     slots of `flags` (a cache line): the number of shares handed to it, the number it has finished,
     where its wait_for reads its target and its report, and scratch; the caller's waits use the
-    slots of row 0. With `spin` turns a helper reports each share done from the wait_for that
+    slots of row 0. With `turns` to spin, a helper reports each share done from the wait_for that
     follows it, and the caller spins until it has; with none, both sleep on `wake`."""
 
     GIVEN, DONE, TARGET, REPORT, SCRATCH = 0, 1, 2, 3, 4
 
-    def __init__(self, count: int, spin: int) -> None:
+    def __init__(self, count: int, turns: int) -> None:
         self.flags = wp.zeros(16 * count, dtype=wp.int32, device="cpu")
         self.view = self.flags.numpy()  # the same memory: writes here are seen by the spinning kernels
-        self.spin = spin
+        self.turns = turns  # of wait_for before sleeping; 0: sleep at once
         self.given = [0] * count
         self.tasks: list[wp.Launch | None] = [None] * count
         self.errors: list[BaseException | None] = [None] * count
         self.asleep = [False] * count
         self.wake = threading.Condition()
         self.stopped = False
-        self.caller_waits = {w: wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, spin,
+        self.caller_waits = {w: wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, turns,
                                                         self.SCRATCH], device="cpu", record_cmd=True)
                              for w in range(1, count)}
         for w in range(1, count):
@@ -129,7 +129,7 @@ class Crew:
     def wait(self, w: int) -> None:
         """Wait until helper w has launched its share; re-raises its launch's error."""
         done = self.slot(w, self.DONE)
-        if self.spin:
+        if self.turns:
             self.view[self.TARGET] = self.given[w]
             while self.view[done] < self.given[w]:
                 self.caller_waits[w].launch()
@@ -153,7 +153,7 @@ class Crew:
     def _serve(self, w: int) -> None:
         view, given, done = self.view, self.slot(w, self.GIVEN), self.slot(w, self.DONE)
         wait = wp.launch(wait_for, 1, [self.flags, given, self.slot(w, self.TARGET), done, self.slot(w, self.REPORT),
-                                       self.spin, self.slot(w, self.SCRATCH)], device="cpu", record_cmd=True)
+                                       self.turns, self.slot(w, self.SCRATCH)], device="cpu", record_cmd=True)
         count = 0
         while True:
             view[self.slot(w, self.REPORT)] = count  # the next wait reports it, from outside Python's lock
@@ -172,7 +172,7 @@ class Crew:
                 self.tasks[w].launch()
             except BaseException as exc:  # handed back to the caller by wait()
                 self.errors[w] = exc
-            if not self.spin:
+            if not self.turns:
                 with self.wake:
                     view[done] = count
                     self.wake.notify_all()
