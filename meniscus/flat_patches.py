@@ -17,8 +17,8 @@ the vertices' own positions. The new surface lies within about twice the toleran
 one (both within `tolerance` of the patch plane, the outline within `tolerance` of the old one).
 
 A patch of fewer than MIN_PATCH triangles keeps its triangles, and so does one whose projection
-folds over itself, whose thinned outline is not a simple polygon, or whose ear-cut leaves out a
-corner; their vertices are pinned, so that the neighbours' chains stay their edges (a patch that
+folds over itself, whose thinned outline is not a simple polygon, whose ear-cut leaves out a
+corner, or which would need as many triangles as it has; their vertices are pinned, so that the neighbours' chains stay their edges (a patch that
 fails is found only after the chains were thinned: the neighbours are then done again).
 """
 
@@ -242,10 +242,11 @@ def plane_axes(normal: np.ndarray) -> np.ndarray:
 
 
 def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarray, ends: np.ndarray,
-                  corner: np.ndarray) -> np.ndarray | None:
-    """Triangles covering a patch from its outline's `corner` vertices, ear-cut in the patch's plane,
-    or None to keep the patch as it is. normal_sum: the sum of the patch's triangles' cross products
-    (twice its area seen along its normal); starts, ends: its outline edges."""
+                  corner: np.ndarray, triangles: int) -> np.ndarray | None:
+    """Fewer than `triangles` triangles covering a patch from its outline's `corner` vertices,
+    ear-cut in the patch's plane, or None to keep the patch as it is. normal_sum: the sum of the
+    patch's triangles' cross products (twice its area seen along its normal); starts, ends: its
+    outline edges."""
     loops = outline_loops(starts, ends)
     if not loops:
         return None
@@ -277,7 +278,8 @@ def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarr
     new = np.concatenate([np.asarray(loops[k]) for k in order])[local]
     tri = vertices[new]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    return new[area > DEGENERATE * projected]  # ears on three corners in a line: nothing to integrate
+    new = new[area > DEGENERATE * projected]  # ears on three corners in a line: nothing to integrate
+    return new if len(new) < triangles else None  # the same surface in as many triangles: keep it as given
 
 
 def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 0.0,
@@ -290,7 +292,8 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
         return faces
     label = flat_patch_labels(vertices, faces, pairs[:2], tolerance, MIN_PATCH)
     count = int(label.max()) + 1
-    kept = np.bincount(label, minlength=count) < MIN_PATCH  # patches that keep their triangles
+    sizes = np.bincount(label, minlength=count)
+    kept = sizes < MIN_PATCH  # patches that keep their triangles
     if kept.all():
         return faces
     tri = vertices[faces]
@@ -310,7 +313,7 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
         new, failed = [], []
         for patch in np.flatnonzero(~kept):
             mine = order[bounds[patch]:bounds[patch + 1]]
-            result = retriangulate(vertices, normal_sum[patch], starts[mine], ends[mine], corner)
+            result = retriangulate(vertices, normal_sum[patch], starts[mine], ends[mine], corner, sizes[patch])
             if result is None:
                 failed.append(patch)
             else:
