@@ -17,9 +17,10 @@ the vertices' own positions. The new surface lies within about twice the toleran
 one (both within `tolerance` of the patch plane, the outline within `tolerance` of the old one).
 
 A patch of fewer than MIN_PATCH triangles keeps its triangles, and so does one whose projection
-folds over itself, whose thinned outline is not a simple polygon, whose ear-cut leaves out a
-corner, or which would need as many triangles as it has; their vertices are pinned, so that the neighbours' chains stay their edges (a patch that
-fails is found only after the chains were thinned: the neighbours are then done again).
+folds over itself, whose thinned outline is not a simple polygon, or whose ear-cut leaves out a
+corner; their vertices are pinned, so that the neighbours' chains stay their edges (a patch that
+fails is found only after the chains were thinned: the patches whose corners that moves are then
+done again).
 """
 
 from __future__ import annotations
@@ -242,9 +243,9 @@ def plane_axes(normal: np.ndarray) -> np.ndarray:
 
 
 def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarray, ends: np.ndarray,
-                  corner: np.ndarray, triangles: int) -> np.ndarray | None:
-    """Fewer than `triangles` triangles covering a patch from its outline's `corner` vertices,
-    ear-cut in the patch's plane, or None to keep the patch as it is. normal_sum: the sum of the
+                  corner: np.ndarray) -> np.ndarray | None:
+    """Triangles covering a patch from its outline's `corner` vertices, ear-cut in the patch's plane
+    (never more than it had), or None to keep the patch as it is. normal_sum: the sum of the
     patch's triangles' cross products (twice its area seen along its normal); starts, ends: its
     outline edges."""
     loops = outline_loops(starts, ends)
@@ -278,8 +279,7 @@ def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarr
     new = np.concatenate([np.asarray(loops[k]) for k in order])[local]
     tri = vertices[new]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    new = new[area > DEGENERATE * projected]  # ears on three corners in a line: nothing to integrate
-    return new if len(new) < triangles else None  # the same surface in as many triangles: keep it as given
+    return new[area > DEGENERATE * projected]  # ears on three corners in a line: nothing to integrate
 
 
 def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 0.0,
@@ -292,8 +292,7 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
         return faces
     label = flat_patch_labels(vertices, faces, pairs[:2], tolerance, MIN_PATCH)
     count = int(label.max()) + 1
-    sizes = np.bincount(label, minlength=count)
-    kept = sizes < MIN_PATCH  # patches that keep their triangles
+    kept = np.bincount(label, minlength=count) < MIN_PATCH  # patches that keep their triangles
     if kept.all():
         return faces
     tri = vertices[faces]
@@ -306,19 +305,24 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
     order = np.argsort(patch_of, kind="stable")
     bounds = np.searchsorted(patch_of[order], np.arange(count + 1))
     limit = max(tolerance, COPLANAR * max(float(np.ptp(vertices, axis=0).max()), 1e-30))
-    while True:
+    new: dict[int, np.ndarray] = {}
+    todo = np.flatnonzero(~kept)
+    corner = np.zeros(len(vertices), bool)
+    while len(todo):
         pinned = np.zeros(len(vertices), bool)
         pinned[faces[kept[label]].ravel()] = True
-        corner = outline_corners(vertices, boundary, count, pinned, limit)
-        new, failed = [], []
-        for patch in np.flatnonzero(~kept):
+        before, corner = corner, outline_corners(vertices, boundary, count, pinned, limit)
+        failed = []
+        for patch in todo:
             mine = order[bounds[patch]:bounds[patch + 1]]
-            result = retriangulate(vertices, normal_sum[patch], starts[mine], ends[mine], corner, sizes[patch])
+            result = retriangulate(vertices, normal_sum[patch], starts[mine], ends[mine], corner)
             if result is None:
                 failed.append(patch)
+                new.pop(patch, None)
             else:
-                new.append(result)
-        if not failed:
-            break
+                new[patch] = result
         kept[failed] = True  # their vertices are pinned next time round, so the neighbours change
-    return np.concatenate([faces[kept[label]], *new]) if new else faces
+        changed = np.zeros(count, bool)
+        changed[patch_of[np.flatnonzero((before != corner)[starts])]] = True  # outlines whose corners moved
+        todo = np.flatnonzero(changed & ~kept) if failed else []
+    return np.concatenate([faces[kept[label]], *new.values()]) if new else faces
