@@ -27,7 +27,8 @@ from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
-GL_DISPATCH = "/lib/x86_64-linux-gnu/libGLdispatch.so.0"  # its import segfaults without it (DESIGN.md)
+# its import segfaults without this preloaded (DESIGN.md); MENISCUS_GL_DISPATCH names another copy
+GL_DISPATCH = os.environ.get("MENISCUS_GL_DISPATCH", "/lib/x86_64-linux-gnu/libGLdispatch.so.0")
 
 
 def splishsplash_scene(folder: Path, x: np.ndarray, scene: Scene, seconds: float, surface_tension: float = 0.2,
