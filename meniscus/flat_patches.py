@@ -59,15 +59,14 @@ def manifold_pairs(faces: np.ndarray) -> tuple[np.ndarray, ...]:
     return f[ok], g[ok], slot[i[ok]], slot[j[ok]]
 
 
-def flat_patch_labels(vertices: np.ndarray, faces: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
+def flat_patch_labels(vertices: np.ndarray, faces: np.ndarray, cross: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
                       tolerance: float, min_size: int = 1) -> np.ndarray:
     """A patch label per triangle: connected (through `pairs`), within `tolerance` of one plane
     (area-weighted through the centroids), and no triangle tilted past MIN_ALIGNMENT from it;
     a connected set of fewer than `min_size` triangles is one label, flat or not (finer cells could
-    only split it into patches too small to use)."""
+    only split it into patches too small to use). cross: the triangles' edge cross products."""
     n = len(faces)
     tri = vertices[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(cross, axis=1)
     normal = cross / np.maximum(area, 1e-300)[:, None]
     centroid = tri.mean(axis=1)
@@ -290,13 +289,13 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
     pairs = manifold_pairs(faces) if pairs is None else pairs
     if len(pairs[0]) == 0:
         return faces
-    label = flat_patch_labels(vertices, faces, pairs[:2], tolerance, MIN_PATCH)
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    label = flat_patch_labels(vertices, faces, cross, pairs[:2], tolerance, MIN_PATCH)
     count = int(label.max()) + 1
     kept = np.bincount(label, minlength=count) < MIN_PATCH  # patches that keep their triangles
     if kept.all():
         return faces
-    tri = vertices[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normal_sum = np.stack([np.bincount(label, cross[:, k], count) for k in range(3)], axis=1)
     edges, own, other = half_edges(faces, label, pairs)
     boundary = boundary_edges(edges, own, other)
