@@ -5,8 +5,8 @@ first neighbour lists excluded):
   - droplet: scenes/droplet.toml as shipped (2196 particles, a 2-triangle plane);
   - teardrops: scenes/teardrops.toml's face (67,280 triangles) with about 5,000 particles on it
     as drops resting against the cheeks, nose, chin and eyes (instead of its emitters, which start
-    from none), with solver.boundary_update exact ("every_iteration"), every 4 iterations (the
-    scene's) and "every_step";
+    from none), with solver.boundary_update exact ("every_iteration"), every 4 iterations,
+    "every_step" and "when_moved" (the scene's);
   - particles: a block of water resting in a 12-triangle tank, 1k to 1M particles;
   - triangles: the droplet's 2196 particles over a plane of 1k to 1M triangles: flat (simulated as
     the 2 triangles of its outline, meniscus.flat_patches), jittered by 1e-4 d0 out of plane (no
@@ -118,7 +118,7 @@ def drops_on_face(settings: list[str], update: str | int) -> Scene:
 def cases(settings: list[str], max_particles: int, max_triangles: int, steps: int) -> Iterator[tuple[str, Callable[[], dict]]]:
     """Every case, by name, with what measures it; `settings` (device, graphs) apply to every scene."""
     yield "droplet", lambda: time_steps(Simulation(Scene.load(SCENES / "droplet.toml", settings)), steps, warmup=17)
-    for update in ("every_iteration", 4, "every_step"):
+    for update in ("every_iteration", 4, "every_step", "when_moved"):
         yield f"teardrops {update}", lambda u=update: time_steps(Simulation(drops_on_face(settings, u)), steps, warmup=5)
     for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
         yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, settings)), steps, warmup=2)

@@ -77,16 +77,18 @@ class SolverSettings(_Table):
     # mu: resistance of the interior to expanding below rho0, in Pa; 0 = compression only
     expansion_stiffness: NonNegative = 0.0
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
-    # when the triangles are integrated: at every descent iteration (exact), once a step, or every
-    # K >= 2 iterations, with a first-order model of them in between (far cheaper on fine curved meshes)
+    # when the triangles are integrated: at every descent iteration (exact), once a step, once a step
+    # only where a particle has moved (when_moved), or every K >= 2 iterations, with a first-order
+    # model of them in between (far cheaper on fine curved meshes)
     boundary_update: str | int = "every_iteration"
 
     @field_validator("boundary_update", mode="before")
     @classmethod
     def _boundary_update(cls, v: Any) -> str | int:
-        if v in ("every_iteration", "every_step") or (type(v) is int and 2 <= v <= 1000):
+        if v in ("every_iteration", "every_step", "when_moved") or (type(v) is int and 2 <= v <= 1000):
             return v
-        raise ValueError("expected 'every_iteration', 'every_step' or a whole number of iterations from 2 to 1000")
+        raise ValueError("expected 'every_iteration', 'every_step', 'when_moved' or a whole number of iterations "
+                         "from 2 to 1000")
 
 
 class HealthSettings(_Table):

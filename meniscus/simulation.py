@@ -13,6 +13,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from numpy.lib.recfunctions import structured_to_unstructured, unstructured_to_structured
 import warp as wp
 
 from meniscus import emitters, health, motion, neighbors, solver, wetness
@@ -37,6 +38,10 @@ wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is dif
 SKIN = 0.25  # neighbour skin as a fraction of h
 LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
+# "when_moved": a particle's boundary model is kept over steps while the step's start stays within this
+# share of the trust radius of where it was recorded (VALIDATION.md, "Boundary models kept over steps")
+MODEL_REACH = 0.5
+FAR = 1.0e30  # a recording place that no particle is within MODEL_REACH of
 
 
 def set_atomic_order(device: str, deterministic: bool) -> None:
@@ -138,6 +143,7 @@ class Simulation:
         s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
         s.psi = self.psi
+        s.model_reach = MODEL_REACH * 0.5 * SKIN * self.scene.support
         return s
 
     def _fluid_params(self) -> K.FluidParams:
@@ -190,12 +196,17 @@ class Simulation:
         self.loop, self.running, self.anchor_now = i32(), i32(), i32()  # the descent's loop (solver.next_iteration)
         self.gradient_current = i32()
         self.keep_gradient = i32()  # 1 after a rejected trial: x did not move (solver.line_search_decide)
-        self.boundary_mode = i32()  # solver.py EXACT, RECORD or MODEL
-        self.model_x = vec()
+        self.boundary_mode = i32()  # solver.py EXACT, RECORD, MODEL or REFRESH
+        self.model_x = vec()  # where each particle's boundary model was recorded
         self.model = wp.zeros(n, dtype=BoundaryTerms, device=dev)
+        self._forget_boundary_models(0, n)
         update = self.scene.model.solver.boundary_update
         # descent iterations between exact integrations of the triangles: 1 exact throughout, 0 once a step
-        self.boundary_refresh = {"every_iteration": 1, "every_step": 0}.get(update, update)
+        self.boundary_refresh = {"every_iteration": 1, "every_step": 0, "when_moved": 0}.get(update, update)
+        # how a step's descent starts its boundary models: recorded afresh, or kept from an earlier step
+        # where the particle has not moved far from where it was recorded (the solids stand still)
+        keep = update == "when_moved" and not self.motion.moving
+        self.boundary_start = K.REFRESH if keep else K.RECORD
         self.stats = wp.zeros(len(STAT_KEYS), dtype=wp.int32, device=dev)
         # pair distances stay within 2 (0.5 SKIN h + slack) of the lists': the trust region around x*,
         # and x* within the slack of where the lists were built
@@ -239,7 +250,7 @@ class Simulation:
         self.alpha.fill_(1.0)
         modelled = self.boundary_refresh != 1
         if modelled:
-            self.boundary_mode.fill_(K.RECORD)  # the model for the trials that follow
+            self.boundary_mode.fill_(self.boundary_start)  # the model for the trials that follow
         self._density(self.x, self.fields, self.energy, self.x_pred)
         if modelled:
             self.boundary_mode.fill_(K.MODEL)
@@ -316,8 +327,15 @@ class Simulation:
         self._gradient(self.gradient_current)
         self.launch.single(K.take_residual, [self.gradient_current, self.sums, self.residual])
 
+    def _forget_boundary_models(self, start: int, stop: int) -> None:
+        """Mark the boundary models of slots [start, stop) as recorded nowhere: REFRESH records them anew."""
+        if stop > start:
+            self.model_x[start:stop].fill_(wp.vec3(FAR, FAR, FAR))
+
     def _set_count(self, count: int) -> None:
         if count != self.count:
+            # emitters append (the live particles keep their slots); sinks pack the survivors down
+            self._forget_boundary_models(self.count if count > self.count else 0, count)
             self.count = count
             self.launch.forget()  # launches are recorded for one particle count
             self.graphs.clear()
@@ -398,6 +416,9 @@ class Simulation:
             "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
             "threads": np.int64(self.launch.threads), "emitters": self.sources.state(),
             "wetness": self.wet.wetness.numpy().copy() if self.wet else np.zeros(0, np.float32),
+            # the boundary models that solver.boundary_update = "when_moved" keeps over steps
+            "boundary_model_x": self.model_x[:n].numpy().copy(),
+            "boundary_model": structured_to_unstructured(self.model[:n].numpy()),
         }
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
@@ -415,6 +436,11 @@ class Simulation:
             self.wet.follow()
             self.wet.wetness.assign(state["wetness"])
         self.stats.assign(state["stats"])
+        if "boundary_model" in state:
+            self.model_x[:n].assign(state["boundary_model_x"])
+            self.model[:n].assign(unstructured_to_structured(state["boundary_model"], self.model[:1].numpy().dtype))
+        else:  # a checkpoint from before the models were kept
+            self._forget_boundary_models(0, n)
         self.neighbors.overflow.zero_()
         self.neighbors.overflow[:1].assign(state["overflow"])
         self.time = float(state["time"])

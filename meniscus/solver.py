@@ -71,6 +71,7 @@ class SolidParams:
     psi: PsiKernel  # the surface pair kernel Psi, for the adhesion integrals
     displacement: wp.array(dtype=wp.vec3)  # of each vertex over the step being taken (moving solids)
     triangles: int  # 0 when the scene has no solids
+    model_reach: float  # REFRESH keeps a particle's model while it stays this close to where it was recorded
 
 
 @wp.func
@@ -83,15 +84,21 @@ def solid_integrals(x: wp.vec3, S: SolidParams, h: float) -> BoundaryTerms:
 EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
 RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
 MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update "every_step" or K)
+REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from its recorded point, else MODEL
 
 
 @wp.func
 def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, model_x: wp.array(dtype=wp.vec3),
                    model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
     """The solid's terms at x: exact, or Phi and the adhesion energy to first order around the
-    point last recorded (the step's start, or the latest anchor), with their gradients (-N, -N_Psi)
-    held there (so the energy and the gradient the descent uses stay consistent)."""
-    if mode != MODEL:
+    point last recorded (the step's start, the latest anchor, or with REFRESH an earlier step's
+    start), with their gradients (-N, -N_Psi) held there (so the energy and the gradient the descent
+    uses stay consistent)."""
+    if mode == REFRESH:
+        moved = x - model_x[i]
+        if wp.dot(moved, moved) > S.model_reach * S.model_reach:
+            mode = RECORD
+    if mode == EXACT or mode == RECORD:
         b = solid_integrals(x, S, h)
         if mode == RECORD:
             model_x[i] = x

@@ -175,6 +175,51 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
 
 
 
+def test_boundary_models_kept_over_steps_follow_the_exact_integrals():
+    """solver.boundary_update = "when_moved" keeps a particle's boundary model from an earlier step
+    while the step starts within MODEL_REACH of the trust radius of where it was recorded, and
+    records it afresh elsewhere. From a state whose models are up to a few steps old, a step lands
+    within a small fraction of d0 of the exact step (a fresh model every step: within 0.01 d0, the
+    test above), some particles keep their model and some record it anew, and the energy never climbs."""
+    kept = drop_on_ball("when_moved")
+    for _ in range(4):
+        kept.step()
+    exact = drop_on_ball("every_iteration")
+    exact.restore(kept.state())
+    n, before = kept.count, kept.model_x.numpy()[: kept.count].copy()
+    kept.energy_trace = []
+    exact.step()
+    kept.step()
+    renewed = np.any(kept.model_x.numpy()[:n] != before, axis=1)
+    assert 0.1 * n < renewed.sum() < 0.9 * n, renewed.sum()
+    d0 = 0.002
+    gap = np.linalg.norm(exact.positions() - kept.positions(), axis=1) / d0
+    assert gap.max() < 0.02 and np.median(gap) < 0.004, (gap.max(), np.median(gap))
+    assert np.all(np.diff(kept.energy_trace) <= 0.0)
+
+
+def test_a_run_keeping_boundary_models_continues_exactly_from_its_state():
+    """The kept models are part of the state: a run continued from it repeats every bit. A state
+    without them (an older checkpoint) is continued with every model recorded anew."""
+    whole = drop_falling_on_ball("when_moved")
+    for _ in range(10):
+        whole.step()
+    first = drop_falling_on_ball("when_moved")
+    for _ in range(5):
+        first.step()
+    second = drop_falling_on_ball("when_moved")
+    second.restore(first.state())
+    older = drop_falling_on_ball("when_moved")
+    older.restore({k: v for k, v in first.state().items() if not k.startswith("boundary_model")})
+    for _ in range(5):
+        second.step()
+        older.step()
+    assert np.array_equal(second.positions(), whole.positions())
+    assert np.array_equal(second.velocities(), whole.velocities())
+    assert not np.array_equal(older.positions(), whole.positions())
+    assert np.abs(older.positions() - whole.positions()).max() < 0.1 * 0.002  # the trajectories part within the tolerance
+
+
 def drop_falling_on_ball(update: str | int) -> Simulation:
     """A drop thrown at 0.3 m/s under full gravity onto a 1280-triangle ball with adhesion. With the
     colour kernel of support h/2: at the wider default the looser packing keeps this small drop

@@ -10,7 +10,7 @@ import pytest
 from meniscus.emitters import OVERLAP, disc_lattice
 from meniscus.io.ply import read_mesh
 from meniscus.scene import Scene, SceneError
-from meniscus.simulation import Simulation
+from meniscus.simulation import FAR, Simulation
 
 D0 = 0.002
 
@@ -140,6 +140,32 @@ def test_a_run_with_emitters_continues_exactly_from_its_state():
     second.advance(3)
     assert second.count == whole.count
     assert np.array_equal(second.positions(), whole.positions())
+
+
+def test_boundary_models_kept_over_steps_stay_each_particles_own():
+    """With boundary models kept over steps (solver.boundary_update = "when_moved"), a particle let in
+    by an emitter has no model until its first step records one, and a sink's packing of the
+    survivors into other slots makes every model be recorded anew. So each particle's model lies
+    within MODEL_REACH of the trust radius of its step's start, and so within that plus the trust
+    region both ways of where the particle ends the step."""
+    plane = {"shape": "plane", "size": [0.04, 0.04], "translation": [0.0, 0.0, 0.03], "contact_angle": 90.0}
+    strip = {"shape": "box", "center": [0.005, 0.0, 0.03], "size": [0.006, 0.1, 0.02], "remove": "inside"}
+    sim = Simulation(scene({"speed": 0.5}, solid=[plane], sink=[strip],
+                           solver={"boundary_update": "when_moved"}))
+    trust, reach = sim.params.trust, sim.solid_params.model_reach
+    drains = 0
+    for _ in range(8):
+        removed = sim.sources.nozzles[0].emitted - sim.count
+        sim.advance(1)
+        records = sim.model_x.numpy()[: sim.count]
+        if sim.sources.nozzles[0].emitted - sim.count > removed:  # the frame ended with the sink packing
+            drains += 1
+            assert np.all(records == FAR)
+            sim.step()
+            records = sim.model_x.numpy()[: sim.count]
+        assert np.all(records != FAR)
+        assert np.linalg.norm(records - sim.positions(), axis=1).max() <= reach + 2.0 * trust + 1e-7
+    assert drains >= 2 and sim.count > 50
 
 
 WET = {"shape": "plane", "size": [0.04, 0.04], "segments": 20, "contact_angle": 90.0, "wetness": True,

@@ -17,9 +17,10 @@ D0 = 0.002
 COHESION, ADHESION = 0.07102, 0.07
 
 
-def drop_on_plate(plate: dict, frames: int = 20, **simulation) -> Scene:
+def drop_on_plate(plate: dict, frames: int = 20, solver: dict | None = None, **simulation) -> Scene:
     return Scene.from_dict({
         "simulation": {"particle_spacing": D0, "frames": frames, **simulation},
+        "solver": solver or {},
         "surface_tension": {"cohesion": COHESION},
         "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0062], "radius": 0.006}],
         "solid": [{"shape": "plane", "size": [0.08, 0.08], "adhesion": ADHESION, **plate}],
@@ -125,3 +126,16 @@ def test_a_run_with_a_moving_solid_continues_exactly_from_its_state():
     second.advance(3)
     assert np.array_equal(second.positions(), whole.positions())
     assert np.array_equal(second.motion.points_of(0), whole.motion.points_of(0))
+
+
+def test_boundary_models_are_not_kept_over_steps_while_a_solid_moves():
+    """A moving solid's integrals change from step to step wherever the particles are, so with
+    solver.boundary_update = "when_moved" every step records its models anew, as "every_step" does:
+    the two runs agree bit for bit."""
+    runs = []
+    for update in ("every_step", "when_moved"):
+        sim = Simulation(drop_on_plate({"motion": [{"time": 0.0}, {"time": 0.2, "translation": [0.01, 0.0, 0.01]}]},
+                                       solver={"boundary_update": update}))
+        sim.advance(3)
+        runs.append(sim.positions())
+    assert np.array_equal(runs[0], runs[1])

@@ -1,0 +1,116 @@
+"""Boundary models kept over steps ("when_moved") against recorded every step ("every_step").
+
+The teardrops scene after `warm` frames (every_step), continued from the same state both ways in
+one process, in alternating blocks of steps (benchmarks.alternating). Also: the share of the
+particles whose boundary model a when_moved step records afresh (the others reuse an earlier one),
+the descent iterations of single steps taken both ways from the same states,
+and how far the first-order model of Phi is off the exact integral on the face at the distances
+a model may be used at (points 0.3-0.8 d0 off the skin, moved in random directions that keep them
+off it).
+Run: .venv/bin/python -m benchmarks.bench_boundary_reuse [warm_frames] [blocks] [steps]   (defaults 30 4 17)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import trimesh
+import warp as wp
+
+from benchmarks.alternating import alternate
+from benchmarks.bench_boundary import D0, H, evaluate
+from meniscus.boundary import BoundaryTerms
+from meniscus.face import procedural_head
+from meniscus.scene import COLOUR_SUPPORT
+from meniscus.surface_kernel import psi_kernel
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+SCENE = "scenes/teardrops.toml"
+
+
+def variant(update: str) -> Simulation:
+    return Simulation(Scene.load(SCENE, ['simulation.device="cpu"', f'solver.boundary_update="{update}"']))
+
+
+def recorded_share(sim: Simulation, steps: int) -> float:
+    """Over `steps` steps, the mean share of live particles whose recording place changed."""
+    changed = 0
+    for _ in range(steps):
+        before = sim.model_x.numpy()[: sim.count].copy()
+        sim.step()
+        n = min(len(before), sim.count)
+        changed += int(np.any(sim.model_x.numpy()[:n] != before[:n], axis=1).sum()) + sim.count - n
+    return changed / max(sim.count * steps, 1)
+
+
+def same_state_iterations(first: Simulation, states: int) -> dict[str, int]:
+    """Descent iterations of one step from each of `states` successive states of `first` (every_step),
+    taken both ways: what keeping the models does to a step, apart from where the trajectories go."""
+    total = {"every_step": 0, "when_moved": 0}
+    sims = {name: variant(name) for name in total}
+    for _ in range(states):
+        first.step()
+        state = first.state()
+        for name, sim in sims.items():
+            sim.restore(state)
+            before = sim.descent_report()["iterations"]
+            sim.step()
+            total[name] += sim.descent_report()["iterations"] - before
+    return total
+
+
+def model_error(distances: tuple[float, ...] = (0.15, 0.3, 0.45), count: int = 4000) -> dict[str, dict]:
+    """Per distance (in d0): mean and 99th percentile of |Phi exact - Phi modelled| on the face, Phi's
+    model recorded at points 0.3-0.8 d0 off the skin, evaluated that far from them in random
+    directions that keep them at least 0.1 d0 off the skin's plane there (where particles can be)."""
+    head = procedural_head()
+    mesh = trimesh.Trimesh(head.vertices, head.faces, process=False)
+    rng = np.random.default_rng(3)
+    samples, faces = trimesh.sample.sample_surface(mesh, count, seed=3)
+    height = rng.uniform(0.3, 0.8, count) * D0
+    normal = mesh.face_normals[faces]
+    recorded = samples + normal * height[:, None]
+    points = wp.array(mesh.vertices.astype(np.float32), dtype=wp.vec3)
+    indices = wp.array(mesh.faces.astype(np.int32).ravel(), dtype=wp.int32)
+    bvh = wp.Mesh(points=points, indices=indices)
+    zeros = wp.zeros(len(mesh.faces), dtype=wp.int32)
+    adhesion = wp.full(len(mesh.faces), 1.0, dtype=float)
+    psi = psi_kernel(2.0 * COLOUR_SUPPORT * H, "cpu")
+
+    def terms(x: np.ndarray) -> np.ndarray:
+        out = wp.zeros(len(x), dtype=BoundaryTerms)
+        wp.launch(evaluate, len(x), [wp.array(x.astype(np.float32), dtype=wp.vec3), bvh.id, points, indices, zeros, zeros,
+                                     adhesion, H, psi, out])
+        return out.numpy()
+
+    at_record = terms(recorded)
+    result = {}
+    for distance in distances:
+        move = rng.normal(size=(count, 3))
+        move *= distance * D0 / np.linalg.norm(move, axis=1)[:, None]
+        outside = height + np.einsum("ij,ij->i", normal, move) > 0.1 * D0  # where a particle can be
+        error = np.abs(terms(recorded + move)["phi"] - (at_record["phi"] - np.einsum("ij,ij->i", at_record["n_w"], move)))
+        error = error[outside]
+        result[f"{distance:g} d0"] = {"mean": float(f"{error.mean():.3g}"), "p99": float(f"{np.percentile(error, 99):.3g}")}
+    return result
+
+
+def main(warm: int = 30, blocks: int = 4, steps: int = 17) -> dict:
+    first = variant("every_step")
+    first.advance(warm)
+    kept = variant("when_moved")
+    kept.restore(first.state())
+    result = alternate({"every_step": first, "when_moved": kept}, blocks, steps)
+    result["speedup"] = round(result["every_step"]["ms_per_step"] / result["when_moved"]["ms_per_step"], 3)
+    result["particles"] = kept.count
+    result["recorded_share_when_moved"] = round(recorded_share(kept, steps), 3)
+    result["iterations_from_the_same_states"] = same_state_iterations(first, steps)
+    result["phi_model_error"] = model_error()
+    return result
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(*(int(a) for a in sys.argv[1:4]))))
