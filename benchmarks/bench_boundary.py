@@ -1,9 +1,10 @@
 """Cost of the exact boundary integrals on a fine curved mesh: the face of scenes/teardrops.toml.
 
-Run: .venv/bin/python -m benchmarks.bench_boundary [points] [repeats]
-(defaults 20000 5). Points are placed 0.2-1.0 d0 off the skin (where a tear's particles are), and
-one kernel evaluates Phi, N and the adhesion integrals at each; reported: ns per point and per
-triangle within reach, and a checksum of the results (to compare two versions of the integrals).
+Run: .venv/bin/python -m benchmarks.bench_boundary [points] [repeats] [colour_support]
+(defaults 20000 5 and the scenes' default colour support, 0.625 h: Psi's support 1.25 h). Points
+are placed 0.2-1.0 d0 off the skin (where a tear's particles are), and one kernel evaluates Phi, N
+and the adhesion integrals at each; reported: ns per point and per triangle within reach (the
+larger of the two supports), and a checksum of the results (to compare two versions of the integrals).
 One thread.
 """
 
@@ -18,6 +19,7 @@ import trimesh
 import warp as wp
 
 from meniscus.boundary import BoundaryTerms, boundary_integrals
+from meniscus.scene import COLOUR_SUPPORT
 from meniscus.surface_kernel import PsiKernel, psi_kernel
 from meniscus.face import procedural_head
 from meniscus.warp_start import init_warp
@@ -46,7 +48,7 @@ def count_in_reach(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, h: float, out: w
     out[i] = n
 
 
-def main(count: int = 20000, repeats: int = 5) -> dict:
+def main(count: int = 20000, repeats: int = 5, colour_support: float = COLOUR_SUPPORT) -> dict:
     init_warp()
     head = procedural_head()
     mesh = trimesh.Trimesh(head.vertices, head.faces, process=False)
@@ -62,8 +64,8 @@ def main(count: int = 20000, repeats: int = 5) -> dict:
     adhesion = wp.full(nt, 1.0, dtype=float)
     out = wp.zeros(count, dtype=BoundaryTerms)
     reach = wp.zeros(count, dtype=wp.int32)
-    wp.launch(count_in_reach, count, [x, bvh.id, H, reach])
-    args = [x, bvh.id, points, indices, zeros, zeros, adhesion, H, psi_kernel(H, "cpu"), out]
+    wp.launch(count_in_reach, count, [x, bvh.id, max(1.0, 2.0 * colour_support) * H, reach])
+    args = [x, bvh.id, points, indices, zeros, zeros, adhesion, H, psi_kernel(2.0 * colour_support * H, "cpu"), out]
     wp.launch(evaluate, count, args)
     t0 = time.perf_counter()
     for _ in range(repeats):
@@ -79,4 +81,4 @@ def main(count: int = 20000, repeats: int = 5) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(*(int(a) for a in sys.argv[1:3]))))
+    print(json.dumps(main(*(int(a) for a in sys.argv[1:3]), *(float(a) for a in sys.argv[3:4]))))
