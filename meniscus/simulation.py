@@ -17,6 +17,7 @@ from numpy.lib.recfunctions import structured_to_unstructured, unstructured_to_s
 import warp as wp
 
 from meniscus import emitters, health, motion, neighbors, solver, wetness
+from meniscus import quasi_newton as QN
 from meniscus import solver as K
 from meniscus.boundary import BoundaryTerms
 from meniscus.emitters import ParticleSources
@@ -180,18 +181,25 @@ class Simulation:
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
         self.clear = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid near x*, trials skip collisions
         self.skip_clear_collisions = 1.0  # 0 tests every trial (tests and benchmarks compare the two)
-        self.grad, self.diag, self.grad_prev, self.direction = vec(), scal(), vec(), vec()
+        self.grad, self.diag, self.grad_prev = vec(), scal(), vec()
+        self.h_grad = vec()  # H g, the quasi-Newton step's negative (meniscus.quasi_newton)
+        memory = (QN.SLOTS, n)
+        self.memory_s = wp.zeros(memory, dtype=wp.vec3, device=dev)
+        self.memory_y = wp.zeros(memory, dtype=wp.vec3, device=dev)
+        self.memory_rho = wp.zeros(QN.SLOTS, dtype=wp.float64, device=dev)
+        self.memory_gamma = wp.ones(1, dtype=wp.float64, device=dev)
+        self.memory_theta = wp.ones(1, dtype=float, device=dev)  # the damping of the newest pair (quasi_newton.keep_pair)
+        self.memory_state = wp.zeros(3, dtype=wp.int32, device=dev)  # pairs stored, next slot, a move waiting
+        self.memory_dots = wp.zeros((self.launch.rows, ROW_WIDTH), dtype=wp.float64, device=dev)
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
         per_chunk = (self.launch.rows, ROW_WIDTH)  # sums kept per chunk (meniscus.parallel)
         self.energy = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.energy_trial = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
-        self.zg_old = f64()
         self.sums = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.residual = wp.zeros(3, dtype=wp.float64, device=dev)
         self.alpha = wp.ones(1, dtype=float, device=dev)
-        self.beta = wp.zeros(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.loop, self.running, self.anchor_now = i32(), i32(), i32()  # the descent's loop (solver.next_iteration)
         self.gradient_current = i32()
@@ -245,9 +253,9 @@ class Simulation:
         self.iterations.zero_()
         self.residual.zero_()
         self.energy.zero_()
-        self.zg_old.zero_()
         self.keep_gradient.zero_()
         self.alpha.fill_(1.0)
+        self._drop_waiting_move()  # the previous step's last move and this step's gradients belong to two objectives
         modelled = self.boundary_refresh != 1
         if modelled:
             self.boundary_mode.fill_(self.boundary_start)  # the model for the trials that follow
@@ -280,16 +288,18 @@ class Simulation:
                                               self.boundary_refresh, self.running, self.anchor_now])
 
     def _trial(self) -> None:
-        """A trial along the conjugate direction, its energy, and the line search's decision."""
+        """A trial along the quasi-Newton direction (kept after a rejected trial), its energy, and the
+        line search's decision."""
         n, P = self.count, self.params
-        self.launch.single(K.conjugate_beta, [self.sums, self.zg_old, self.done, self.beta])
+        wp.capture_if(self.keep_gradient, on_false=self._direction)
         self.launch(K.trial_positions, n,
-                    [self.x, self.x_pred, self.grad, self.diag, self.beta, self.direction, self.alpha, P,
+                    [self.x, self.x_pred, self.grad, self.h_grad, self.alpha, P,
                      self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
         self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
         self.launch.single(K.line_search_decide,
-                           [self.energy, self.energy_trial, self.sums, self.scene.model.solver.max_iterations, self.beta,
+                           [self.energy, self.energy_trial, self.sums, self.scene.model.solver.max_iterations,
                             self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])
+        self.launch(QN.remember_move, n, [self.accept, self.x, self.x_trial, self.memory_s, self.memory_state], light=True)
         self.launch(K.commit_trial, n, [self.accept, self.x_trial, *self.trial.arrays(), self.x, *self.fields.arrays()],
                     light=True)
         if self.energy_trace is not None and self.accept.numpy()[0]:
@@ -297,14 +307,32 @@ class Simulation:
 
     def _anchor_boundary_model(self) -> None:
         """Integrate the triangles exactly at the current iterate and model them around it from now on.
-        The energy there becomes the exact one, and the conjugate direction restarts (beta = 0), as
-        the gradient changes with the model. Nothing happens once the descent is done."""
+        The energy there becomes the exact one; the gradient changes with the model, so the move
+        before it makes no quasi-Newton pair. Nothing happens once the descent is done."""
         self.boundary_mode.fill_(K.RECORD)
         self.energy.zero_()
         self._density(self.x, self.fields, self.energy, self.x_pred)
         self.boundary_mode.fill_(K.MODEL)
-        self.zg_old.zero_()
-        self.keep_gradient.zero_()  # the fields at x changed
+        self._drop_waiting_move()
+        self.keep_gradient.zero_()  # the fields at x changed: a new gradient, and a new direction
+        self.alpha.fill_(1.0)  # whose trials start at its own length
+
+    def _direction(self) -> None:
+        """h_grad = H g by the two-loop recursion (h_grad holds g from the gradient passes)."""
+        n = self.count
+        mem = [self.memory_s, self.memory_y, self.memory_state]
+        for k in range(QN.MEMORY + 1):
+            self.launch(QN.first_loop, n, [k, self.diag, *mem, self.memory_rho, self.memory_gamma, self.memory_dots,
+                                           self.h_grad], light=True)
+        for j in range(QN.MEMORY):
+            self.launch(QN.second_loop, n, [j, *mem, self.memory_rho, self.memory_dots, self.h_grad], light=True)
+
+    def _drop_waiting_move(self) -> None:
+        self.memory_state[QN.PENDING:QN.PENDING + 1].zero_()
+
+    def forget_curvature(self) -> None:
+        """Empty the quasi-Newton memory (kept over the steps of a frame: meniscus.quasi_newton)."""
+        self.memory_state.zero_()
 
     def _gradient(self, skip: wp.array) -> None:
         """grad, diag and the sums at the current x, unless skip[0] != 0 (the gradient is current:
@@ -317,7 +345,18 @@ class Simulation:
                     [nb.counts_inner, nb.indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
                     [self.x, self.x_pred, self.params, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
-                     f.cohesion_grad, self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.grad_prev, self.sums])
+                     f.cohesion_grad, self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.sums])
+        self._take_pair()
+
+    def _take_pair(self) -> None:
+        """After a gradient: the quasi-Newton pair of the move that led here (if one waits), and
+        h_grad = g to start the next direction."""
+        self.launch(QN.take_pair, self.count, [self.grad, self.grad_prev, self.diag, self.memory_s, self.memory_y,
+                                               self.memory_state, self.memory_dots, self.h_grad], light=True)
+        self.launch.single(QN.keep_pair, [self.memory_state, self.memory_dots, self.memory_rho, self.memory_gamma,
+                                          self.memory_theta])
+        self.launch(QN.damp_pair, self.count, [self.memory_theta, self.diag, self.memory_s, self.memory_y, self.memory_state],
+                    light=True)
 
     def _final_residual(self) -> None:
         """The unbalanced net force at the final x (for remove_momentum_residual): a stalled or capped
@@ -336,6 +375,7 @@ class Simulation:
         if count != self.count:
             # emitters append (the live particles keep their slots); sinks pack the survivors down
             self._forget_boundary_models(self.count if count > self.count else 0, count)
+            self.forget_curvature()
             self.count = count
             self.launch.forget()  # launches are recorded for one particle count
             self.graphs.clear()
@@ -397,6 +437,7 @@ class Simulation:
             # the next frame starts with fresh lists, as one continued from a checkpoint (restore) or after its
             # output (densities) does: the lists' order decides the rounding, so all three step alike
             self.neighbors.invalidate()
+            self.forget_curvature()  # likewise the quasi-Newton memory
             self.frame += 1
 
     def descent_report(self) -> dict:
@@ -419,7 +460,17 @@ class Simulation:
             # the boundary models that solver.boundary_update = "when_moved" keeps over steps
             "boundary_model_x": self.model_x[:n].numpy().copy(),
             "boundary_model": structured_to_unstructured(self.model[:n].numpy()),
+            **self._curvature_state(n),
         }
+
+    def _curvature_state(self, n: int) -> dict[str, np.ndarray]:
+        """The quasi-Newton memory, when it holds anything: never at the end of a frame (advance
+        empties it), so a checkpoint carries none of it, and a state taken between steps all of it."""
+        if not self.memory_state.numpy()[QN.COUNT]:
+            return {}
+        return {"curvature_s": self.memory_s.numpy()[:, :n].copy(), "curvature_y": self.memory_y.numpy()[:, :n].copy(),
+                "curvature_rho": self.memory_rho.numpy().copy(), "curvature_gamma": self.memory_gamma.numpy().copy(),
+                "curvature_state": self.memory_state.numpy().copy()}
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `state()` of a simulation of the same scene: the steps that follow are bit-identical."""
@@ -428,6 +479,7 @@ class Simulation:
             raise ValueError(f"the checkpoint holds {n} particles, the scene makes {self.count}")
         self._set_count(n)
         self.neighbors.invalidate()  # as after the frame this state was saved at (advance)
+        self.forget_curvature()
         for name in ("x", "v", "correction"):
             getattr(self, name)[:n].assign(state[name])
         self.sources.restore(state["emitters"])
@@ -441,6 +493,12 @@ class Simulation:
             self.model[:n].assign(unstructured_to_structured(state["boundary_model"], self.model[:1].numpy().dtype))
         else:  # a checkpoint from before the models were kept
             self._forget_boundary_models(0, n)
+        if "curvature_state" in state:
+            self.memory_s.assign(np.pad(state["curvature_s"], ((0, 0), (0, self.capacity - n), (0, 0))))
+            self.memory_y.assign(np.pad(state["curvature_y"], ((0, 0), (0, self.capacity - n), (0, 0))))
+            self.memory_rho.assign(state["curvature_rho"])
+            self.memory_gamma.assign(state["curvature_gamma"])
+            self.memory_state.assign(state["curvature_state"])
         self.neighbors.overflow.zero_()
         self.neighbors.overflow[:1].assign(state["overflow"])
         self.time = float(state["time"])

@@ -4,13 +4,14 @@ The descent minimises E(x) = sum_i [ m/(2 dt^2) |x_i - x*_i|^2 + V0 f(rho_i) ] o
 (paper Eq. 8 in SI units; surface terms join in `meniscus.energies`). Each iteration:
   1. g = dE/dx, the gradient of the TOTAL energy (reaction terms of neighbours included), and a
      diagonal Gauss-Newton preconditioner D;
-  2. a preconditioned nonlinear conjugate-gradient direction p = -g/D + beta p_prev (Polak-Ribiere+
-     limited by Fletcher-Reeves, restarting after a rejected trial) and a trial x_t = x + alpha p,
-     kept within a trust region around x* (half the neighbour skin, so the lists built at x* stay
-     exact for the whole step);
+  2. the limited-memory BFGS direction p = -H g (meniscus.quasi_newton: its inverse-Hessian
+     estimate from the last accepted moves, started from D^-1) and a trial x_t = x + alpha p,
+     alpha = 1 first, kept within a trust region around x* (half the neighbour skin, so the lists
+     built at x* stay exact for the whole step);
   3. x_t is kept out of the solids by continuous collision (a projected step);
-  4. E(x_t) and the Armijo test E(x_t) <= E(x) - c * g.(x - x_t): accept (alpha grows) or
-     reject (alpha halves). So the objective never increases within a step.
+  4. E(x_t) and the Armijo test E(x_t) <= E(x) - c * g.(x - x_t): accept, or reject and try the
+     same direction again with alpha cut by the parabola through the two energies. So the
+     objective never increases within a step.
 It stops when the RMS preconditioned step is below `tolerance * d0` (converged), when the
 possible decrease is below float resolution (stalled), or at `max_iterations` (capped).
 All decisions are taken on the device. The loop and its early exit are Warp's capture_while and
@@ -36,10 +37,8 @@ ARMIJO_C = 1.0e-4
 ALPHA_MIN = 1.0 / 1024.0
 # slots of the per-iteration sums
 SUM_STEP_SQ = wp.constant(0)
-SUM_ZG = wp.constant(1)
-SUM_ZG_PREV = wp.constant(2)
-SUM_DECREASE = wp.constant(3)
-SUM_FORCE = wp.constant(4)  # 4, 5, 6: sum of g over all particles (x, y, z)
+SUM_DECREASE = wp.constant(1)
+SUM_FORCE = wp.constant(2)  # 2, 3, 4: sum of g over all particles (x, y, z)
 
 
 @wp.struct
@@ -347,7 +346,6 @@ def energy_gradient(
     pair_grad_w: wp.array2d(dtype=wp.vec4),
     grad: wp.array(dtype=wp.vec3),
     diag: wp.array(dtype=float),
-    grad_prev: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
     chunks: int,
     chunk: int,
@@ -355,9 +353,8 @@ def energy_gradient(
     """g_i = m/dt^2 (x_i - x*_i) + V0 [m sum_j (f'_i + f'_j) gradW_ij - f'_solid,i rho0 N_i] + surface, and D_i,
     from the pair sums of `gradient_pairs` (the surface terms' gradients come from the density pass).
 
-    Also the sums the stopping rule and the conjugate direction need (z = g / D):
-    sum |z|^2, sum z.g and sum z.g_prev (g_prev: this particle's previous gradient), and sum g,
-    the net force the descent has not yet balanced (zero at the minimum)."""
+    Also the sums the stopping rule needs, sum |z|^2 with z = g / D (the preconditioned step), and
+    sum g, the net force the descent has not yet balanced (zero at the minimum)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     xi = x[i]
     pf = take_rows(pair_force, i)
@@ -373,11 +370,8 @@ def energy_gradient(
     z = g / dii
     row = chunk_row(wp.tid(), chunk, chunks, sums.shape[0])
     wp.atomic_add(sums, row, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
-    wp.atomic_add(sums, row, SUM_ZG, wp.float64(wp.dot(z, g)))
-    wp.atomic_add(sums, row, SUM_ZG_PREV, wp.float64(wp.dot(z, grad_prev[i])))
     for c in range(3):
         wp.atomic_add(sums, row, SUM_FORCE + c, wp.float64(g[c]))
-    grad_prev[i] = g
 
 
 @wp.func
@@ -390,33 +384,11 @@ def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
 
 
 @wp.kernel
-def conjugate_beta(sums: wp.array2d(dtype=wp.float64), zg_old: wp.array(dtype=wp.float64), done: wp.array(dtype=wp.int32),
-                   beta: wp.array(dtype=float)):
-    """Polak-Ribiere+ limited by Fletcher-Reeves, with the diagonal preconditioner:
-    beta = clamp(z.(g - g_prev) / z_prev.g_prev, 0, z.g / z_prev.g_prev). Unlimited, Polak-Ribiere
-    reached 1.5-2.6 on the droplet and overshot: the trial was rejected and the restart began from
-    a step length cut for the wrong direction (BENCHMARKS.md).
-
-    beta is 0 on a step's first iteration (zg_old = 0) and after a rejected trial (then g = g_prev):
-    the descent restarts from the preconditioned gradient."""
-    if done[0] != 0:
-        return
-    zg = slot_total(sums, SUM_ZG)
-    b = wp.float64(0.0)
-    if zg_old[0] > wp.float64(0.0):
-        b = wp.clamp((zg - slot_total(sums, SUM_ZG_PREV)) / zg_old[0], wp.float64(0.0), zg / zg_old[0])
-    beta[0] = float(b)
-    zg_old[0] = zg
-
-
-@wp.kernel
 def trial_positions(
     x: wp.array(dtype=wp.vec3),
     x_pred: wp.array(dtype=wp.vec3),
     grad: wp.array(dtype=wp.vec3),
-    diag: wp.array(dtype=float),
-    beta: wp.array(dtype=float),
-    direction: wp.array(dtype=wp.vec3),
+    h_grad: wp.array(dtype=wp.vec3),
     alpha: wp.array(dtype=float),
     P: FluidParams,
     S: SolidParams,
@@ -428,7 +400,8 @@ def trial_positions(
     chunks: int,
     chunk: int,
 ):
-    """x_t = x + alpha p, p = -g / D + beta p_prev, within the trust region around x*, out of the solids.
+    """x_t = x + alpha p, p = -H g (h_grad, meniscus.quasi_newton), within the trust region around x*,
+    out of the solids.
 
     The limits are projections; Armijo checks that the step still descends. x and x_t both lie in
     the trust region, and so does the segment between them: where no solid comes near it (clear,
@@ -439,9 +412,7 @@ def trial_positions(
     if done[0] != 0:
         return
     g = grad[i]
-    p = -g / diag[i] + beta[0] * direction[i]
-    direction[i] = p
-    target = x[i] + alpha[0] * p
+    target = x[i] - alpha[0] * h_grad[i]
     off = target - x_pred[i]
     dist = wp.length(off)
     if dist > P.trust:
@@ -458,14 +429,13 @@ def trial_positions(
 @wp.kernel
 def start_iteration(sums: wp.array2d(dtype=wp.float64), keep_gradient: wp.array(dtype=wp.int32)):
     """Clear the per-iteration sums; after a rejected trial x has not moved, so the gradient and its
-    sums are kept (not evaluated again), with z.g_prev = z.g, which restarts the conjugate direction."""
+    sums are kept (not evaluated again), and so is the direction."""
     for r in range(sums.shape[0]):
         if keep_gradient[0] == 0:
             for slot in range(sums.shape[1]):
                 sums[r, slot] = wp.float64(0.0)
         else:
             sums[r, SUM_DECREASE] = wp.float64(0.0)
-            sums[r, SUM_ZG_PREV] = sums[r, SUM_ZG]
 
 
 @wp.kernel
@@ -514,7 +484,6 @@ def line_search_decide(
     energy_trial: wp.array2d(dtype=wp.float64),
     sums: wp.array2d(dtype=wp.float64),
     max_iterations: int,
-    beta: wp.array(dtype=float),
     alpha: wp.array(dtype=float),
     accept: wp.array(dtype=wp.int32),
     done: wp.array(dtype=wp.int32),
@@ -523,9 +492,10 @@ def line_search_decide(
     keep_gradient: wp.array(dtype=wp.int32),
 ):
     """Armijo accept/reject and the other stopping rules. status: 2 stalled, 3 capped.
-    A rejected conjugate trial (beta > 0) keeps its step length: the restart takes a different
-    direction (the preconditioned gradient), for which that length was last found acceptable.
-    keep_gradient = 1 when x stays where it is (rejected, or done): its gradient need not be evaluated again."""
+    An accepted trial's successor starts at alpha = 1, the quasi-Newton step's own length; a
+    rejected one is tried again along the same direction, alpha cut to the parabola's minimiser
+    (within 0.1-0.5 of it). keep_gradient = 1 when x stays where it is (rejected, or done): its
+    gradient and direction need not be evaluated again."""
     keep_gradient[0] = 1
     if done[0] != 0:
         accept[0] = 0
@@ -546,11 +516,10 @@ def line_search_decide(
         for r in range(energy.shape[0]):
             energy[r, 0] = wp.float64(0.0)
         energy[0, 0] = e_trial
-        alpha[0] = wp.min(1.0, alpha[0] * float(wp.clamp(best, wp.float64(0.5), wp.float64(2.0))))
+        alpha[0] = 1.0
     else:
         accept[0] = 0
-        if beta[0] == 0.0:
-            alpha[0] = alpha[0] * float(wp.clamp(best, wp.float64(0.1), wp.float64(0.5)))
+        alpha[0] = alpha[0] * float(wp.clamp(best, wp.float64(0.1), wp.float64(0.5)))
     if alpha[0] < ALPHA_MIN or wp.abs(decrease) <= wp.float64(1.0e-9) * wp.abs(e0):
         done[0] = 1
         status[0] = 2

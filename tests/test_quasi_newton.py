@@ -1,0 +1,70 @@
+"""The L-BFGS direction of the descent (meniscus.quasi_newton) against the two-loop recursion in numpy."""
+
+import numpy as np
+import pytest
+
+from meniscus import quasi_newton as QN
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+
+def reference_direction(g: np.ndarray, d: np.ndarray, pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """H g by Nocedal & Wright's Algorithm 7.4, H0 = gamma D^-1, gamma from the newest pair (oldest first in pairs)."""
+    q = g.copy()
+    alphas = []
+    for s, y in reversed(pairs):
+        a = (s * q).sum() / (s * y).sum()
+        alphas.append(a)
+        q -= a * y
+    gamma = 1.0
+    if pairs:
+        s, y = pairs[-1]
+        gamma = (s * y).sum() / (y * y / d[:, None]).sum()
+    r = gamma * q / d[:, None]
+    for (s, y), a in zip(pairs, reversed(alphas)):
+        r += s * (a - (y * r).sum() / (s * y).sum())
+    return r
+
+
+def simulation(threads: int) -> Simulation:
+    return Simulation(Scene.from_dict({"fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0]}],
+                                       "simulation": {"gravity": [0.0, 0.0, 0.0]}}), threads=threads)
+
+
+@pytest.mark.parametrize("stored", [0, 2, QN.MEMORY + 2])  # more than MEMORY: the ring wraps and keeps the newest
+def test_the_two_loop_recursion_matches_numpy(stored):
+    sim = simulation(threads=2)
+    n = sim.count
+    rng = np.random.default_rng(stored)
+    d = rng.uniform(1.0, 3.0, n)
+    g = rng.normal(size=(n, 3))
+    sim.diag[:n].assign(d.astype(np.float32))
+    pairs = []
+    for _ in range(stored):  # each as the descent makes it: an accepted move, then the next gradient
+        s = rng.normal(size=(n, 3)) * 1e-3
+        y = s * rng.uniform(0.5, 2.0, (n, 1)) + rng.normal(size=(n, 3)) * 1e-4  # a positive curvature
+        head = int(sim.memory_state.numpy()[QN.HEAD])
+        ms = sim.memory_s.numpy()
+        ms[head, :n] = s
+        sim.memory_s.assign(ms)
+        sim.memory_state.assign(np.array([sim.memory_state.numpy()[QN.COUNT], head, 1], dtype=np.int32))
+        sim.grad.assign(np.zeros((sim.capacity, 3), np.float32))
+        sim.grad_prev[:n].assign((-y).astype(np.float32))  # so that y = g - g_prev with g = 0
+        sim._take_pair()
+        pairs.append((s.astype(np.float32).astype(np.float64), y.astype(np.float32).astype(np.float64)))
+    # a move that waits for its y and is then dropped (a boundary anchor, or the next step) leaves the kept pairs be
+    ms = sim.memory_s.numpy()
+    ms[int(sim.memory_state.numpy()[QN.HEAD]), :n] = rng.normal(size=(n, 3))
+    sim.memory_s.assign(ms)
+    sim.memory_state.assign(np.array([*sim.memory_state.numpy()[:2], 1], dtype=np.int32))
+    sim._drop_waiting_move()
+    sim.grad[:n].assign(g.astype(np.float32))
+    sim.grad_prev[:n].assign(g.astype(np.float32))
+    sim._take_pair()  # nothing waits: h_grad = g
+    sim._direction()
+    expected = reference_direction(g.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64),
+                                   pairs[-QN.MEMORY:])
+    got = sim.h_grad.numpy()[:n]
+    assert int(sim.memory_state.numpy()[QN.COUNT]) == min(stored, QN.MEMORY)
+    np.testing.assert_allclose(got, expected, rtol=2e-4, atol=2e-5 * np.abs(expected).max())
+    assert (got * g).sum() > 0.0  # -H g descends
