@@ -192,7 +192,6 @@ class Simulation:
         self.memory_state = wp.zeros(3, dtype=wp.int32, device=dev)  # pairs stored, next slot, a move waiting
         self.memory_dots = wp.zeros((self.launch.rows, ROW_WIDTH), dtype=wp.float64, device=dev)
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
-        f64 = lambda: wp.zeros(1, dtype=wp.float64, device=dev)  # noqa: E731
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
         per_chunk = (self.launch.rows, ROW_WIDTH)  # sums kept per chunk (meniscus.parallel)
         self.energy = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
