@@ -57,6 +57,15 @@ def chunk_row(tid: int, chunk: int, chunks: int, rows: int) -> int:
     return ((tid // BLOCK) * chunks + chunk) % rows
 
 
+@wp.func
+def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
+    """A sum kept per chunk (one row per block modulo the rows, chunk_row), added up in a fixed order."""
+    t = wp.float64(0.0)
+    for r in range(sums.shape[0]):
+        t += sums[r, slot]
+    return t
+
+
 def chunk_size(n: int, chunk: int, chunks: int) -> int:
     """How many of n particles chunk_item gives to `chunk` (the inverse count of chunk_item)."""
     blocks, rest = divmod(n, BLOCK)

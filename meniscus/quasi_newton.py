@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from meniscus.parallel import chunk_item, chunk_row
+from meniscus.parallel import chunk_item, chunk_row, slot_total
 
 MEMORY = wp.constant(4)  # pairs kept
 SLOTS = wp.constant(5)  # their ring, with one slot more for a move waiting for its y (never a kept pair's)
@@ -35,15 +35,6 @@ DOT_SDS = wp.constant(2)
 DOT_DOWN = wp.constant(3)  # s_k.q of the first loop, k = 0 (newest) ... MEMORY - 1,
 DOT_UP = wp.constant(3 + MEMORY)  # y_j.r of the second loop, j = 0 (oldest) ... MEMORY - 1
 DAMPING = 0.5  # a pair's s.y is at least this times s.D s
-
-
-@wp.func
-def dot_total(dots: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
-    """A dot product kept per chunk, added up in a fixed order."""
-    t = wp.float64(0.0)
-    for r in range(dots.shape[0]):
-        t += dots[r, slot]
-    return t
 
 
 @wp.func
@@ -90,9 +81,9 @@ def keep_pair(state: wp.array(dtype=wp.int32), dots: wp.array2d(dtype=wp.float64
     theta[0] = 1.0
     if state[PENDING] != 0:
         state[PENDING] = 0
-        sy = dot_total(dots, DOT_SY)
-        ydy = dot_total(dots, DOT_YDY)
-        sds = dot_total(dots, DOT_SDS)
+        sy = slot_total(dots, DOT_SY)
+        ydy = slot_total(dots, DOT_YDY)
+        sds = slot_total(dots, DOT_SDS)
         if sds > wp.float64(0.0):
             t = wp.float64(1.0)
             if sy < wp.float64(DAMPING) * sds:
@@ -127,7 +118,7 @@ def damp_pair(theta: wp.array(dtype=float), diag: wp.array(dtype=float), memory_
 def first_loop_coefficient(state: wp.array(dtype=wp.int32), rho: wp.array(dtype=wp.float64),
                            dots: wp.array2d(dtype=wp.float64), k: int) -> float:
     """a_k = rho_k s_k.q of the first loop (k newest first), from its summed dot product."""
-    return float(rho[pair_slot(state, k)] * dot_total(dots, DOT_DOWN + k))
+    return float(rho[pair_slot(state, k)] * slot_total(dots, DOT_DOWN + k))
 
 
 @wp.kernel
@@ -188,7 +179,7 @@ def second_loop(
     i = chunk_item(wp.tid(), chunk, chunks)
     newest_first = count - 1 - j
     slot = pair_slot(state, newest_first)
-    b = float(rho[slot] * dot_total(dots, DOT_UP + j))
+    b = float(rho[slot] * slot_total(dots, DOT_UP + j))
     v = r[i] + (first_loop_coefficient(state, rho, dots, newest_first) - b) * memory_s[slot, i]
     if j + 1 < count:
         row = chunk_row(wp.tid(), chunk, chunks, dots.shape[0])

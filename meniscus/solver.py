@@ -28,7 +28,7 @@ from meniscus.energies.bulk import bulk_curvature, bulk_energy, compression_deri
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
 from meniscus.energies.surface import cohesion_pair_terms
 from meniscus.kernels import kernel_grad, kernel_w
-from meniscus.parallel import chunk_item, chunk_row
+from meniscus.parallel import chunk_item, chunk_row, slot_total
 from meniscus.surface_kernel import PsiKernel
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
@@ -372,15 +372,6 @@ def energy_gradient(
     wp.atomic_add(sums, row, SUM_STEP_SQ, wp.float64(wp.dot(z, z)))
     for c in range(3):
         wp.atomic_add(sums, row, SUM_FORCE + c, wp.float64(g[c]))
-
-
-@wp.func
-def slot_total(sums: wp.array2d(dtype=wp.float64), slot: int) -> wp.float64:
-    """A sum kept per chunk (meniscus.parallel), added up in a fixed order."""
-    t = wp.float64(0.0)
-    for r in range(sums.shape[0]):
-        t += sums[r, slot]
-    return t
 
 
 @wp.kernel
