@@ -327,6 +327,7 @@ class Simulation:
             self.launch(QN.second_loop, n, [j, *mem, self.memory_rho, self.memory_dots, self.h_grad], light=True)
 
     def _drop_waiting_move(self) -> None:
+        """The accepted move that waits for its gradient difference makes no pair."""
         self.memory_state[QN.PENDING:QN.PENDING + 1].zero_()
 
     def forget_curvature(self) -> None:
@@ -456,11 +457,17 @@ class Simulation:
             "stats": self.stats.numpy().copy(), "overflow": self.neighbors.overflow.numpy().sum(keepdims=True),
             "threads": np.int64(self.launch.threads), "emitters": self.sources.state(),
             "wetness": self.wet.wetness.numpy().copy() if self.wet else np.zeros(0, np.float32),
-            # the boundary models that solver.boundary_update = "when_moved" keeps over steps
-            "boundary_model_x": self.model_x[:n].numpy().copy(),
-            "boundary_model": structured_to_unstructured(self.model[:n].numpy()),
+            **self._kept_boundary_models(n),
             **self._curvature_state(n),
         }
+
+    def _kept_boundary_models(self, n: int) -> dict[str, np.ndarray]:
+        """The boundary models, where solver.boundary_update = "when_moved" keeps them over steps
+        (elsewhere each step records its own)."""
+        if self.boundary_start != K.REFRESH:
+            return {}
+        return {"boundary_model_x": self.model_x[:n].numpy().copy(),
+                "boundary_model": structured_to_unstructured(self.model[:n].numpy())}
 
     def _curvature_state(self, n: int) -> dict[str, np.ndarray]:
         """The quasi-Newton memory, when it holds anything: never at the end of a frame (advance
@@ -490,7 +497,7 @@ class Simulation:
         if "boundary_model" in state:
             self.model_x[:n].assign(state["boundary_model_x"])
             self.model[:n].assign(unstructured_to_structured(state["boundary_model"], self.model[:1].numpy().dtype))
-        else:  # a checkpoint from before the models were kept
+        else:  # a run that did not keep them, or a checkpoint from before they were kept
             self._forget_boundary_models(0, n)
         if "curvature_state" in state:
             self.memory_s.assign(np.pad(state["curvature_s"], ((0, 0), (0, self.capacity - n), (0, 0))))
