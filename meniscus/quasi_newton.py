@@ -12,10 +12,12 @@ Pairs are kept from step to step within a frame: x* moves between steps, but the
 pairs sample (the bulk's stiffness, cohesion, the solids) barely changes, so a step starts with a
 good estimate of it (BENCHMARKS.md). A pair is taken only within a step (across two steps the
 gradients belong to different objectives). Its curvature is damped towards D's (Powell, Math.
-Programming 14, 224, 1978, with D for the Hessian estimate): where s.y < 0.2 s.D s, y becomes
-theta y + (1 - theta) D s with s.y = 0.2 s.D s. The energy is not convex (cohesion), and near
+Programming 14, 224, 1978, with D for the Hessian estimate): where s.y < DAMPING s.D s, y becomes
+theta y + (1 - theta) D s with s.y = DAMPING s.D s. The energy is not convex (cohesion), and near
 the minimum y, a difference of float32 gradients, is mostly rounding: undamped, such pairs claimed
-almost no curvature, and H stretched single particles' steps 70-fold (a resting drop shot one off).
+almost no curvature, and H stretched single particles' steps 70-fold (a resting drop shot one
+off); damped at Powell's 0.2, still 20-25-fold. At 0.5 the droplet needs 1-4% more iterations
+than at 0.2 (BENCHMARKS.md).
 """
 
 from __future__ import annotations
