@@ -52,7 +52,7 @@ def set_atomic_order(device: str, deterministic: bool) -> None:
     if not device.startswith("cuda"):
         return
     mode = wp.DeterministicMode.RUN_TO_RUN if deterministic else wp.DeterministicMode.NOT_GUARANTEED
-    for module in (solver, health, neighbors, emitters, wetness, motion):
+    for module in (solver, QN, health, neighbors, emitters, wetness, motion):
         wp.set_module_options({"deterministic": mode}, module=module)
 
 
@@ -101,7 +101,7 @@ class Simulation:
         set_atomic_order(self.device, sim.deterministic)
         self.launch = Launcher(self.device, threads or sim.threads or default_threads())
         self.graphs = StepGraphs(self.launch, sim.graph)
-        for module in (solver, health, neighbors):  # compiled here, never by two launching threads at once
+        for module in (solver, QN, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
