@@ -3,10 +3,11 @@
 The step is p = -H g, H the L-BFGS estimate of the inverse Hessian from the last MEMORY pairs
 (s, y) = (x_new - x_old, g_new - g_old) of accepted moves, started from gamma D^-1 (D the diagonal
 Gauss-Newton preconditioner at x, gamma = s.y / y.D^-1 y of the newest pair: Nocedal & Wright,
-Numerical Optimization, 2nd ed., eqs. 7.19-7.20, with D^-1 for the identity). The two-loop
-recursion is one per-particle kernel per stored pair and loop: each thread reads the dot product
-the previous kernel summed (in per-chunk rows, meniscus.parallel) and adds its share of the next,
-so a captured step runs it without the host, and the bits do not depend on the thread count.
+Numerical Optimization, 2nd ed., eqs. 7.19-7.20, with D^-1 for the identity). On CUDA the
+two-loop recursion is one per-particle kernel per stored pair and loop: each thread reads the dot
+product the previous kernel summed (in per-chunk rows, meniscus.parallel) and adds its share of
+the next, so a captured step runs it without the host. On the CPU one launch takes the particles
+in turn (two_loops_in_turn) with the same bits; the bits do not depend on the thread count.
 
 Pairs are kept from step to step within a frame: x* moves between steps, but the curvature the
 pairs sample (the bulk's stiffness, cohesion, the solids) barely changes, so a step starts with a
@@ -123,6 +124,66 @@ def first_loop_coefficient(state: wp.array(dtype=wp.int32), rho: wp.array(dtype=
     return float(rho[pair_slot(state, k)] * slot_total(dots, DOT_DOWN + k))
 
 
+@wp.func
+def first_loop_step_coefficient(k: int, state: wp.array(dtype=wp.int32), rho: wp.array(dtype=wp.float64),
+                                dots: wp.array2d(dtype=wp.float64)) -> float:
+    """What step k of the first loop takes y_{k-1} away with: a_{k-1} (0 at k = 0)."""
+    if k == 0:
+        return 0.0
+    return first_loop_coefficient(state, rho, dots, k - 1)
+
+
+@wp.func
+def first_loop_item(k: int, i: int, count: int, a_prev: float, diag: wp.array(dtype=float),
+                    memory_s: wp.array2d(dtype=wp.vec3), memory_y: wp.array2d(dtype=wp.vec3),
+                    state: wp.array(dtype=wp.int32), gamma: wp.array(dtype=wp.float64), q: wp.array(dtype=wp.vec3)) -> wp.float64:
+    """Particle i's part of step k = 0 ... count of the first loop: q -= a_{k-1} y_{k-1} (k >= 1;
+    a_prev = first_loop_step_coefficient), and its share of s_k.q (slot DOT_DOWN + k); at k =
+    count, r = gamma D^-1 q instead (D^-1 q with no pairs), and its share of y_0.r (slot DOT_UP;
+    0: the oldest pair)."""
+    v = q[i]
+    if k >= 1:
+        v = v - a_prev * memory_y[pair_slot(state, k - 1), i]
+    share = wp.float64(0.0)
+    if k < count:
+        share = wp.float64(wp.dot(memory_s[pair_slot(state, k), i], v))
+    elif count > 0:
+        v = v * (float(gamma[0]) / diag[i])
+        share = wp.float64(wp.dot(memory_y[pair_slot(state, count - 1), i], v))
+    else:
+        v = v / diag[i]
+    q[i] = v
+    return share
+
+
+@wp.func
+def first_loop_slot(k: int, count: int) -> int:
+    return wp.where(k < count, DOT_DOWN + k, DOT_UP)
+
+
+@wp.func
+def second_loop_coefficient(j: int, count: int, state: wp.array(dtype=wp.int32), rho: wp.array(dtype=wp.float64),
+                            dots: wp.array2d(dtype=wp.float64)) -> float:
+    """What step j of the second loop adds s_j with: a_j - rho_j y_j.r."""
+    newest_first = count - 1 - j
+    b = float(rho[pair_slot(state, newest_first)] * slot_total(dots, DOT_UP + j))
+    return first_loop_coefficient(state, rho, dots, newest_first) - b
+
+
+@wp.func
+def second_loop_item(j: int, i: int, count: int, c: float, memory_s: wp.array2d(dtype=wp.vec3),
+                     memory_y: wp.array2d(dtype=wp.vec3), state: wp.array(dtype=wp.int32),
+                     r: wp.array(dtype=wp.vec3)) -> wp.float64:
+    """Particle i's part of step j = 0 (oldest) ... count - 1 of the second loop: r += c s_j (c =
+    second_loop_coefficient), and its share of y_{j+1}.r (slot DOT_UP + j + 1; 0 after the newest)."""
+    newest_first = count - 1 - j
+    v = r[i] + c * memory_s[pair_slot(state, newest_first), i]
+    r[i] = v
+    if j + 1 < count:
+        return wp.float64(wp.dot(memory_y[pair_slot(state, newest_first - 1), i], v))
+    return wp.float64(0.0)
+
+
 @wp.kernel
 def first_loop(
     k: int,
@@ -137,28 +198,14 @@ def first_loop(
     chunks: int,
     chunk: int,
 ):
-    """Launch k = 0 ... MEMORY of the first loop: q -= a_{k-1} y_{k-1} (k >= 1), then the share of
-    s_k.q; at k = the pairs stored, r = gamma D^-1 q instead, and the share of y_0.r for the second
-    loop (0: the oldest pair). Launches past that do nothing."""
+    """Launch k = 0 ... MEMORY of the first loop (first_loop_item); launches past the pairs stored do nothing."""
     count = state[COUNT]
     if k > count:
         return
     i = chunk_item(wp.tid(), chunk, chunks)
-    v = q[i]
-    if k >= 1:
-        v = v - first_loop_coefficient(state, rho, dots, k - 1) * memory_y[pair_slot(state, k - 1), i]
-    row = chunk_row(wp.tid(), chunk, chunks, dots.shape[0])
-    if k < count:
-        wp.atomic_add(dots, row, DOT_DOWN + k, wp.float64(wp.dot(memory_s[pair_slot(state, k), i], v)))
-    else:
-        scale = float(1.0)
-        if count > 0:
-            scale = float(gamma[0])
-            v = v * (scale / diag[i])
-            wp.atomic_add(dots, row, DOT_UP, wp.float64(wp.dot(memory_y[pair_slot(state, count - 1), i], v)))
-        else:
-            v = v / diag[i]
-    q[i] = v
+    share = first_loop_item(k, i, count, first_loop_step_coefficient(k, state, rho, dots), diag, memory_s, memory_y,
+                            state, gamma, q)
+    wp.atomic_add(dots, chunk_row(wp.tid(), chunk, chunks, dots.shape[0]), first_loop_slot(k, count), share)
 
 
 @wp.kernel
@@ -173,20 +220,44 @@ def second_loop(
     chunks: int,
     chunk: int,
 ):
-    """Launch j = 0 (oldest) ... MEMORY - 1 of the second loop: r += s_j (a_j - rho_j y_j.r), then
-    the share of y_{j+1}.r. Launches past the pairs stored do nothing; r ends as H g."""
+    """Launch j = 0 ... MEMORY - 1 of the second loop (second_loop_item); launches past the pairs
+    stored do nothing. r ends as H g."""
     count = state[COUNT]
     if j >= count:
         return
     i = chunk_item(wp.tid(), chunk, chunks)
-    newest_first = count - 1 - j
-    slot = pair_slot(state, newest_first)
-    b = float(rho[slot] * slot_total(dots, DOT_UP + j))
-    v = r[i] + (first_loop_coefficient(state, rho, dots, newest_first) - b) * memory_s[slot, i]
-    if j + 1 < count:
-        row = chunk_row(wp.tid(), chunk, chunks, dots.shape[0])
-        wp.atomic_add(dots, row, DOT_UP + j + 1, wp.float64(wp.dot(memory_y[pair_slot(state, newest_first - 1), i], v)))
-    r[i] = v
+    share = second_loop_item(j, i, count, second_loop_coefficient(j, count, state, rho, dots), memory_s, memory_y,
+                             state, r)
+    wp.atomic_add(dots, chunk_row(wp.tid(), chunk, chunks, dots.shape[0]), DOT_UP + j + 1, share)
+
+
+@wp.kernel
+def two_loops_in_turn(
+    n: int,
+    diag: wp.array(dtype=float),
+    memory_s: wp.array2d(dtype=wp.vec3),
+    memory_y: wp.array2d(dtype=wp.vec3),
+    state: wp.array(dtype=wp.int32),
+    rho: wp.array(dtype=wp.float64),
+    gamma: wp.array(dtype=wp.float64),
+    dots: wp.array2d(dtype=wp.float64),
+    q: wp.array(dtype=wp.vec3),
+):
+    """Both loops on one thread (the CPU's way: there the per-particle launches above run on one
+    thread too, and cost more to launch than to run), adding each particle's share to the row
+    chunk_row gives it in a launch of one chunk, in the same order: the same bits."""
+    count = state[COUNT]
+    for k in range(count + 1):
+        slot = first_loop_slot(k, count)
+        a_prev = first_loop_step_coefficient(k, state, rho, dots)
+        for i in range(n):
+            share = first_loop_item(k, i, count, a_prev, diag, memory_s, memory_y, state, gamma, q)
+            dots[chunk_row(i, 0, 1, dots.shape[0]), slot] += share
+    for j in range(count):
+        c = second_loop_coefficient(j, count, state, rho, dots)
+        for i in range(n):
+            share = second_loop_item(j, i, count, c, memory_s, memory_y, state, q)
+            dots[chunk_row(i, 0, 1, dots.shape[0]), DOT_UP + j + 1] += share
 
 
 @wp.kernel

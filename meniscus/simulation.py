@@ -191,6 +191,7 @@ class Simulation:
         self.memory_theta = wp.ones(1, dtype=float, device=dev)  # the damping of the newest pair (quasi_newton.keep_pair)
         self.memory_state = wp.zeros(3, dtype=wp.int32, device=dev)  # pairs stored, next slot, a move waiting
         self.memory_dots = wp.zeros((self.launch.rows, ROW_WIDTH), dtype=wp.float64, device=dev)
+        self.recursion_in_turn = dev == "cpu"  # the recursion in one launch (tests compare it with the per-particle one)
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
         i32 = lambda: wp.zeros(1, dtype=wp.int32, device=dev)  # noqa: E731
         per_chunk = (self.launch.rows, ROW_WIDTH)  # sums kept per chunk (meniscus.parallel)
@@ -317,9 +318,14 @@ class Simulation:
         self.alpha.fill_(1.0)  # whose trials start at its own length
 
     def _direction(self) -> None:
-        """h_grad = H g by the two-loop recursion (h_grad holds g from the gradient passes)."""
+        """h_grad = H g by the two-loop recursion (h_grad holds g from the gradient passes): on the
+        CPU in one launch, elsewhere one per-particle launch per step of each loop."""
         n = self.count
         mem = [self.memory_s, self.memory_y, self.memory_state]
+        if self.recursion_in_turn:
+            self.launch.single(QN.two_loops_in_turn, [n, self.diag, *mem, self.memory_rho, self.memory_gamma,
+                                                      self.memory_dots, self.h_grad])
+            return
         for k in range(QN.MEMORY + 1):
             self.launch(QN.first_loop, n, [k, self.diag, *mem, self.memory_rho, self.memory_gamma, self.memory_dots,
                                            self.h_grad], light=True)

@@ -31,9 +31,11 @@ def simulation(threads: int) -> Simulation:
                                        "simulation": {"gravity": [0.0, 0.0, 0.0]}}), threads=threads)
 
 
+@pytest.mark.parametrize("in_turn", [True, False], ids=["one launch", "per-particle launches"])
 @pytest.mark.parametrize("stored", [0, 2, QN.MEMORY + 2])  # more than MEMORY: the ring wraps and keeps the newest
-def test_the_two_loop_recursion_matches_numpy(stored):
+def test_the_two_loop_recursion_matches_numpy(stored, in_turn):
     sim = simulation(threads=2)
+    sim.recursion_in_turn = in_turn
     n = sim.count
     rng = np.random.default_rng(stored)
     d = rng.uniform(1.0, 3.0, n)
@@ -68,3 +70,19 @@ def test_the_two_loop_recursion_matches_numpy(stored):
     assert int(sim.memory_state.numpy()[QN.COUNT]) == min(stored, QN.MEMORY)
     np.testing.assert_allclose(got, expected, rtol=2e-4, atol=2e-5 * np.abs(expected).max())
     assert (got * g).sum() > 0.0  # -H g descends
+
+
+def test_the_recursion_in_one_launch_repeats_the_per_particle_launches_bit_for_bit():
+    """The CPU's single launch adds every share in the same row and order as the per-particle
+    launches (the CUDA way) do on one chunk: a falling drop takes the same steps either way."""
+    runs = []
+    for in_turn in (True, False):
+        sim = Simulation(Scene.from_dict({"fluid": [{"shape": "sphere", "particles": 400, "center": [0.0, 0.0, 0.012]}],
+                                          "solid": [{"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.03}],
+                                          "surface_tension": {"cohesion": 0.07}}), threads=2)
+        sim.recursion_in_turn = in_turn
+        for _ in range(30):
+            sim.step()
+        runs.append(sim.positions())
+    assert int(sim.memory_state.numpy()[QN.COUNT]) > 0  # the pairs were used
+    assert np.array_equal(runs[0], runs[1])
