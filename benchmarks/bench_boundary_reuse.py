@@ -8,12 +8,17 @@ and how far the first-order model of Phi is off the exact integral on the face a
 a model may be used at (points 0.3-0.8 d0 off the skin, moved in random directions that keep them
 off it).
 Run: .venv/bin/python -m benchmarks.bench_boundary_reuse [warm_frames] [blocks] [steps]   (defaults 30 4 17)
+or  .venv/bin/python -m benchmarks.bench_boundary_reuse wavy [triangles]   (default 100000): the droplet resting
+on `meniscus bench`'s wavy plane (curved everywhere: nothing merges) with each boundary_update,
+in alternating blocks after 16 frames.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -21,6 +26,7 @@ import warp as wp
 
 from benchmarks.alternating import alternate
 from benchmarks.bench_boundary import D0, H, evaluate
+from meniscus.bench import droplet_over_plane
 from meniscus.boundary import BoundaryTerms
 from meniscus.face import procedural_head
 from meniscus.scene import COLOUR_SUPPORT
@@ -112,5 +118,25 @@ def main(warm: int = 30, blocks: int = 4, steps: int = 17) -> dict:
     return result
 
 
+def on_wavy_plane(triangles: int = 100_000, blocks: int = 2, steps: int = 5) -> dict:
+    """ms per step, iterations and the largest density error of the droplet on the wavy plane, per
+    boundary_update."""
+    folder = Path(tempfile.mkdtemp(prefix="meniscus-bench-"))
+    sims = {}
+    for update in ("every_iteration", "every_step", "when_moved"):
+        scene = droplet_over_plane(triangles, "wavy", ['simulation.device="cpu"', f'solver.boundary_update="{update}"'],
+                                   folder)
+        sims[update] = Simulation(scene)
+        sims[update].advance(16)  # to the plane
+    result = alternate(sims, blocks, steps)
+    for update, sim in sims.items():
+        result[update]["max_density_error"] = round(sim.health()["max_density_error"], 5)
+    result["triangles"] = sims["when_moved"].solids.device_triangles
+    return result
+
+
 if __name__ == "__main__":
-    print(json.dumps(main(*(int(a) for a in sys.argv[1:4]))))
+    if sys.argv[1:2] == ["wavy"]:
+        print(json.dumps(on_wavy_plane(*(int(a) for a in sys.argv[2:3]))))
+    else:
+        print(json.dumps(main(*(int(a) for a in sys.argv[1:4]))))

@@ -116,7 +116,8 @@ def test_no_simulated_triangle_is_degenerate():
 
 
 def test_a_solid_of_many_triangles_smaller_than_the_particles_gets_a_hint(tmp_path):
-    """The hint names the solid and the setting; a jittered plane as fine, merged to 2, gets none."""
+    """The hint names the solid and the settings (flat_tolerance, and boundary_update unless it keeps
+    the boundary models already); a jittered plane as fine, merged to 2, gets none."""
     from meniscus.scene import Scene, SceneWarning
     from meniscus.solids import SolidSet
 
@@ -125,12 +126,14 @@ def test_a_solid_of_many_triangles_smaller_than_the_particles_gets_a_hint(tmp_pa
     fine.vertices[:, 2] += 1e-3 * np.sin(x / 0.01) * np.sin(y / 0.01)  # curved both ways: nothing merges
     fine.export(tmp_path / "wavy.ply")
     jittered_plane(100, 1e-7).export(tmp_path / "jittered.ply")
-    for name, hinted in (("wavy", True), ("jittered", False)):
+    for name, update, hinted in (("wavy", "every_iteration", True), ("wavy", "when_moved", True),
+                                 ("jittered", "every_iteration", False)):
         scene = Scene.from_dict({"simulation": {"particle_spacing": 0.01}, "fluid": [{"shape": "sphere", "radius": 0.03}],
-                                 "solid": [{"mesh": str(tmp_path / f"{name}.ply")}]})
+                                 "solid": [{"mesh": str(tmp_path / f"{name}.ply")}], "solver": {"boundary_update": update}})
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             SolidSet.from_scene(scene, "cpu")
         hints = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
         assert bool(hints) == hinted, hints
         assert not hints or ("solid[0]" in hints[0] and "flat_tolerance" in hints[0])
+        assert not hints or (("when_moved" in hints[0]) == (update != "when_moved")) and "\n" not in hints[0]
