@@ -93,9 +93,11 @@ def test_runs_repeat_bit_for_bit_on_the_cpu(drop: Path, tmp_path: Path):
 
 
 def test_a_run_killed_mid_way_resumes_to_the_same_frames(drop: Path, tmp_path: Path):
+    # 40 frames, so that the run is still going when the kill comes after frame 5 (with the scene's 8,
+    # a fast machine or a late poll let it finish first now and then)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    assert meniscus("run", str(drop), "--out", str(whole)).returncode == 0
-    proc = subprocess.Popen([sys.executable, "-m", "meniscus.cli", "run", str(drop), "--out", str(killed)],
+    assert meniscus("run", str(drop), "--out", str(whole), "--frames", "40").returncode == 0
+    proc = subprocess.Popen([sys.executable, "-m", "meniscus.cli", "run", str(drop), "--out", str(killed), "--frames", "40"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
     while not (killed / "particles" / "00005.ply").exists() and proc.poll() is None and time.time() < deadline:
@@ -103,7 +105,7 @@ def test_a_run_killed_mid_way_resumes_to_the_same_frames(drop: Path, tmp_path: P
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     written = frame_bytes(killed)
-    assert "00008.ply" not in written, "the run ended before it could be killed"
+    assert "00040.ply" not in written, "the run ended before it could be killed"
     for name, data in written.items():  # whatever was left is whole: the same bytes as the finished run
         assert name.endswith(".ply") and data == frame_bytes(whole)[name]
     res = meniscus("run", "--resume", str(killed))
@@ -111,7 +113,7 @@ def test_a_run_killed_mid_way_resumes_to_the_same_frames(drop: Path, tmp_path: P
     assert frame_bytes(killed) == frame_bytes(whole)
     assert not list(killed.rglob("*.tmp"))
     summary = json.loads((killed / "summary.json").read_text())
-    assert summary["resumed_from_frame"] % 2 == 0 and summary["frames"] == 8
+    assert summary["resumed_from_frame"] % 2 == 0 and summary["frames"] == 40
     assert summary["steps"] == json.loads((whole / "summary.json").read_text())["steps"]
 
 
