@@ -48,24 +48,43 @@ def count_in_reach(x: wp.array(dtype=wp.vec3), mesh: wp.uint64, h: float, out: w
     out[i] = n
 
 
+class FaceIntegrals:
+    """The face of the teardrops scene on the CPU, every triangle with unit adhesion, and the
+    boundary integrals at given points (Psi at `colour_support`)."""
+
+    def __init__(self, colour_support: float = COLOUR_SUPPORT) -> None:
+        init_warp()
+        head = procedural_head()
+        self.mesh = trimesh.Trimesh(head.vertices, head.faces, process=False)
+        self.points = wp.array(self.mesh.vertices.astype(np.float32), dtype=wp.vec3)
+        self.indices = wp.array(self.mesh.faces.astype(np.int32).ravel(), dtype=wp.int32)
+        self.bvh = wp.Mesh(points=self.points, indices=self.indices)
+        self.zeros = wp.zeros(len(self.mesh.faces), dtype=wp.int32)
+        self.adhesion = wp.full(len(self.mesh.faces), 1.0, dtype=float)
+        self.psi = psi_kernel(2.0 * colour_support * H, "cpu")
+
+    def arguments(self, x: wp.array, out: wp.array) -> list:
+        """The `evaluate` kernel's arguments for points x, results into out."""
+        return [x, self.bvh.id, self.points, self.indices, self.zeros, self.zeros, self.adhesion, H, self.psi, out]
+
+    def terms(self, x: np.ndarray) -> np.ndarray:
+        """BoundaryTerms (as a numpy record array) at the points x (N, 3)."""
+        out = wp.zeros(len(x), dtype=BoundaryTerms)
+        wp.launch(evaluate, len(x), self.arguments(wp.array(x.astype(np.float32), dtype=wp.vec3), out))
+        return out.numpy()
+
+
 def main(count: int = 20000, repeats: int = 5, colour_support: float = COLOUR_SUPPORT) -> dict:
-    init_warp()
-    head = procedural_head()
-    mesh = trimesh.Trimesh(head.vertices, head.faces, process=False)
+    face = FaceIntegrals(colour_support)
+    mesh = face.mesh
     rng = np.random.default_rng(7)
     samples, faces = trimesh.sample.sample_surface(mesh, count, seed=7)
     offset = mesh.face_normals[faces] * (rng.uniform(0.2, 1.0, count)[:, None] * D0)
     x = wp.array((samples + offset).astype(np.float32), dtype=wp.vec3)
-    points = wp.array(mesh.vertices.astype(np.float32), dtype=wp.vec3)
-    indices = wp.array(mesh.faces.astype(np.int32).ravel(), dtype=wp.int32)
-    bvh = wp.Mesh(points=points, indices=indices)
-    nt = len(mesh.faces)
-    zeros = wp.zeros(nt, dtype=wp.int32)
-    adhesion = wp.full(nt, 1.0, dtype=float)
     out = wp.zeros(count, dtype=BoundaryTerms)
     reach = wp.zeros(count, dtype=wp.int32)
-    wp.launch(count_in_reach, count, [x, bvh.id, max(1.0, 2.0 * colour_support) * H, reach])
-    args = [x, bvh.id, points, indices, zeros, zeros, adhesion, H, psi_kernel(2.0 * colour_support * H, "cpu"), out]
+    wp.launch(count_in_reach, count, [x, face.bvh.id, max(1.0, 2.0 * colour_support) * H, reach])
+    args = face.arguments(x, out)
     wp.launch(evaluate, count, args)
     t0 = time.perf_counter()
     for _ in range(repeats):

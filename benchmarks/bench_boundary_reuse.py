@@ -22,15 +22,10 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-import warp as wp
 
 from benchmarks.alternating import alternate
-from benchmarks.bench_boundary import D0, H, evaluate
+from benchmarks.bench_boundary import D0, FaceIntegrals
 from meniscus.bench import droplet_over_plane
-from meniscus.boundary import BoundaryTerms
-from meniscus.face import procedural_head
-from meniscus.scene import COLOUR_SUPPORT
-from meniscus.surface_kernel import psi_kernel
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
@@ -72,25 +67,13 @@ def model_error(distances: tuple[float, ...] = (0.15, 0.3, 0.45), count: int = 4
     """Per distance (in d0): mean and 99th percentile of |Phi exact - Phi modelled| on the face, Phi's
     model recorded at points 0.3-0.8 d0 off the skin, evaluated that far from them in random
     directions that keep them at least 0.1 d0 off the skin's plane there (where particles can be)."""
-    head = procedural_head()
-    mesh = trimesh.Trimesh(head.vertices, head.faces, process=False)
+    face = FaceIntegrals()
     rng = np.random.default_rng(3)
-    samples, faces = trimesh.sample.sample_surface(mesh, count, seed=3)
+    samples, faces = trimesh.sample.sample_surface(face.mesh, count, seed=3)
     height = rng.uniform(0.3, 0.8, count) * D0
-    normal = mesh.face_normals[faces]
+    normal = face.mesh.face_normals[faces]
     recorded = samples + normal * height[:, None]
-    points = wp.array(mesh.vertices.astype(np.float32), dtype=wp.vec3)
-    indices = wp.array(mesh.faces.astype(np.int32).ravel(), dtype=wp.int32)
-    bvh = wp.Mesh(points=points, indices=indices)
-    zeros = wp.zeros(len(mesh.faces), dtype=wp.int32)
-    adhesion = wp.full(len(mesh.faces), 1.0, dtype=float)
-    psi = psi_kernel(2.0 * COLOUR_SUPPORT * H, "cpu")
-
-    def terms(x: np.ndarray) -> np.ndarray:
-        out = wp.zeros(len(x), dtype=BoundaryTerms)
-        wp.launch(evaluate, len(x), [wp.array(x.astype(np.float32), dtype=wp.vec3), bvh.id, points, indices, zeros, zeros,
-                                     adhesion, H, psi, out])
-        return out.numpy()
+    terms = face.terms
 
     at_record = terms(recorded)
     result = {}
