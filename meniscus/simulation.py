@@ -37,6 +37,7 @@ from meniscus.wetness import WetTraces
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 
 SKIN = 0.25  # neighbour skin as a fraction of h
+TRUST = 0.5 * SKIN  # how far (in h) the descent may take a particle from x*: the lists stay exact for the step
 LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
 # "when_moved": a particle's boundary model is kept over steps while the step's start stays within this
@@ -144,7 +145,7 @@ class Simulation:
         s.displacement = self.solids.displacement
         s.triangles = self.solids.device_triangles
         s.psi = self.psi
-        s.model_reach = MODEL_REACH * 0.5 * SKIN * self.scene.support
+        s.model_reach = MODEL_REACH * TRUST * self.scene.support
         return s
 
     def _fluid_params(self) -> K.FluidParams:
@@ -155,7 +156,7 @@ class Simulation:
         p = K.FluidParams()
         p.h = h
         p.psi = self.psi
-        p.trust = 0.5 * SKIN * h
+        p.trust = TRUST * h
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
         p.volume = d0**3
