@@ -1,7 +1,7 @@
 """Per-particle kernels on every CPU core, from the same kernels that run on CUDA.
 
-Warp runs a CPU launch on one thread, but releases Python's lock while it runs, so launches
-from a pool of Python threads run at once (measured: 1.6x on 2 cores for a compute-bound kernel).
+Warp runs a CPU launch on one thread; launches from several threads run at once (measured:
+1.84-2.1x on 2 cores for the droplet's density pass, shares handed over natively, `Crew`).
 The particles are dealt to `chunks` launches in blocks of BLOCK, round-robin, so that each chunk
 gets a share of every region of the fluid (particles are seeded in order, e.g. a sphere from its
 centre outwards, and cost differs between the inside, the surface and the walls). Every
@@ -16,20 +16,26 @@ on thread timing. On CUDA there is one chunk and one row.
 
 Handing a share to a thread that sleeps on a lock and waiting for it costs 100-130 us on a 2-core
 virtual machine (benchmarks/bench_thread_handoff.py): the operating system takes that long to wake
-a thread. So the helper threads (`Crew`) wait by spinning inside a Warp kernel (which runs without
-Python's lock) on a flag that the caller sets, for about a millisecond before they sleep, and the
-caller waits for them the same way; a share then costs tens of microseconds. Even so it costs more
-than a cheap kernel over a few thousand particles takes on one thread, so each kernel's launches are
-timed, shared and unshared (`ShareChoice`), and the faster way is taken; the bits are the same
-either way, as above. Where there are more threads than cores, nothing spins (a spinning thread
-would take a core from one with work).
+a thread. A helper that spins in Python's world still pays for Python's lock: it must take the lock
+to launch its share and again to report it done, 80-100 us a shared launch measured. So the helper
+threads (`Crew`) never touch Python while they work: each waits in a native loop, without the lock,
+for the caller to publish a share (a kernel's compiled entry point and its packed arguments,
+`DirectCall`), calls it, and reports it done; the caller waits for it the same way. A shared
+launch then costs about 17 us, against 3 us for one on the calling thread alone. A helper sleeps after
+about a millisecond without work. Even so a hand-off costs more than a cheap kernel over a few
+thousand particles takes on one thread, so each kernel's launches are timed, shared and unshared
+(`ShareChoice`), and the faster way is taken; the bits are the same either way, as above. Where
+there are more threads than cores, nothing spins (a spinning thread would take a core from one
+with work).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import threading
 import time
+import warnings
 import weakref
 from dataclasses import dataclass, field
 
@@ -40,7 +46,7 @@ BLOCK = 64  # particles dealt at a time (whole cache lines per thread: no false 
 ROW_WIDTH = 16  # float64 slots per row of a per-chunk sum: two cache lines, never shared by two threads
 ROWS = 4  # rows of the floating-point sums on the CPU (more where more threads run, a multiple of their count)
 EXPLORE_EVERY = 64  # launches of a kernel between two tries of the way it is not launched now
-SPIN = 4_000_000  # turns of wait_for's loop (a millisecond or so) before a waiting helper sleeps
+SPIN_SECONDS = 0.001  # how long a waiting helper spins before it sleeps
 DRIFT = 0.05  # how far a kernel's cost estimate may rise per launch (a slower launch counts only this much)
 
 
@@ -80,111 +86,197 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+# The native side of the helpers. Per helper w, 16 int64 slots of `Crew.flags` (two cache lines):
+# the caller writes the share (FN, BOUNDS, ARGS: its entry point and arguments, DirectCall) and
+# NEXT, then publishes NEXT as GIVEN with a release store; the helper, spinning on GIVEN, calls
+# the share and stores DONE, on the second line, so the caller's spin on it never fights the
+# helper's over one line. TARGET is what the caller's own wait spins for.
+GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE = 0, 1, 2, 3, 4, 5, 6, 8
+
+_PAUSE = """
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#elif defined(__aarch64__)
+        __asm__ __volatile__("yield");
+#endif
+"""
+
+
+@wp.func_native("""
+long long* t = (long long*)(flags.data) + base;
+long long done = __atomic_load_n(&t[8], __ATOMIC_RELAXED);
+int idle = 0;
+for (;;) {
+    if (__atomic_load_n(&t[0], __ATOMIC_ACQUIRE) > done) {
+        if (t[4] != 0) return;
+        ((void (*)(void*, void*))t[1])((void*)t[2], (void*)t[3]);
+        done += 1;
+        __atomic_store_n(&t[8], done, __ATOMIC_RELEASE);
+        idle = 0;
+    } else if (idle >= turns) {
+        return;
+    } else {""" + _PAUSE + """
+        idle += 1;
+    }
+}
+""")
+def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
+    """A helper's loop: call each share published in its slots, until `turns` turns pass without one
+    (with 0: the shares already published)."""
+    ...
+
+
+@wp.func_native("""
+long long* t = (long long*)(flags.data) + base;
+__atomic_store_n(&t[0], t[6], __ATOMIC_RELEASE);
+""")
+def publish_share(flags: wp.array(dtype=wp.int64), base: int):
+    """GIVEN = NEXT, ordered after the caller's writes of the share's slots."""
+    ...
+
+
+@wp.func_native("""
+long long* t = (long long*)(flags.data) + base;
+for (int k = 0; k < turns; ++k) {
+    if (__atomic_load_n(&t[8], __ATOMIC_ACQUIRE) >= t[5]) return;""" + _PAUSE + """
+}
+""")
+def await_done(flags: wp.array(dtype=wp.int64), base: int, turns: int):
+    """Spin until DONE reaches TARGET, for at most `turns` turns."""
+    ...
+
+
 @wp.kernel
-def wait_for(flags: wp.array(dtype=wp.int32), watch: int, target_at: int, report_to: int, report_from: int,
-             turns: int, scratch_at: int):
-    """Spin until flags[watch] reaches flags[target_at], for at most `turns` turns; first, when
-    report_to >= 0, copy flags[report_from] there (a helper reporting its last share done from
-    here, where it holds no Python lock that the caller would wait for). The store into `flags`
-    each turn makes the compiler load flags[watch] again (the two may alias)."""
-    if report_to >= 0:
-        flags[report_to] = flags[report_from]
-    target = flags[target_at]
-    k = int(0)
-    while k < turns:
-        flags[scratch_at] = k
-        if flags[watch] >= target:
-            break
-        k += 1
+def serve(flags: wp.array(dtype=wp.int64), base: int, turns: int):
+    run_shares(flags, base, turns)
+
+
+@wp.kernel
+def publish(flags: wp.array(dtype=wp.int64), base: int):
+    publish_share(flags, base)
+
+
+@wp.kernel
+def wait_done(flags: wp.array(dtype=wp.int64), base: int, turns: int):
+    await_done(flags, base, turns)
+
+
+# Warp versions whose CPU kernels are entered as f(launch bounds*, argument struct*), the struct
+# laid out as the recorded launch's parameters (Warp's own invoke does the same): DirectCall
+# relies on it. pyproject.toml requires one; with another, the CPU runs on one thread.
+DIRECT_CALL_VERSIONS = ((1, 20),)
+_ENTRY = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)  # ctypes drops Python's lock during the call
+
+
+def direct_calls_supported() -> bool:
+    return tuple(int(v) for v in wp.config.version.split(".")[:2]) in DIRECT_CALL_VERSIONS
+
+
+class DirectCall:
+    """A recorded CPU launch called at its compiled entry point with arguments packed once: Warp's
+    replay packs them afresh each time (about 6 us of Python a launch), and a helper's native loop
+    can call it with no Python at all (`Crew`)."""
+
+    def __init__(self, cmd: wp.Launch) -> None:
+        fields = [(arg.label, type(value)) for arg, value in zip(cmd.kernel.adj.args, cmd.params[1:])]
+        self.args = type("Arguments", (ctypes.Structure,), {"_fields_": fields})()
+        for (name, _), value in zip(fields, cmd.params[1:]):
+            setattr(self.args, name, value)
+        self.cmd = cmd  # keeps the module and the bounds alive
+        self.address = ctypes.cast(cmd.hooks.forward, ctypes.c_void_p).value
+        self.bounds_address = ctypes.addressof(cmd.params[0])
+        self.args_address = ctypes.addressof(self.args)
+        self._entry = _ENTRY(self.address)
+
+    def launch(self) -> None:
+        self._entry(self.bounds_address, self.args_address)
+
+
+def _direct(kernel: wp.Kernel, args: list) -> DirectCall:
+    return DirectCall(wp.launch(kernel, 1, args, device="cpu", record_cmd=True))
 
 
 class Crew:
-    """Helper threads 1..count-1, each launching the shares handed to it. Per helper w, 16 int32
-    slots of `flags` (a cache line): the number of shares handed to it, the number it has finished,
-    where its wait_for reads its target and its report, and scratch; the caller's waits use the
-    slots of row 0. With `turns` to spin, a helper reports each share done from the wait_for that
-    follows it, and the caller spins until it has; with none, both sleep on `wake`."""
+    """Helper threads 1..count-1, each running the shares handed to it. A helper waits in a native
+    loop (`serve`), without Python's lock, for the caller to publish a share in its slots, calls
+    the share's entry point (DirectCall) and reports it done, all without Python; a hand-off then
+    costs what two cores take to see each other's stores. After spinning `seconds` with nothing to
+    do it returns to Python and sleeps until the next share (with 0, at once: where there are more
+    threads than cores, nothing may spin). The caller waits for a share the same way."""
 
-    GIVEN, DONE, TARGET, REPORT, SCRATCH = 0, 1, 2, 3, 4
-
-    def __init__(self, count: int, turns: int) -> None:
-        self.flags = wp.zeros(16 * count, dtype=wp.int32, device="cpu")
-        self.view = self.flags.numpy()  # the same memory: writes here are seen by the spinning kernels
-        self.turns = turns  # of wait_for before sleeping; 0: sleep at once
+    def __init__(self, count: int, seconds: float) -> None:
+        self.flags = wp.zeros(16 * count, dtype=wp.int64, device="cpu")
+        self.view = self.flags.numpy()  # the same memory, written by the caller, read by the native loops
         self.given = [0] * count
-        self.tasks: list[wp.Launch | None] = [None] * count
-        self.errors: list[BaseException | None] = [None] * count
         self.asleep = [False] * count
         self.wake = threading.Condition()
         self.stopped = False
-        self.caller_waits = {w: wp.launch(wait_for, 1, [self.flags, self.slot(w, self.DONE), self.TARGET, -1, 0, turns,
-                                                        self.SCRATCH], device="cpu", record_cmd=True)
-                             for w in range(1, count)}
-        for w in range(1, count):
-            threading.Thread(target=self._serve, args=(w,), daemon=True, name=f"meniscus-{w}").start()
+        self.turns = self._turns_per_second() * seconds if seconds > 0.0 else 0
+        self.turns = int(min(self.turns, 2**31 - 1))
+        self.publish = {w: _direct(publish, [self.flags, 16 * w]) for w in range(1, count)}
+        self.waits = {w: _direct(wait_done, [self.flags, 16 * w, self.turns]) for w in range(1, count)}
+        self.helpers = [threading.Thread(target=self._serve, args=(w, _direct(serve, [self.flags, 16 * w, self.turns])),
+                                         daemon=True, name=f"meniscus-{w}") for w in range(1, count)]
+        for helper in self.helpers:
+            helper.start()
 
-    def slot(self, w: int, what: int) -> int:
-        return 16 * w + what
+    def _turns_per_second(self) -> float:
+        """How many turns of the waiting loop take a second here (slot row 0 is the caller's, free)."""
+        self.view[TARGET] = 2**62
+        probe = _direct(wait_done, [self.flags, 0, 200_000])
+        probe.launch()
+        t0 = time.perf_counter()
+        probe.launch()
+        return 200_000 / max(time.perf_counter() - t0, 1e-6)
 
-    def hand(self, w: int, task: wp.Launch) -> None:
-        """Give helper w a share to launch now."""
-        self.tasks[w] = task
+    def hand(self, w: int, share: DirectCall) -> None:
+        """Give helper w a share to run now."""
+        base = 16 * w
+        self.view[base + FN] = share.address
+        self.view[base + BOUNDS] = share.bounds_address
+        self.view[base + ARGS] = share.args_address
         self.given[w] += 1
-        self.view[self.slot(w, self.GIVEN)] = self.given[w]
+        self.view[base + NEXT] = self.given[w]
+        self.publish[w].launch()
         if self.asleep[w]:
             with self.wake:
                 self.wake.notify_all()
 
     def wait(self, w: int) -> None:
-        """Wait until helper w has launched its share; re-raises its launch's error."""
-        done = self.slot(w, self.DONE)
+        """Wait until helper w has run its share."""
+        done = 16 * w + DONE
         if self.turns:
-            self.view[self.TARGET] = self.given[w]
+            self.view[16 * w + TARGET] = self.given[w]
             while self.view[done] < self.given[w]:
-                self.caller_waits[w].launch()
+                self.waits[w].launch()
         else:
             with self.wake:
                 while self.view[done] < self.given[w]:
                     self.wake.wait()
-        if self.errors[w] is not None:
-            error, self.errors[w] = self.errors[w], None
-            raise error
 
     def stop(self) -> None:
         """End the helpers (when their launcher is collected)."""
         self.stopped = True
-        for w in range(1, len(self.tasks)):
+        for w in self.publish:
+            self.view[16 * w + STOP] = 1
             self.given[w] += 1
-            self.view[self.slot(w, self.GIVEN)] = self.given[w]
+            self.view[16 * w + NEXT] = self.given[w]
+            self.publish[w].launch()
         with self.wake:
             self.wake.notify_all()
 
-    def _serve(self, w: int) -> None:
-        view, given, done = self.view, self.slot(w, self.GIVEN), self.slot(w, self.DONE)
-        wait = wp.launch(wait_for, 1, [self.flags, given, self.slot(w, self.TARGET), done, self.slot(w, self.REPORT),
-                                       self.turns, self.slot(w, self.SCRATCH)], device="cpu", record_cmd=True)
-        count = 0
+    def _serve(self, w: int, serve_w: DirectCall) -> None:
+        view, given, done = self.view, 16 * w + GIVEN, 16 * w + DONE
         while True:
-            view[self.slot(w, self.REPORT)] = count  # the next wait reports it, from outside Python's lock
-            count += 1
-            view[self.slot(w, self.TARGET)] = count
-            wait.launch()
-            if view[given] < count:  # spun out: sleep until a share comes
-                with self.wake:
-                    self.asleep[w] = True
-                    while view[given] < count:
-                        self.wake.wait()
-                    self.asleep[w] = False
+            serve_w.launch()  # returns after `turns` turns without a share, or at the stop
+            with self.wake:
+                self.wake.notify_all()  # a caller that waits by sleeping
+                self.asleep[w] = True
+                while view[given] <= view[done] and not self.stopped:
+                    self.wake.wait()
+                self.asleep[w] = False
             if self.stopped:
                 return
-            try:
-                self.tasks[w].launch()
-            except BaseException as exc:  # handed back to the caller by wait()
-                self.errors[w] = exc
-            if not self.turns:
-                with self.wake:
-                    view[done] = count
-                    self.wake.notify_all()
 
 
 @dataclass
@@ -220,11 +312,16 @@ class Launcher:
 
     def __init__(self, device: str, threads: int) -> None:
         self.device = device
+        self.direct = device == "cpu" and direct_calls_supported()
         self.threads = threads if device == "cpu" else 1
+        if self.threads > 1 and not self.direct:
+            warnings.warn(f"simulation.threads: helper threads need warp-lang {' or '.join('%d.%d' % v for v in DIRECT_CALL_VERSIONS)} "
+                          f"(found {wp.config.version}); running on one thread", RuntimeWarning, stacklevel=2)
+            self.threads = 1
         self.rows = self.threads * -(-ROWS // self.threads) if device == "cpu" else 1  # rows of every sum
         self.crew: Crew | None = None
         self.spin(self.threads <= default_threads())  # more threads than cores: no spinning
-        self.recorded: dict[tuple, tuple[wp.Launch, list]] = {}
+        self.recorded: dict[tuple, tuple[wp.Launch | DirectCall, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
         self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
         self.choices: dict[wp.Kernel, ShareChoice] = {}
@@ -235,7 +332,7 @@ class Launcher:
         if self.crew is not None:
             self.crew.stop()
         if self.threads > 1:
-            self.crew = Crew(self.threads, SPIN if on else 0)
+            self.crew = Crew(self.threads, SPIN_SECONDS if on else 0.0)
             weakref.finalize(self, self.crew.stop)  # the helpers end with the launcher
 
     def chunks(self, n: int) -> int:
@@ -279,17 +376,21 @@ class Launcher:
         """Launch a one-thread kernel (decisions and sums), recorded like the others."""
         self._command(kernel, 1, args, None, None).launch()
 
-    def _command(self, kernel: wp.Kernel, dim: int, args: list, chunks: int | None, chunk: int | None) -> wp.Launch:
+    def _command(self, kernel: wp.Kernel, dim: int, args: list, chunks: int | None,
+                 chunk: int | None) -> wp.Launch | DirectCall:
         """A recorded launch, packed once: a step repeats the same launches, and packing the
-        arguments costs more than a light kernel (60-120 us). Arguments are taken as they are when
-        first seen: arrays and structs by identity (kept alive here), numbers by value, so a struct
-        must not be changed once it has been launched with."""
+        arguments costs more than a light kernel (60-120 us). On the CPU it is called directly
+        (DirectCall), except while a graph is captured, which records Warp's own launches.
+        Arguments are taken as they are when first seen: arrays and structs by identity (kept alive
+        here), numbers by value, so a struct must not be changed once it has been launched with."""
         key = (kernel, dim, chunks, chunk, tuple(a if isinstance(a, (int, float)) else id(a) for a in args))
         entry = self.recorded.get(key) if self.reuse else None
         if entry is None:
             full = list(args) if chunks is None else [*args, chunks, chunk]
             cmd = wp.launch(kernel, dim, full, device=self.device, record_cmd=True)
-            if not self.reuse:
-                return cmd
-            entry = self.recorded[key] = (cmd, list(args))
+            entry = (DirectCall(cmd) if self.direct else cmd, list(args))
+            if self.reuse:
+                self.recorded[key] = entry
+        if self.serial and isinstance(entry[0], DirectCall):
+            return entry[0].cmd
         return entry[0]

@@ -182,16 +182,19 @@ def test_a_kernel_is_shared_between_threads_only_where_that_is_faster():
 
 
 @pytest.mark.parametrize("spin", [True, False], ids=["spinning", "sleeping"])
-def test_helper_threads_launch_every_share_after_sleeping_and_hand_back_errors(spin):
-    """meniscus.parallel.Crew: shares handed to a helper are launched once each, also after the
-    helper spun out and slept (a pause longer than its spin); a share whose launch raises re-raises
-    in the caller's wait, and the helper goes on."""
+@pytest.mark.parametrize("threads", [2, 4])
+def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads):
+    """meniscus.parallel.Crew: every share handed to a helper's native loop runs exactly once, also
+    after the helper spun out and slept (a pause longer than its spin), and the launcher's helpers
+    end when it is collected."""
+    import gc
+
     import warp as wp
 
     from benchmarks.bench_thread_handoff import touch
     from meniscus.parallel import Launcher
 
-    launch = Launcher("cpu", 2)
+    launch = Launcher("cpu", threads)
     launch.spin(spin)
     launch.choose = False  # every launch shared
     n = 2196
@@ -199,18 +202,15 @@ def test_helper_threads_launch_every_share_after_sleeping_and_hand_back_errors(s
     for k in range(60):
         launch(touch, n, [a])
         if k % 20 == 19:
-            time.sleep(0.05)  # the helper spins about 1 ms, then sleeps
+            time.sleep(0.05)  # a spinning helper spins about 1 ms, then sleeps
     assert np.all(a.numpy() == 60.0)
-
-    class Failing:
-        def launch(self) -> None:
-            raise RuntimeError("share failed")
-
-    launch.crew.hand(1, Failing())
-    with pytest.raises(RuntimeError, match="share failed"):
-        launch.crew.wait(1)
-    launch(touch, n, [a])
-    assert np.all(a.numpy() == 61.0)
+    assert launch.crew.given[1:] == [60] * (threads - 1)
+    helpers = launch.crew.helpers
+    del launch
+    gc.collect()
+    for helper in helpers:
+        helper.join(timeout=5.0)
+        assert not helper.is_alive()
 
 
 def test_chunks_cover_every_particle_once():
