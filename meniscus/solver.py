@@ -221,13 +221,12 @@ def density_pairs(
         r2 = wp.dot(d, d)
         if r2 >= cut2:  # in the list's skin: every term below is zero
             continue
-        r = wp.sqrt(r2)
         w = float(0.0)
         if r2 < h2:
-            w = kernel_w(r, P.h)
+            w = kernel_w(wp.sqrt(r2), P.h)
         c = wp.vec4(0.0, 0.0, 0.0, 0.0)
         if P.surface != 0:
-            c = cohesion_pair_terms(d, r, P.cohesion_weight, P.psi)
+            c = cohesion_pair_terms(d, r2, P.cohesion_weight, P.psi)
         e_coh += c[0]
         sums += wp.vec4(w, c[1], c[2], c[3])
         if P.half_pairs != 0:

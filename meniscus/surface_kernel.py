@@ -15,7 +15,10 @@ resampled as cubic Hermite pieces on PSI_INTERVALS equal intervals (value and sl
 every node; within 2e-7 of each one's largest value, float32 rounding included: a fiftieth of
 the fits' own error), read from arrays. A degree-9 to 13 piece selected by a runtime index costs three to four times as much
 on the CPU (the compiler copies the constant coefficient matrix to the stack at every call:
-BENCHMARKS.md).
+BENCHMARKS.md). The fluid's pairs read psi from pieces in s = q^2 as well (PSI_SQ_INTERVALS), so
+that a pair beyond W's support needs neither a square root nor a division: the density pass
+1.05-1.08x faster. psi has odd powers of q, so in s it is rough near 0, and pairs closer than a
+quarter of the support read the pieces in q.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import warp as wp
 from meniscus.surface_tables import ETA_PSI, PF_PSI, PSI
 
 PSI_INTERVALS = wp.constant(128)  # Hermite pieces on [0, 1]
+PSI_SQ_INTERVALS = wp.constant(256)  # Hermite pieces of psi in s = q^2, on [0, 1]
+PSI_SQ_FROM = wp.constant(1.0 / 16.0)  # s where they take over: psi has odd powers of q, rough in s near 0
 
 
 @wp.struct
@@ -36,6 +41,7 @@ class PsiKernel:
     support: float  # h_psi = 2 colour_support h
     inv_support: float
     psi: wp.array(dtype=wp.vec4)  # Hermite pieces of psi (zero at q = 1)
+    psi_sq: wp.array(dtype=wp.vec4)  # of psi in s = q^2 (PSI_SQ_FROM <= s <= 1), for pairs: no square root
     pf: wp.array(dtype=wp.vec4)  # of pf_psi = q int_0^q g_psi / t^2 dt, g_psi = -int_q^1 psi t^2 dt
     eta: wp.array(dtype=wp.vec4)  # of eta_psi = int_0^q psi t dt
 
@@ -64,8 +70,12 @@ def _pieces() -> dict[str, np.ndarray]:
     q = np.linspace(0.0, 1.0, int(PSI_INTERVALS) + 1)
     psi, dpsi = _polynomial(PSI, q)
     psi[-1] = dpsi[-1] = 0.0  # Psi's support ends at q = 1
+    s = np.linspace(0.0, 1.0, int(PSI_SQ_INTERVALS) + 1)
+    psi_s, dpsi_dq = _polynomial(PSI, np.sqrt(s))
+    dpsi_ds = dpsi_dq / (2.0 * np.sqrt(np.maximum(s, s[1])))  # at s = 0 any finite slope: never read
+    psi_s[-1] = dpsi_ds[-1] = 0.0
     return {"psi": _hermite_pieces(psi, dpsi), "pf": _hermite_pieces(*_polynomial(PF_PSI, q)),
-            "eta": _hermite_pieces(*_polynomial(ETA_PSI, q))}
+            "eta": _hermite_pieces(*_polynomial(ETA_PSI, q)), "psi_sq": _hermite_pieces(psi_s, dpsi_ds)}
 
 
 def psi_kernel(support: float, device: str) -> PsiKernel:
@@ -79,17 +89,23 @@ def psi_kernel(support: float, device: str) -> PsiKernel:
 
 
 @wp.func
-def hermite_with_slope(q: float, table: wp.array(dtype=wp.vec4)) -> wp.vec2:
-    """(value, d/dq) of the Hermite pieces `table` at q, clamped to [0, 1] (the slope holds for
-    q < 1); a non-finite q reads piece 0 (a particle gone bad, which the health check stops the run
-    for, stays inside the table)."""
-    x = wp.clamp(q, 0.0, 1.0) * float(PSI_INTERVALS)
-    k = wp.min(wp.max(int(x), 0), PSI_INTERVALS - 1)
+def hermite_with_slope_in(q: float, table: wp.array(dtype=wp.vec4), intervals: int) -> wp.vec2:
+    """(value, d/dq) of the Hermite pieces `table` (`intervals` of them on [0, 1]) at q, clamped to
+    [0, 1] (the slope holds for q < 1); a non-finite q reads piece 0 (a particle gone bad, which
+    the health check stops the run for, stays inside the table)."""
+    x = wp.clamp(q, 0.0, 1.0) * float(intervals)
+    k = wp.min(wp.max(int(x), 0), intervals - 1)
     t = x - float(k)
     c = table[k]
     value = ((c[3] * t + c[2]) * t + c[1]) * t + c[0]
-    slope = ((3.0 * c[3] * t + 2.0 * c[2]) * t + c[1]) * float(PSI_INTERVALS)
+    slope = ((3.0 * c[3] * t + 2.0 * c[2]) * t + c[1]) * float(intervals)
     return wp.vec2(value, slope)
+
+
+@wp.func
+def hermite_with_slope(q: float, table: wp.array(dtype=wp.vec4)) -> wp.vec2:
+    """The same for the PSI_INTERVALS pieces in q."""
+    return hermite_with_slope_in(q, table, PSI_INTERVALS)
 
 
 @wp.func
@@ -126,14 +142,19 @@ def eta_psi_of_q(q: float, K: PsiKernel) -> float:
 
 
 @wp.func
-def pair_energy_and_force(d: wp.vec3, r: float, K: PsiKernel) -> wp.vec4:
-    """(Psi(r), grad_x_i Psi(|x_i - x_j|)) for d = x_i - x_j, r = |d|, from one read of the
-    pieces: Psi(r) = psi(r/h) / h^5, zero from r = h on. Without a branch: the density pass's pair
-    loop, which drops the pairs beyond the support before it calls this, ran 1.11-1.16x faster
-    without the early return (launched alone; about 1.03x within a step)."""
-    q = r * K.inv_support
-    vs = hermite_with_slope(q, K.psi)  # clamped to q = 1 beyond the support
+def pair_energy_and_force(d: wp.vec3, r2: float, K: PsiKernel) -> wp.vec4:
+    """(Psi(r), grad_x_i Psi(|x_i - x_j|)) for d = x_i - x_j, r2 = |d|^2: Psi(r) = psi(r/h) / h^5,
+    zero from r = h on. From psi's pieces in s = (r/h)^2, without a square root or a division
+    (grad Psi = 2 d psi'(s) / h^7), except close pairs, which read the pieces in q."""
+    s = r2 * (K.inv_support * K.inv_support)
     inv_h2 = K.inv_support * K.inv_support
-    scale = wp.where(q < 1.0, inv_h2 * inv_h2 * K.inv_support, 0.0)  # 1/h^5 within the support
-    g = d * (vs[1] * (scale * K.inv_support) / wp.max(r, 1.0e-9 * K.support))  # d = 0 if r = 0
-    return wp.vec4(vs[0] * scale, g[0], g[1], g[2])
+    scale = inv_h2 * inv_h2 * K.inv_support  # 1/h^5
+    if s < PSI_SQ_FROM:
+        r = wp.sqrt(r2)
+        vq = hermite_with_slope(r * K.inv_support, K.psi)
+        g = d * (vq[1] * (scale * K.inv_support) / wp.max(r, 1.0e-9 * K.support))  # d = 0 if r = 0
+        return wp.vec4(vq[0] * scale, g[0], g[1], g[2])
+    vs = hermite_with_slope_in(s, K.psi_sq, PSI_SQ_INTERVALS)  # clamped to s = 1 beyond the support
+    within = wp.where(s < 1.0, scale, 0.0)
+    g = d * (2.0 * vs[1] * within * inv_h2)
+    return wp.vec4(vs[0] * within, g[0], g[1], g[2])

@@ -37,7 +37,7 @@ def evaluate(qs: np.ndarray) -> np.ndarray:
 @wp.kernel
 def _pair(d: wp.array(dtype=wp.vec3), K: PsiKernel, out: wp.array(dtype=wp.vec4)):
     i = wp.tid()
-    out[i] = pair_energy_and_force(d[i], wp.length(d[i]), K)
+    out[i] = pair_energy_and_force(d[i], wp.dot(d[i], d[i]), K)
 
 
 def test_pair_energy_and_force_is_psi_and_its_gradient_and_zero_beyond_the_support():
@@ -85,6 +85,28 @@ def test_hermite_pieces_follow_the_fitted_polynomials():
     assert np.all(beyond[0, 2:] == beyond[1, 2:])  # the antiderivatives stay at their q = 1 values
     assert np.allclose(beyond[0, 2:], [polynomial(PF_PSI, np.array([1.0]))[0], polynomial(ETA_PSI, np.array([1.0]))[0]],
                        atol=2e-7 * 10)
+
+
+def test_pair_function_follows_the_fitted_polynomial_on_both_sides_of_its_switch():
+    """pair_energy_and_force reads psi's pieces in s = q^2 from q = 1/4 on and the pieces in q
+    below: on either side, and across the switch, its value is within 2e-7 of the fitted
+    polynomial's largest value and |grad Psi| within 5e-6 of the largest slope (central differences
+    of the polynomial in float64; the pieces in q are off by up to 3.3e-6 near q = 0.2, those in s
+    by 1.2e-6)."""
+    support = 1.0
+    q = np.concatenate([np.linspace(1e-3, 0.9999, 3000), 0.25 + np.linspace(-1.05e-4, 1.05e-4, 22)])  # not at 1/4 itself:
+    # there the fitted pieces of psi meet with a slope step of 0.4% (the tables take one side at every node)
+    d = np.stack([q, np.zeros_like(q), np.zeros_like(q)], axis=1).astype(np.float32)
+    out = wp.zeros(len(q), dtype=wp.vec4)
+    wp.launch(_pair, len(q), [wp.array(d, dtype=wp.vec3), psi_kernel(support, "cpu"), out])
+    res = out.numpy().astype(np.float64)
+    q32 = d[:, 0].astype(np.float64)
+    ref = polynomial(PSI, q32)
+    step = 1e-6
+    slope = (polynomial(PSI, q32 + step) - polynomial(PSI, q32 - step)) / (2.0 * step)
+    assert np.abs(res[:, 0] - ref).max() < 2e-7 * np.abs(ref).max()
+    assert np.abs(res[:, 1] - slope).max() < 5e-6 * np.abs(slope).max()
+    assert np.all(res[:, 2:] == 0.0)
 
 
 def test_psi_pieces_are_continuous_with_their_slopes_and_vanish_at_the_support():

@@ -21,9 +21,9 @@ from meniscus.surface_kernel import PsiKernel, pair_energy_and_force
 
 
 @wp.func
-def cohesion_pair_terms(d: wp.vec3, r: float, weight: float, K: PsiKernel) -> wp.vec4:
+def cohesion_pair_terms(d: wp.vec3, r2: float, weight: float, K: PsiKernel) -> wp.vec4:
     """(particle i's half of the pair (i, j) energy, d/dx_i of the pair's whole energy) at d = x_i - x_j,
-    r = |d|, weight = K_f V^2 / 2: (weight Psi, 2 weight grad Psi), from one evaluation of Psi (the
+    r2 = |d|^2, weight = K_f V^2 / 2: (weight Psi, 2 weight grad Psi), from one evaluation of Psi (the
     density pass takes both, as the gradient depends on the positions alone)."""
-    t = pair_energy_and_force(d, r, K)
+    t = pair_energy_and_force(d, r2, K)
     return wp.vec4(weight * t[0], (2.0 * weight) * t[1], (2.0 * weight) * t[2], (2.0 * weight) * t[3])
