@@ -13,7 +13,8 @@ first neighbour lists excluded):
     two triangles coplanar, yet flat to within the default solid.flat_tolerance of 1e-3 d0, so
     also simulated as 2), and wavy: z = d0 sin(2 pi x / 20 d0) sin(2 pi y / 20 d0), curved
     everywhere (radius of curvature down to 10 d0), so that only patches of a few triangles are
-    flat to within the tolerance: the cost of a finely meshed curved surface.
+    flat to within the tolerance: the cost of a finely meshed curved surface; and the wavy plane
+    again with solver.boundary_update = "when_moved" (boundary models kept while particles stay near).
 Each case reports ms per step and per 1/60 s frame, particle-steps per second, descent iterations
 and the process's peak resident memory so far (cases run from small to large, so it is the
 largest case's). The paper's claim is the triangles group: a boundary integral over the mesh, not
@@ -123,10 +124,11 @@ def cases(settings: list[str], max_particles: int, max_triangles: int, steps: in
     for n in (c for c in PARTICLE_COUNTS if c <= max_particles):
         yield f"particles {n}", lambda n=n: time_steps(Simulation(resting_block(n, settings)), steps, warmup=2)
     folder = Path(tempfile.mkdtemp(prefix="meniscus-bench-"))
-    for surface in SURFACES:
+    kept = [*settings, 'solver.boundary_update="when_moved"']
+    for surface, extra, label in [*((s, settings, s) for s in SURFACES), ("wavy", kept, "wavy when_moved")]:
         for t in (c for c in TRIANGLE_COUNTS if c <= max_triangles):
-            yield f"triangles {t} {surface}", lambda t=t, s=surface: time_steps(
-                Simulation(droplet_over_plane(t, s, settings, folder)), steps, warmup=17)
+            yield f"triangles {t} {label}", lambda t=t, s=surface, e=extra: time_steps(
+                Simulation(droplet_over_plane(t, s, e, folder)), steps, warmup=17)
 
 
 def run(device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000, steps: int = 5,

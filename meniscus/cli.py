@@ -267,7 +267,7 @@ def bench(
         fail(str(exc))
 
     def report(row: dict) -> None:
-        typer.echo(f"{row['case']:<28} {row['particles']:>8} particles {row['triangles']:>8} triangles "
+        typer.echo(f"{row['case']:<34} {row['particles']:>8} particles {row['triangles']:>8} triangles "
                    f"{row['ms_per_step']:>9.2f} ms/step {row['ms_per_frame']:>9.1f} ms/frame "
                    f"{row['particle_steps_per_second']:>10} particle-steps/s  {row['peak_rss_mib']:.0f} MiB")
 
