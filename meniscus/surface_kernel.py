@@ -146,8 +146,8 @@ def pair_energy_and_force(d: wp.vec3, r2: float, K: PsiKernel) -> wp.vec4:
     """(Psi(r), grad_x_i Psi(|x_i - x_j|)) for d = x_i - x_j, r2 = |d|^2: Psi(r) = psi(r/h) / h^5,
     zero from r = h on. From psi's pieces in s = (r/h)^2, without a square root or a division
     (grad Psi = 2 d psi'(s) / h^7), except close pairs, which read the pieces in q."""
-    s = r2 * (K.inv_support * K.inv_support)
     inv_h2 = K.inv_support * K.inv_support
+    s = r2 * inv_h2
     scale = inv_h2 * inv_h2 * K.inv_support  # 1/h^5
     if s < PSI_SQ_FROM:
         r = wp.sqrt(r2)
