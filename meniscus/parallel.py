@@ -102,24 +102,28 @@ _PAUSE = """
 """
 
 
+_SLOTS = {"GIVEN": GIVEN, "FN": FN, "BOUNDS": BOUNDS, "ARGS": ARGS, "STOP": STOP, "TARGET": TARGET, "NEXT": NEXT,
+          "DONE": DONE, "PAUSE": _PAUSE}
+
+
 @wp.func_native("""
 long long* t = (long long*)(flags.data) + base;
-long long done = __atomic_load_n(&t[8], __ATOMIC_RELAXED);
+long long done = __atomic_load_n(&t[%(DONE)d], __ATOMIC_RELAXED);
 int idle = 0;
 for (;;) {
-    if (__atomic_load_n(&t[0], __ATOMIC_ACQUIRE) > done) {
-        if (t[4] != 0) return;
-        ((void (*)(void*, void*))t[1])((void*)t[2], (void*)t[3]);
+    if (__atomic_load_n(&t[%(GIVEN)d], __ATOMIC_ACQUIRE) > done) {
+        if (t[%(STOP)d] != 0) return;
+        ((void (*)(void*, void*))t[%(FN)d])((void*)t[%(BOUNDS)d], (void*)t[%(ARGS)d]);
         done += 1;
-        __atomic_store_n(&t[8], done, __ATOMIC_RELEASE);
+        __atomic_store_n(&t[%(DONE)d], done, __ATOMIC_RELEASE);
         idle = 0;
     } else if (idle >= turns) {
         return;
-    } else {""" + _PAUSE + """
+    } else {%(PAUSE)s
         idle += 1;
     }
 }
-""")
+""" % _SLOTS)
 def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """A helper's loop: call each share published in its slots, until `turns` turns pass without one
     (with 0: the shares already published)."""
@@ -128,8 +132,8 @@ def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
 
 @wp.func_native("""
 long long* t = (long long*)(flags.data) + base;
-__atomic_store_n(&t[0], t[6], __ATOMIC_RELEASE);
-""")
+__atomic_store_n(&t[%(GIVEN)d], t[%(NEXT)d], __ATOMIC_RELEASE);
+""" % _SLOTS)
 def publish_share(flags: wp.array(dtype=wp.int64), base: int):
     """GIVEN = NEXT, ordered after the caller's writes of the share's slots."""
     ...
@@ -138,9 +142,9 @@ def publish_share(flags: wp.array(dtype=wp.int64), base: int):
 @wp.func_native("""
 long long* t = (long long*)(flags.data) + base;
 for (int k = 0; k < turns; ++k) {
-    if (__atomic_load_n(&t[8], __ATOMIC_ACQUIRE) >= t[5]) return;""" + _PAUSE + """
+    if (__atomic_load_n(&t[%(DONE)d], __ATOMIC_ACQUIRE) >= t[%(TARGET)d]) return;%(PAUSE)s
 }
-""")
+""" % _SLOTS)
 def await_done(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """Spin until DONE reaches TARGET, for at most `turns` turns."""
     ...
