@@ -213,6 +213,24 @@ def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads):
         assert not helper.is_alive()
 
 
+def test_an_unchecked_warp_version_runs_on_one_thread_with_a_warning(monkeypatch):
+    """Helper threads call kernels at their entry points, whose layout is checked for some Warp
+    versions only (parallel.DIRECT_CALL_VERSIONS): with another, one warning, one thread, and
+    launches through Warp's own replay."""
+    import warp as wp
+
+    from benchmarks.bench_thread_handoff import touch
+    from meniscus import parallel
+
+    monkeypatch.setattr(parallel, "DIRECT_CALL_VERSIONS", ())
+    with pytest.warns(RuntimeWarning, match="simulation.threads: helper threads need warp-lang"):
+        launch = parallel.Launcher("cpu", 2)
+    assert launch.threads == 1 and launch.crew is None and not launch.direct
+    a = wp.zeros(300, dtype=float, device="cpu")
+    launch(touch, 300, [a])
+    assert np.all(a.numpy() == 1.0)
+
+
 def test_chunks_cover_every_particle_once():
     from meniscus.parallel import BLOCK, chunk_size
 
