@@ -328,7 +328,7 @@ class Launcher:
         self.recorded: dict[tuple, tuple[wp.Launch | DirectCall, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
         self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
-        self.choices: dict[wp.Kernel, ShareChoice] = {}
+        self.choices: dict[tuple[wp.Kernel, str], ShareChoice] = {}
         self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
 
     def spin(self, on: bool) -> None:
@@ -347,15 +347,16 @@ class Launcher:
             parts -= 1
         return parts
 
-    def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False) -> None:
+    def __call__(self, kernel: wp.Kernel, n: int, args: list, light: bool = False, role: str = "") -> None:
         """Launch over n particles: `light` kernels (a few ns per particle) as one chunk always, as a
         thread hand-off costs more than they do; the others shared between the threads or not,
-        whichever their ShareChoice has found faster (the same bits either way)."""
+        whichever their ShareChoice has found faster (the same bits either way). A kernel whose
+        cost per particle differs by call site names the `role` of each, which learns its own choice."""
         parts = 1 if light or self.serial else self.chunks(n)
         if parts == 1:
             self._command(kernel, n, args, 1, 0).launch()
             return
-        choice = self.choices.setdefault(kernel, ShareChoice())
+        choice = self.choices.setdefault((kernel, role), ShareChoice())
         shared = choice.shared() or not self.choose
         t0 = time.perf_counter()
         if shared:

@@ -239,14 +239,17 @@ class Simulation:
                                             hs.max_compression)
 
     # --- the step -----------------------------------------------------------------------
-    def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array) -> None:
+    def _density(self, x: wp.array, fields: ParticleFields, energy: wp.array, x_pred: wp.array,
+                 integrates: bool = True) -> None:
+        """The density pass; `integrates` unless the boundary terms all come from their models (a
+        hundredth of the cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb = self.neighbors
         self.launch(K.density_pairs, self.count,
                     [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
         self.launch(K.density_energy, self.count,
                     [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,
                      *fields.arrays(), energy,
-                     self.boundary_mode, self.model_x, self.model])
+                     self.boundary_mode, self.model_x, self.model], role="" if integrates else "modelled")
 
     def _descend(self) -> None:
         self.done.zero_()
@@ -296,7 +299,7 @@ class Simulation:
         self.launch(K.trial_positions, n,
                     [self.x, self.x_pred, self.grad, self.h_grad, self.alpha, P,
                      self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
-        self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred)
+        self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred, integrates=self.boundary_refresh == 1)
         self.launch.single(K.line_search_decide,
                            [self.energy, self.energy_trial, self.sums, self.scene.model.solver.max_iterations,
                             self.alpha, self.accept, self.done, self.status, self.iterations, self.keep_gradient])

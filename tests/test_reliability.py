@@ -181,6 +181,21 @@ def test_a_kernel_is_shared_between_threads_only_where_that_is_faster():
     assert not ways[0] and ways[-10:] == [True] * 10
 
 
+def test_a_modelled_density_pass_learns_its_own_choice_of_threads():
+    """With boundary models (solver.boundary_update other than every_iteration) the density pass
+    integrates the triangles at a step's start and reads the models in its trials, a hundredth of
+    the cost: the two learn their ways apart (parallel.Launcher's roles); exact throughout, one."""
+    from meniscus import solver as K
+
+    def roles(update: str) -> set[str]:
+        sim = Simulation(Scene.load("scenes/droplet.toml", [f'solver.boundary_update="{update}"']), threads=2)
+        sim.advance(1)
+        return {role for kernel, role in sim.launch.choices if kernel is K.density_energy}
+
+    assert roles("every_step") == {"", "modelled"}
+    assert roles("every_iteration") == {""}
+
+
 @pytest.mark.parametrize("spin", [True, False], ids=["spinning", "sleeping"])
 @pytest.mark.parametrize("threads", [2, 4])
 def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads):
