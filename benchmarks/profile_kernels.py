@@ -33,7 +33,7 @@ def main(scene_file: str = "scenes/droplet.toml", warm: int = 20, frames: int = 
         seconds[name] += time.perf_counter() - t0
         calls[name] += 1
 
-    parallel.Launcher.__call__ = lambda self, kernel, n, args, light=False: timed(kernel.key, launch_many, self, kernel, n, args, light)
+    parallel.Launcher.__call__ = lambda self, kernel, n, args, light=False, role="": timed(kernel.key, launch_many, self, kernel, n, args, light, role)
     parallel.Launcher.single = lambda self, kernel, args: timed(kernel.key, launch_one, self, kernel, args)
     try:
         t0 = time.perf_counter()
