@@ -16,7 +16,7 @@ import numpy as np
 from numpy.lib.recfunctions import structured_to_unstructured, unstructured_to_structured
 import warp as wp
 
-from meniscus import emitters, health, motion, neighbors, solver, wetness
+from meniscus import emitters, health, motion, neighbors, pair_passes, solver, wetness
 from meniscus import quasi_newton as QN
 from meniscus import solver as K
 from meniscus.boundary import BoundaryTerms
@@ -232,7 +232,7 @@ class Simulation:
         rows = (self.launch.rows, n)  # the pair passes' sums (rows: parallel.chunk_row), cleared by the kernel that reads them
         self.pair_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)
-        self.pair_energy = scal()  # each particle's share of the cohesion energy (solver.density_pairs)
+        self.pair_energy = scal()  # each particle's share of the cohesion energy (pair_passes.density_pairs)
         self.energy_trace: list[float] | None = None  # when a list, each accepted energy is appended
         hs = self.scene.model.health
         self.health_monitor = HealthMonitor(self.launch, self.params.h, self.dt, self.params.rho0, hs.max_motion_per_step,
@@ -244,7 +244,7 @@ class Simulation:
         """The density pass; `integrates` unless the boundary terms all come from their models (a
         hundredth of the cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb = self.neighbors
-        self.launch(K.density_pairs, self.count,
+        self.launch(pair_passes.density_pairs, self.count,
                     [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
         self.launch(K.density_energy, self.count,
                     [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,
@@ -351,7 +351,7 @@ class Simulation:
 
     def _gradient_passes(self) -> None:
         nb, f = self.neighbors, self.fields
-        self.launch(K.gradient_pairs, self.count,
+        self.launch(pair_passes.gradient_pairs, self.count,
                     [nb.counts_inner, nb.indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
                     [self.x, self.x_pred, self.params, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
@@ -428,7 +428,7 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            self.launch(K.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
+            self.launch(pair_passes.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
             self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums])
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)

@@ -26,8 +26,7 @@ import warp as wp
 from meniscus.boundary import BoundaryTerms, boundary_integrals
 from meniscus.energies.bulk import bulk_curvature, bulk_energy, compression_derivative, expansion_derivative
 from meniscus.energies.inertia import inertia_energy, inertia_gradient
-from meniscus.energies.surface import cohesion_pair_terms
-from meniscus.kernels import kernel_grad, kernel_w
+from meniscus.kernels import kernel_w
 from meniscus.parallel import chunk_item, chunk_row, slot_total
 from meniscus.surface_kernel import PsiKernel
 
@@ -165,17 +164,6 @@ def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3)
 
 
 @wp.func
-def pair_reach_sq(P: FluidParams) -> float:
-    """The squared distance beyond which a listed pair adds nothing: the larger of W's and Psi's supports."""
-    return wp.max(P.h * P.h, P.psi.support * P.psi.support)
-
-
-@wp.func
-def add_to_row(rows: wp.array2d(dtype=wp.vec4), row: int, j: int, value: wp.vec4):
-    rows[row, j] = rows[row, j] + value
-
-
-@wp.func
 def take_rows(rows: wp.array2d(dtype=wp.vec4), i: int) -> wp.vec4:
     """Particle i's pair sums, added over the rows in a fixed order, and the rows cleared for the
     next pass."""
@@ -184,55 +172,6 @@ def take_rows(rows: wp.array2d(dtype=wp.vec4), i: int) -> wp.vec4:
         total += rows[r, i]
         rows[r, i] = wp.vec4(0.0, 0.0, 0.0, 0.0)
     return total
-
-
-@wp.kernel
-def density_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    done: wp.array(dtype=wp.int32),
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    pair_energy: wp.array(dtype=float),
-    chunks: int,
-    chunk: int,
-):
-    """The pair sums of the density pass in this block's row (meniscus.parallel.chunk_row):
-    (sum_j W_ij, the cohesion's gradient on i) and, in pair_energy[i], i's share of the cohesion
-    energy. The cohesion's gradient depends on the positions alone, so it is taken here, from the
-    same evaluation of Psi as its energy, and the gradient pass needs only the pairs within h.
-    W is symmetric and the gradient antisymmetric, so with half lists each pair adds its mirror to
-    j (half the kernel evaluations; the gather of full lists would count every pair twice), and
-    i keeps the whole pair's energy."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    if done[0] != 0:
-        return
-    xi = x[i]
-    sums = wp.vec4(0.0, 0.0, 0.0, 0.0)
-    e_coh = float(0.0)
-    base = i * P.max_neighbors
-    h2 = P.h * P.h
-    cut2 = pair_reach_sq(P)
-    for k in range(nbr_count[i]):
-        j = nbr_index[base + k]
-        d = xi - x[j]
-        r2 = wp.dot(d, d)
-        if r2 >= cut2:  # in the list's skin: every term below is zero
-            continue
-        w = float(0.0)
-        if r2 < h2:
-            w = kernel_w(wp.sqrt(r2), P.h)
-        c = wp.vec4(0.0, 0.0, 0.0, 0.0)
-        if P.surface != 0:
-            c = cohesion_pair_terms(d, r2, P.cohesion_weight, P.psi)
-        e_coh += c[0]
-        sums += wp.vec4(w, c[1], c[2], c[3])
-        if P.half_pairs != 0:
-            add_to_row(pair_sums, row, j, wp.vec4(w, -c[1], -c[2], -c[3]))
-    add_to_row(pair_sums, row, i, sums)
-    pair_energy[i] = e_coh * float(1 + P.half_pairs)
 
 
 @wp.kernel
@@ -260,7 +199,7 @@ def density_energy(
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
     part (what the solid's term sees), f'', the adhesion and cohesion gradients, and the energy
-    sum, from the pair sums of `density_pairs`."""
+    sum, from the pair sums of `meniscus.pair_passes.density_pairs`."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
@@ -282,53 +221,6 @@ def density_energy(
         cohesion_grad[i] = wp.vec3(pairs[1], pairs[2], pairs[3])
         e += pair_energy[i] + P.volume * b.adhesion
     wp.atomic_add(energy, chunk_row(wp.tid(), chunk, chunks, energy.shape[0]), 0, wp.float64(e))
-
-
-@wp.kernel
-def gradient_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    fp: wp.array(dtype=float),
-    fpp: wp.array(dtype=float),
-    pair_force: wp.array2d(dtype=wp.vec4),
-    pair_grad_w: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """The pair sums of the gradient pass in this block's rows, over the pairs within h (nbr_count:
-    the lists' counts_inner): the bulk's force on i, V0 m (f'_i + f'_j) gradW_ij (xyz; w: sum_j
-    f''_j |gradW_ij|^2, for D), and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or,
-    for the curvature, symmetric with i and j swapped, so with half lists each pair adds its
-    mirror to j."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
-    xi = x[i]
-    force = wp.vec3(0.0, 0.0, 0.0)
-    grad_w = wp.vec3(0.0, 0.0, 0.0)
-    curv = float(0.0)
-    base = i * P.max_neighbors
-    h2 = P.h * P.h
-    fp_i = fp[i]
-    fpp_i = fpp[i]
-    for k in range(nbr_count[i]):
-        j = nbr_index[base + k]
-        d = xi - x[j]
-        r2 = wp.dot(d, d)
-        if r2 >= h2:
-            continue
-        gw = kernel_grad(d, wp.sqrt(r2), P.h)
-        f = (P.volume * P.mass * (fp_i + fp[j])) * gw
-        gg = wp.dot(gw, gw)
-        force += f
-        grad_w += gw
-        curv += fpp[j] * gg
-        if P.half_pairs != 0:
-            add_to_row(pair_force, row, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
-            add_to_row(pair_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
-    add_to_row(pair_force, row, i, wp.vec4(force[0], force[1], force[2], curv))
-    add_to_row(pair_grad_w, row, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
 
 
 @wp.kernel
@@ -660,40 +552,6 @@ def remove_momentum_residual(v: wp.array(dtype=wp.vec3), residual: wp.array(dtyp
     i = chunk_item(wp.tid(), chunk, chunks)
     f = wp.vec3(float(residual[0]), float(residual[1]), float(residual[2]))
     v[i] = v[i] - scale * f
-
-
-@wp.kernel
-def xsph_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    rho: wp.array(dtype=float),
-    P: FluidParams,
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this block's row: antisymmetric, so
-    with half lists each pair adds its negative to j."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    xi = x[i]
-    vi = v[i]
-    acc = wp.vec3(0.0, 0.0, 0.0)
-    rho_i = rho[i]
-    base = i * P.max_neighbors
-    h2 = P.h * P.h
-    for k in range(nbr_count[i]):
-        j = nbr_index[base + k]
-        d = xi - x[j]
-        r2 = wp.dot(d, d)
-        if r2 < h2:
-            a = (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
-            acc += a
-            if P.half_pairs != 0:
-                add_to_row(pair_sums, row, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
-    add_to_row(pair_sums, row, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
 
 
 @wp.kernel
