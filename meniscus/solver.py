@@ -83,6 +83,7 @@ EXACT = wp.constant(0)  # boundary_mode: integrate the triangles
 RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
 MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update "every_step" or K)
 REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from its recorded point, else MODEL
+FREE_MARGIN = wp.constant(1.01)  # a query radius's margin over float rounding (predict)
 
 
 @wp.func
@@ -107,6 +108,14 @@ def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, mode
     b.phi = b.phi - wp.dot(b.n_w, dx)
     b.adhesion = b.adhesion - wp.dot(b.adhesion_n, dx)
     return b
+
+
+@wp.func
+def nothing_within(x: wp.vec3, radius: float, S: SolidParams) -> bool:
+    """No triangle within `radius` of x."""
+    if S.triangles == 0:
+        return True
+    return not wp.mesh_query_point_no_sign(S.mesh, x, radius).result
 
 
 @wp.kernel
@@ -134,24 +143,33 @@ def predict(
     region: the pressure that holds a resting fluid up changes little from step to step.
     clear = 1 where no triangle lies within `reach` (the trust radius plus the gap) of x*: every
     point of the step's trust region is then free, so its trials need no collision test
-    (reach <= 0: always test)."""
+    (reach <= 0: always test). Where no triangle lies within reach of both moves and of that
+    region (one query around x), the moves are taken as they are, with the same bits as the
+    collision tests give there (the teardrops scene: most particles off the face's film)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
-    x_start[i] = x[i] - carry[i]
-    xp = constrained_move(x[i], x[i] + dt * vi, S, gap)
-    x_pred[i] = xp
-    far = 1
-    if reach <= 0.0:
-        far = 0
-    elif S.triangles > 0:
-        if wp.mesh_query_point_no_sign(S.mesh, xp, reach).result:
-            far = 0
-    clear[i] = far
+    x0 = x[i]
+    x_start[i] = x0 - carry[i]
     c = correction[i]
     size = wp.length(c)
     if size > trust:
         c = c * (trust / size)
+    move = dt * vi
+    if nothing_within(x0, FREE_MARGIN * (wp.length(move) + wp.max(reach, trust + gap)), S):
+        xp = x0 + move
+        x_pred[i] = xp
+        clear[i] = wp.where(reach > 0.0, 1, 0)
+        x[i] = xp + c
+        return
+    xp = constrained_move(x0, x0 + move, S, gap)
+    x_pred[i] = xp
+    far = 1
+    if reach <= 0.0:
+        far = 0
+    elif not nothing_within(xp, reach, S):
+        far = 0
+    clear[i] = far
     x[i] = constrained_move(xp, xp + c, S, gap)
 
 

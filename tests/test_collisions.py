@@ -105,3 +105,60 @@ def test_grazing_moves_keep_the_gap_and_a_steep_one_then_stays_out():
               device="cpu")
     assert lowest.numpy().min() > 0.99 * gap, lowest.numpy().min() / gap
     assert out.numpy()[:, 2].min() > 0.99 * gap
+
+
+@wp.kernel
+def _predict_by_collision_tests(solids: SolidParams, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                                correction: wp.array(dtype=wp.vec3), dt: float, gap: float, trust: float,
+                                reach: float, x_pred: wp.array(dtype=wp.vec3), x_out: wp.array(dtype=wp.vec3),
+                                clear: wp.array(dtype=wp.int32)):
+    """What solver.predict gives with every move tested (no gravity, nothing carried)."""
+    i = wp.tid()
+    xp = constrained_move(x[i], x[i] + dt * v[i], solids, gap)
+    x_pred[i] = xp
+    clear[i] = wp.where(wp.mesh_query_point_no_sign(solids.mesh, xp, reach).result, 0, 1)
+    c = correction[i]
+    if wp.length(c) > trust:
+        c = c * (trust / wp.length(c))
+    x_out[i] = constrained_move(xp, xp + c, solids, gap)
+
+
+def test_prediction_skips_collision_tests_only_where_they_find_nothing():
+    """solver.predict takes a particle's moves untested where one query finds no triangle within
+    their reach: the same bits as testing them, for particles from inside the gap of a sphere's
+    surface to four trust radii off it, moving towards it, away and along, with corrections up to twice the
+    trust radius."""
+    from meniscus import solver as K
+
+    scene = Scene.from_dict({
+        "fluid": [{"shape": "box", "center": [0.0, 0.0, 0.08], "size": [0.01, 0.01, 0.01]}],
+        "solid": [{"shape": "sphere", "radius": 0.03}],
+    })
+    sim = Simulation(scene, threads=1)
+    gap, trust = sim.gap, sim.params.trust
+    rng = np.random.default_rng(5)
+    n = 4096
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    reach = trust + gap
+    x = direction * (0.03 + np.where(rng.uniform(size=(n, 1)) < 0.2, rng.uniform(0.5, 4.0, (n, 1)) * gap,
+                                     rng.uniform(0.0, 4.0, (n, 1)) * reach))
+    v = rng.normal(0.0, 1.0, (n, 3)) * rng.uniform(0.0, 1.0, (n, 1))
+    correction = rng.normal(size=(n, 3)) * rng.uniform(0.0, 2.0, (n, 1)) * trust / np.sqrt(3.0)
+    arrays = {name: wp.array(a.astype(np.float32), dtype=wp.vec3, device="cpu")
+              for name, a in (("x", x), ("v", v), ("correction", correction))}
+    x_pred, x_out = (wp.zeros(n, dtype=wp.vec3, device="cpu") for _ in range(2))
+    clear = wp.zeros(n, dtype=wp.int32, device="cpu")
+    wp.launch(_predict_by_collision_tests, n, [sim.solid_params, arrays["x"], arrays["v"], arrays["correction"], sim.dt,
+                                               gap, trust, reach, x_pred, x_out, clear], device="cpu")
+    x_in = wp.clone(arrays["x"])
+    got_pred, got_clear = wp.zeros_like(x_pred), wp.zeros_like(clear)
+    wp.launch(K.predict, n, [x_in, arrays["v"], wp.zeros_like(x_pred), got_pred, wp.vec3(0.0, 0.0, 0.0), sim.dt,
+                             sim.solid_params, gap, arrays["correction"], trust, wp.zeros_like(x_pred), reach, got_clear,
+                             1, 0], device="cpu")
+    untested = np.linalg.norm(x, axis=1) - 0.03 > 1.01 * (sim.dt * np.linalg.norm(v, axis=1) + reach) + 1e-6
+    assert 0.2 < untested.mean() < 0.9  # both ways taken
+    assert 0.0 < clear.numpy().mean() < 1.0
+    np.testing.assert_array_equal(got_pred.numpy(), x_pred.numpy())
+    np.testing.assert_array_equal(x_in.numpy(), x_out.numpy())
+    np.testing.assert_array_equal(got_clear.numpy(), clear.numpy())
