@@ -8,7 +8,7 @@ capture_if, CUDA 12.4+), so the host never waits inside a step.
 
 A graph replays the launches of the step it was captured from, with the same arguments, so it is
 kept per `key`: the particle count and whatever host state decides which launches a step makes.
-The first step with a new key runs eagerly (any allocation a launch needs, such as the hash grid's,
+The first step with a new key runs eagerly (any allocation a launch needs, such as the sort's scratch,
 happens then, never inside a capture); the next one is captured and every later one replays it.
 If a capture fails (an older driver without conditional nodes, an operation Warp cannot record),
 graphs are switched off with one warning and the step runs eagerly, as with `simulation.graph =

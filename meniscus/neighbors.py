@@ -1,7 +1,14 @@
 """Particle neighbour lists with a skin, kept over steps while the particles stay near.
 
-A Warp hash grid finds, for every particle, all others within h + skin + 2 slack of its predicted
-position; the descent then loops over these compact lists. The lists stay exact for a step because
+A cell grid finds, for every particle, all others within h + skin + 2 slack of its predicted
+position; the descent then loops over these compact lists. The particles are sorted by cell
+(cells a little wider than the lists' radius, hashed into 2^18 buckets that wrap around, so any
+domain fits), with their positions copied in that order, so a particle reads its candidates from
+contiguous memory. Half lists (each pair once) look in 14 of the 27 cells around a particle: its
+own, for particles of higher index, and the 13 on one side of it, so each pair of neighbouring
+cells is searched from one of the two only; of those, only cells whose box comes within the
+radius of the particle. A droplet's build is 1.3x faster than with Warp's hash grid, whose
+query visits all 27 cells (BENCHMARKS.md). The lists stay exact for a step because
 the descent keeps every particle within skin/2 of its predicted position (a trust region,
 `meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
 lists were built: on the CPU they are rebuilt only when some particle has drifted further, and
@@ -44,14 +51,73 @@ def split_band(xi: wp.vec3, x: wp.array(dtype=wp.vec3), indices: wp.array(dtype=
     return lo
 
 
+BUCKET_BITS = wp.constant(6)  # buckets per axis: 2^6, so 2^18 in all (the sort's key bits: 3 * BUCKET_BITS)
+BUCKET_MASK = wp.constant(63)
+# cells of radius / CELL_REACH, so a particle's neighbours lie within CELL_REACH cells of its own
+# (at 2, fewer candidates and more cells: no faster)
+CELL_REACH = wp.constant(1)
+STENCIL = wp.constant(3)  # 2 CELL_REACH + 1 cells along each axis
+CELL_MARGIN = 1.001  # cell width over radius / CELL_REACH: whatever the rounding of a position to its cell
+
+
+@wp.func
+def cell_of(x: wp.vec3, inv_width: float) -> wp.vec3i:
+    return wp.vec3i(int(wp.floor(x[0] * inv_width)), int(wp.floor(x[1] * inv_width)), int(wp.floor(x[2] * inv_width)))
+
+
+@wp.func
+def bucket_of(c: wp.vec3i) -> int:
+    """The bucket of cell c: its coordinates modulo 2^BUCKET_BITS. Cells that share a bucket are at
+    least 2^BUCKET_BITS - 2 cells apart, so of the 3^3 cells around a particle no two share one,
+    and a particle found in a bucket within the lists' radius lies in the cell looked for."""
+    return (((c[0] & BUCKET_MASK) << BUCKET_BITS) + (c[1] & BUCKET_MASK)) * (BUCKET_MASK + 1) + (c[2] & BUCKET_MASK)
+
+
+@wp.kernel
+def bucket_keys(x: wp.array(dtype=wp.vec3), inv_width: float, keys: wp.array(dtype=wp.int32),
+                ids: wp.array(dtype=wp.int32), chunks: int, chunk: int):
+    i = chunk_item(wp.tid(), chunk, chunks)
+    keys[i] = bucket_of(cell_of(x[i], inv_width))
+    ids[i] = i
+
+
+@wp.kernel
+def mark_buckets(keys: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3), count: int,
+                 start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), x_sorted: wp.array(dtype=wp.vec3),
+                 chunks: int, chunk: int):
+    """Each occupied bucket's range [start, end) of the particles sorted by bucket, and their
+    positions in that order. Buckets left empty keep the ranges of earlier builds: a range counts
+    only where it starts inside this build's particles at an entry of its own bucket (`occupied`)."""
+    k = chunk_item(wp.tid(), chunk, chunks)
+    key = keys[k]
+    if k == 0 or keys[k - 1] != key:
+        start[key] = k
+    if k == count - 1 or keys[k + 1] != key:
+        end[key] = k + 1
+    x_sorted[k] = x[ids[k]]
+
+
+@wp.func
+def occupied(b: int, start: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32), count: int) -> bool:
+    """Bucket b holds particles of this build: its recorded start is one of them and of its bucket
+    (a bucket that holds any had its range written by this build)."""
+    first = start[b]
+    return first < count and keys[first] == b
+
+
 @wp.kernel
 def build_lists(
-    grid: wp.uint64,
     x: wp.array(dtype=wp.vec3),
+    x_sorted: wp.array(dtype=wp.vec3),
+    keys: wp.array(dtype=wp.int32),
+    ids: wp.array(dtype=wp.int32),
+    start: wp.array(dtype=wp.int32),
+    end: wp.array(dtype=wp.int32),
+    count: int,
+    inv_width: float,
     radius: float,
     support: float,
     inner_support: float,
-    count: int,
     max_neighbors: int,
     half: int,
     counts: wp.array(dtype=wp.int32),
@@ -61,10 +127,11 @@ def build_lists(
     chunks: int,
     chunk: int,
 ):
-    """Every other particle within `radius` (with `half`, only those of higher index) in bands by
-    distance: within `inner_support`, then within `support`, then the skin; and counts_inner[i]
-    entries from the start that hold every particle that can come within `inner_support` while
-    the lists stay valid (those within inner_support + radius - support: the skin's width).
+    """Every other particle within `radius` (with `half`, each pair under one of its two particles)
+    in bands by distance: within `inner_support`, then within `support`, then the skin; and
+    counts_inner[i] entries from the start that hold every particle that can come within
+    `inner_support` while the lists stay valid (those within inner_support + radius - support:
+    the skin's width).
 
     The pair loops test each entry against the supports; with the list in that order each test goes
     the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
@@ -78,22 +145,38 @@ def build_lists(
     base = i * max_neighbors
     inner = int(0)
     skin = int(0)
-    query = wp.hash_grid_query(grid, xi, radius)
-    j = int(0)
-    while wp.hash_grid_query_next(query, j):
-        if j < count and (j > i or (half == 0 and j != i)):
-            d = xi - x[j]
+    cell = cell_of(xi, inv_width)  # as bucket_keys found it: the same float
+    width = 1.0 / inv_width
+    own = (STENCIL * STENCIL * STENCIL - 1) // 2
+    first = wp.where(half != 0, own, 0)  # the cells in turn: `own` is the particle's, those after it one side of it
+    for offset in range(first, STENCIL * STENCIL * STENCIL):
+        o = wp.vec3i(offset // (STENCIL * STENCIL) - CELL_REACH, (offset // STENCIL) % STENCIL - CELL_REACH,
+                     offset % STENCIL - CELL_REACH)
+        gap = wp.vec3(0.0, 0.0, 0.0)  # from xi to the cell's box
+        for a in range(3):
+            lo = float(cell[a] + o[a]) * width
+            gap[a] = wp.max(wp.max(lo - xi[a], xi[a] - (lo + width)), 0.0)
+        if wp.dot(gap, gap) >= r2:
+            continue
+        b = bucket_of(cell + o)
+        if not occupied(b, start, keys, count):
+            continue
+        lower_too = wp.where(offset != own or half == 0, 1, 0)  # in its own cell a half list takes higher indices only
+        for k in range(start[b], end[b]):
+            d = xi - x_sorted[k]
             d2 = wp.dot(d, d)
-            if d2 < r2:
-                if inner + skin < max_neighbors:
-                    # written to both ends, kept at one: no branch on which (it would go either way)
-                    indices[base + inner] = j
-                    indices[base + max_neighbors - 1 - skin] = j
-                    within = wp.where(d2 < s2, 1, 0)
-                    inner += within
-                    skin += 1 - within
-                else:
-                    wp.atomic_add(overflow, chunk, 1)
+            j = ids[k]
+            # taken or not, without a branch on it (which way it goes is close to random)
+            take = wp.where(d2 < r2, 1, 0) * wp.where(j > i, 1, wp.where(j < i, lower_too, 0))
+            if inner + skin < max_neighbors:
+                # written to both ends, kept at one or neither
+                indices[base + inner] = j
+                indices[base + max_neighbors - 1 - skin] = j
+                within = take * wp.where(d2 < s2, 1, 0)
+                inner += within
+                skin += take - within
+            elif take != 0:
+                wp.atomic_add(overflow, chunk, 1)
     for k in range(skin):  # forwards: each write lands below every entry still to be read
         indices[base + inner + k] = indices[base + max_neighbors - skin + k]
     counts[i] = inner + skin
@@ -125,7 +208,7 @@ class NeighborLists:
     `inner_support` first, then those within `support`, then the rest; the first counts_inner[i]
     entries of particle i hold all that can be within `inner_support` while the lists are valid
     (the pairs may shrink by radius - support until then). With `half`, each pair is
-    listed once, under its lower index: pair loops then add each pair's mirror to the other
+    listed once, under one of its particles: pair loops then add each pair's mirror to the other
     particle (meniscus.solver), half the kernel evaluations; CPU loops do so (threads summing into
     their own rows: no two write the same value), CUDA keeps full lists and gathers.
 
@@ -144,7 +227,13 @@ class NeighborLists:
         self.inner_support = support if inner_support is None else inner_support  # and within it, first of all
         self.launch = launch
         self.max_neighbors = max_neighbors
-        self.grid = wp.HashGrid(64, 64, 64, device=device)
+        buckets = 1 << (3 * BUCKET_BITS)
+        self.bucket_start = wp.zeros(buckets, dtype=wp.int32, device=device)
+        self.bucket_end = wp.zeros(buckets, dtype=wp.int32, device=device)
+        self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=device)  # the sort's room: twice the particles
+        self.ids = wp.zeros(2 * capacity, dtype=wp.int32, device=device)
+        self.x_sorted = wp.zeros(capacity, dtype=wp.vec3, device=device)
+        self.inv_width = CELL_REACH / (CELL_MARGIN * radius)
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.counts_inner = wp.zeros(capacity, dtype=wp.int32, device=device)  # the entries that can be within inner_support
         self.indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
@@ -180,8 +269,16 @@ class NeighborLists:
             wp.copy(self.x_built, x, count=count)
 
     def _build(self, x: wp.array, count: int) -> None:
-        self.grid.build(x[:count], self.radius)
+        self._sort(x, count)
         self.launch(build_lists, count,
-                    [self.grid.id, x, self.radius, self.support, self.inner_support, count, self.max_neighbors,
-                     int(self.half), self.counts, self.counts_inner, self.indices, self.overflow])
+                    [x, self.x_sorted, self.keys, self.ids, self.bucket_start, self.bucket_end, count, self.inv_width,
+                     self.radius, self.support, self.inner_support, self.max_neighbors, int(self.half), self.counts,
+                     self.counts_inner, self.indices, self.overflow])
         self.builds += 1
+
+    def _sort(self, x: wp.array, count: int) -> None:
+        """The particles sorted by bucket, each bucket's range, and the positions in that order."""
+        self.launch(bucket_keys, count, [x, self.inv_width, self.keys, self.ids], light=True)
+        wp.utils.radix_sort_pairs(self.keys, self.ids, count, 0, 3 * BUCKET_BITS)
+        self.launch(mark_buckets, count, [self.keys, self.ids, x, count, self.bucket_start, self.bucket_end, self.x_sorted],
+                    light=True)

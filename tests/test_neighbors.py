@@ -15,9 +15,9 @@ from meniscus.simulation import Simulation
 @pytest.mark.parametrize("threads, half, support", [(1, False, 0.015), (2, False, 0.015), (2, True, 0.015),
                                                     (2, True, 0.0165)])
 def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: bool, support: float) -> None:
-    """Full lists hold every neighbour; half lists each pair once, under its lower index. The first
-    counts_inner entries are those within inner + (radius - support), which lies within the skin
-    (support 0.015) or within the second band (0.0165)."""
+    """Full lists hold every neighbour; half lists each pair once, under one of its two particles.
+    The first counts_inner entries are those within inner + (radius - support), which lies within
+    the skin (support 0.015) or within the second band (0.0165)."""
     rng = np.random.default_rng(7)
     n, radius, inner = 1500, 0.018, 0.012
     near = inner + radius - support
@@ -29,20 +29,34 @@ def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: 
     counts_inner = lists.counts_inner.numpy()
     assert lists.overflow.numpy().sum() == 0
     xd = x.astype(np.float64)
+    partners = listed_partners(counts, indices) if half else [indices[i, :counts[i]] for i in range(n)]
     for i in range(0, n, 7):
         dist = np.linalg.norm(xd - xd[i], axis=1)
-        expected = set(np.flatnonzero((dist < radius) & (np.arange(n) > i if half else True))) - {i}
+        expected = set(np.flatnonzero(dist < radius)) - {i}
+        assert sorted(partners[i]) == sorted(expected)  # each once (half: in the two particles' lists together)
         row = indices[i, :counts[i]]
-        assert sorted(row) == sorted(expected)
         band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
         assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
         assert np.all(dist[row[:counts_inner[i]]] < near) and np.all(dist[row[counts_inner[i]:]] >= near)
 
 
-def pairs_within(x: np.ndarray, i: int, radius: float, half: bool = False) -> set[int]:
-    """The particles within `radius` of particle i (with `half`, of those only the ones of higher index)."""
+def listed_partners(counts: np.ndarray, indices: np.ndarray, entries: np.ndarray | None = None) -> list[list[int]]:
+    """Per particle, every particle whose list holds it or that its list holds (a pair listed
+    twice appears twice): with half lists, its partners; of each list the first `entries` (all)."""
+    n = len(indices)
+    entries = counts[:n] if entries is None else entries[:n]
+    partners: list[list[int]] = [[] for _ in range(n)]
+    for i in range(n):
+        for j in indices[i, :entries[i]]:
+            partners[i].append(int(j))
+            partners[int(j)].append(i)
+    return partners
+
+
+def pairs_within(x: np.ndarray, i: int, radius: float) -> set[int]:
+    """The particles within `radius` of particle i."""
     dist = np.linalg.norm(x.astype(np.float64) - x[i], axis=1)
-    return set(np.flatnonzero(dist < radius)) - set(range(i + 1 if half else 0)) - {i}
+    return set(np.flatnonzero(dist < radius)) - {i}
 
 
 def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> None:
@@ -94,7 +108,32 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
         x, n, width = sim.positions(), sim.count, lists.max_neighbors
         counts, indices = lists.counts.numpy(), lists.indices.numpy()[: n * width].reshape(n, width)
         counts_inner = lists.counts_inner.numpy()
+        partners, inner_partners = listed_partners(counts, indices), listed_partners(counts, indices, counts_inner)
         for i in range(0, n, 3):
-            assert pairs_within(x, i, reach, half=True) <= set(indices[i, :counts[i]])
-            assert pairs_within(x, i, scene.support, half=True) <= set(indices[i, :counts_inner[i]])
+            assert len(set(partners[i])) == len(partners[i])  # no pair listed under both particles
+            assert pairs_within(x, i, reach) <= set(partners[i])
+            assert pairs_within(x, i, scene.support) <= set(inner_partners[i])
     assert 1 < lists.builds <= 0.75 * steps  # 23 of 40 when written
+
+
+@pytest.mark.parametrize("half", [False, True])
+def test_cells_that_share_a_bucket_give_no_false_pairs(half: bool) -> None:
+    """Cells 64 apart share a bucket (neighbors.bucket_of wraps): clusters of particles at negative
+    and positive coordinates, 64 and 128 cells apart along each axis, each find exactly their own
+    neighbours, and a rebuild with fewer particles (earlier builds' ranges left in the buckets)
+    does so too."""
+    rng = np.random.default_rng(3)
+    radius = 0.018
+    width = 1.001 * radius  # the cell width (neighbors.CELL_MARGIN)
+    centres = np.array([[a * 64 * width, b * 64 * width, c * 64 * width]
+                        for a in (-2, -1, 0, 1) for b in (-1, 0) for c in (0, 2)]) + 0.3 * width
+    x = (centres[:, None, :] + rng.normal(0.0, 0.6 * radius, (len(centres), 60, 3))).reshape(-1, 3).astype(np.float32)
+    launch = Launcher("cpu", 2)
+    lists = NeighborLists(len(x), radius, radius, launch, max_neighbors=128, half=half)
+    for n in (len(x), len(x) - 200):
+        lists.build(wp.array(x[:n], dtype=wp.vec3, device="cpu"), n)
+        assert lists.overflow.numpy().sum() == 0
+        counts, indices = lists.counts.numpy()[:n], lists.indices.numpy()[: n * 128].reshape(n, 128)
+        partners = listed_partners(counts, indices) if half else [indices[i, :counts[i]] for i in range(n)]
+        for i in range(0, n, 3):
+            assert sorted(partners[i]) == sorted(pairs_within(x[:n], i, radius))
