@@ -21,12 +21,13 @@ from meniscus import pair_passes, parallel
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-KERNELS = ("density_pairs", "gradient_pairs", "xsph_pairs")
+KERNELS = ("density_pairs_cpu", "gradient_pairs", "xsph_pairs")
 
 
 def captured_launches() -> dict[str, tuple[int, list]]:
     """(n, args) of the droplet's pair launches in the frame after 20 (the density pass's `done`
-    flag replaced by a zero one, so that every launch does its work)."""
+    flag replaced by a zero one, so that every launch does its work; Warp's density loop,
+    `density_pairs`, takes the same arguments)."""
     scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.threads=1", 'simulation.graph="off"'])
     sim = Simulation(scene)
     sim.advance(20)
@@ -43,7 +44,7 @@ def captured_launches() -> dict[str, tuple[int, list]]:
         sim.advance(1)
     finally:
         parallel.Launcher.__call__ = launch
-    captured["density_pairs"][1][4] = wp.zeros(1, dtype=wp.int32, device="cpu")
+    captured["density_pairs_cpu"][1][4] = wp.zeros(1, dtype=wp.int32, device="cpu")
     return captured
 
 

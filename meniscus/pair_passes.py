@@ -19,6 +19,7 @@ from meniscus.energies.surface import cohesion_pair_terms
 from meniscus.kernels import kernel_grad, kernel_w
 from meniscus.parallel import chunk_item, chunk_row
 from meniscus.solver import FluidParams
+from meniscus.surface_kernel import PSI_INTERVALS, PSI_SQ_FROM, PSI_SQ_INTERVALS
 
 RELAXED_FP = "-ffp-contract=fast -mreassociate -fno-signed-zeros"  # clang cc1 options
 wp.set_module_options({"enable_backward": False,  # no adjoints: nothing is differentiated (half the compile time)
@@ -83,6 +84,106 @@ def density_pairs(
             add_to_row(pair_sums, row, j, wp.vec4(w, -c[1], -c[2], -c[3]))
     add_to_row(pair_sums, row, i, sums)
     pair_energy[i] = e_coh * float(1 + P.half_pairs)
+
+
+# The density pass's loop for the CPU, in C++ that LLVM vectorises (BENCHMARKS.md: Warp's own
+# loops are not, as their loads return vector aggregates by value). The entries are taken
+# DENSITY_BATCH at a time: one loop computes their terms into a local buffer (the gathers of x
+# and of Psi's pieces run eight or sixteen pairs wide), a second adds the mirrors to the rows.
+# The terms are those of `density_pairs` (the Warp loop, kept for CUDA; tests check the two
+# agree): W within h, Psi from its pieces in s = (r/h_psi)^2, and from those in q for pairs
+# closer than a quarter of h_psi, both computed and one taken, as lanes cannot branch.
+DENSITY_BATCH = 64
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::vec_t<5, float>();
+#else
+const int* list = (const int*)(nbr_index.data) + base;
+const float* xs = (const float*)(x.data);
+const float* tab_q = (const float*)(psi_q.data);
+const float* tab_s = (const float*)(psi_s.data);
+float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
+const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
+const float inv_h = 1.0f / h, h2 = h * h, w_scale = 2.5464790894703255f * inv_h * inv_h * inv_h;  // 8/pi h^-3
+const float inv_s = inv_support, inv_s2 = inv_s * inv_s, scale = inv_s2 * inv_s2 * inv_s, tiny = 1.0e-9f * support;
+const float coh = surface != 0 ? weight : 0.0f;
+float sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
+float terms[4 * %(BATCH)d];
+for (int start = 0; start < count; start += %(BATCH)d) {
+    const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
+#pragma clang loop vectorize(assume_safety)
+    for (int k = 0; k < m; ++k) {
+        const int j = list[start + k];
+        const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
+        const float r2 = dx * dx + dy * dy + dz * dz;
+        const float r = wp::sqrt(r2);
+        const float q = r * inv_h, u = 1.0f - q;
+        const float w = r2 < h2 ? w_scale * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
+        const float s = r2 * inv_s2;
+        const float fs = wp::min(s, 1.0f) * %(SQ)d.0f;
+        const int ks = wp::min((int)fs, %(SQ)d - 1);
+        const float ts = fs - (float)ks;
+        const float* cs = tab_s + 4 * ks;
+        const float vs = ((cs[3] * ts + cs[2]) * ts + cs[1]) * ts + cs[0];
+        const float ds = ((3.0f * cs[3] * ts + 2.0f * cs[2]) * ts + cs[1]) * %(SQ)d.0f;
+        const float fq = wp::min(r * inv_s, 1.0f) * %(Q)d.0f;
+        const int kq = wp::min((int)fq, %(Q)d - 1);
+        const float tq = fq - (float)kq;
+        const float* cq = tab_q + 4 * kq;
+        const float vq = ((cq[3] * tq + cq[2]) * tq + cq[1]) * tq + cq[0];
+        const float dq = ((3.0f * cq[3] * tq + 2.0f * cq[2]) * tq + cq[1]) * %(Q)d.0f;
+        const bool close = s < %(FROM)rf;
+        const float within = s < 1.0f ? scale : 0.0f;
+        const float energy = close ? vq * scale : vs * within;
+        const float g = (2.0f * coh) * (close ? dq * (scale * inv_s) / wp::max(r, tiny) : 2.0f * ds * within * inv_s2);
+        e += coh * energy;
+        sw += w; sx += g * dx; sy += g * dy; sz += g * dz;
+        terms[4 * k] = w; terms[4 * k + 1] = -g * dx; terms[4 * k + 2] = -g * dy; terms[4 * k + 3] = -g * dz;
+    }
+    if (half != 0) {
+        for (int k = 0; k < m; ++k) {
+            float* to = dst + 4 * list[start + k];
+            to[0] += terms[4 * k]; to[1] += terms[4 * k + 1]; to[2] += terms[4 * k + 2]; to[3] += terms[4 * k + 3];
+        }
+    }
+}
+wp::vec_t<5, float> total;
+total[0] = sw; total[1] = sx; total[2] = sy; total[3] = sz; total[4] = e;
+return total;
+#endif
+""" % {"BATCH": DENSITY_BATCH, "SQ": int(PSI_SQ_INTERVALS), "Q": int(PSI_INTERVALS), "FROM": float(PSI_SQ_FROM)})
+def density_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                     xi: wp.vec3, h: float, support: float, inv_support: float, psi_q: wp.array(dtype=wp.vec4),
+                     psi_s: wp.array(dtype=wp.vec4), weight: float, surface: int, half: int,
+                     rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=5, dtype=float):
+    """Particle i's entries of the density pass: (sum_j W_ij, the cohesion's gradient on i, i's half
+    of the cohesion energy), each entry's mirror added to row `row` of `rows` when `half`."""
+    ...
+
+
+@wp.kernel
+def density_pairs_cpu(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    done: wp.array(dtype=wp.int32),
+    pair_sums: wp.array2d(dtype=wp.vec4),
+    pair_energy: wp.array(dtype=float),
+    chunks: int,
+    chunk: int,
+):
+    """`density_pairs` with the loop of `density_list_cpu`: the CPU's density pass."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
+    if done[0] != 0:
+        return
+    t = density_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, P.psi.support, P.psi.inv_support,
+                         P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, pair_sums, row)
+    add_to_row(pair_sums, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
+    pair_energy[i] = t[4] * float(1 + P.half_pairs)
 
 
 @wp.kernel

@@ -102,8 +102,10 @@ class Simulation:
         set_atomic_order(self.device, sim.deterministic)
         self.launch = Launcher(self.device, threads or sim.threads or default_threads())
         self.graphs = StepGraphs(self.launch, sim.graph)
-        for module in (solver, QN, health, neighbors):  # compiled here, never by two launching threads at once
+        for module in (solver, pair_passes, QN, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
+        # the CPU's density pass vectorised (meniscus.pair_passes); CUDA runs Warp's loop
+        self.density_pairs = pair_passes.density_pairs_cpu if self.device == "cpu" else pair_passes.density_pairs
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
@@ -244,7 +246,7 @@ class Simulation:
         """The density pass; `integrates` unless the boundary terms all come from their models (a
         hundredth of the cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb = self.neighbors
-        self.launch(pair_passes.density_pairs, self.count,
+        self.launch(self.density_pairs, self.count,
                     [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
         self.launch(K.density_energy, self.count,
                     [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,

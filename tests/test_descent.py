@@ -3,6 +3,7 @@
 import warnings
 
 import numpy as np
+import warp as wp
 import pytest
 
 from meniscus.kernels import lattice_correction
@@ -339,3 +340,65 @@ def test_full_lists_give_the_energy_and_gradient_of_half_lists():
     g_half, g_full = gradient_at(half, x), gradient_at(full, x)
     assert np.abs(g_full - g_half).max() < 1e-5 * np.abs(g_half).max()
     assert np.abs(full.diag.numpy() - half.diag.numpy()).max() < 1e-5 * np.abs(half.diag.numpy()).max()
+
+
+@pytest.mark.parametrize("half", [True, False])
+@pytest.mark.parametrize("cohesion", [0.0, 0.07])
+def test_the_cpus_vectorised_density_pass_matches_warps_loop(half: bool, cohesion: float):
+    """pair_passes.density_pairs_cpu (C++ that LLVM vectorises, the CPU's pass) against
+    density_pairs (Warp's loop, CUDA's): the same pair sums and cohesion energies within float32
+    rounding, for disordered particles with pairs closer than a quarter of Psi's support (the
+    pieces in q) and out to the lists' skin, with half lists (mirrors added to the rows) and full."""
+    from meniscus import pair_passes
+
+    sim = make_sim(solids=(), cohesion=cohesion, colour_support=0.625)
+    sim.neighbors.half = half
+    sim.params.half_pairs = int(half)
+    x, _ = perturbed(sim, seed=8, stretch=0.7)
+    x += np.random.default_rng(9).normal(0.0, 0.4 * sim.scene.spacing, x.shape)  # many pairs closer than d0
+    energy_at(sim, x)  # lists at x
+    nb, n = sim.neighbors, sim.count
+    d = x[:, None, :] - x[None, :, :]
+    s = (d * d).sum(axis=2) / sim.params.psi.support**2
+    assert ((s > 0.0) & (s < 1.0 / 16.0)).sum() > n  # close pairs, which read Psi's pieces in q
+    results = []
+    for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
+        sim.pair_sums.zero_()
+        sim.pair_energy.zero_()
+        sim.done.zero_()
+        sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.done, sim.pair_sums, sim.pair_energy])
+        results.append((sim.pair_sums.numpy()[:, :n].sum(axis=0).astype(np.float64), sim.pair_energy.numpy()[:n].copy()))
+    (sums_warp, e_warp), (sums_cpu, e_cpu) = results
+    for c in range(4):
+        np.testing.assert_allclose(sums_cpu[:, c], sums_warp[:, c], rtol=1e-4, atol=1e-5 * np.abs(sums_warp[:, c]).max())
+    np.testing.assert_allclose(e_cpu, e_warp, rtol=1e-4, atol=1e-5 * max(np.abs(e_warp).max(), 1e-30))
+    if cohesion == 0.0:
+        assert not e_cpu.any() and not sums_cpu[:, 1:].any()
+
+
+def test_the_cpus_vectorised_density_pass_matches_warps_loop_pair_by_pair():
+    """Single pairs from touching to beyond Psi's support, either side of a quarter of it (where the
+    pass switches from Psi's pieces in s to those in q): the CPU's loop gives Warp's terms."""
+    from meniscus import pair_passes
+
+    sim = make_sim(solids=(), cohesion=0.07, colour_support=0.625)
+    P = sim.params
+    support = P.psi.support
+    gaps = np.concatenate([np.linspace(0.02, 0.3, 15), [0.2499, 0.2501], np.linspace(0.3, 1.05, 8)]) * support
+    m = P.max_neighbors
+    for gap in gaps:
+        x = wp.array(np.array([[0.0, 0.0, 0.0], [0.6, -0.3, 0.74]]) * gap / np.linalg.norm([0.6, -0.3, 0.74]),
+                     dtype=wp.vec3, device="cpu")
+        counts = wp.array([1, 0], dtype=wp.int32, device="cpu")
+        index = wp.array(np.r_[[1], np.zeros(2 * m - 1)].astype(np.int32), dtype=wp.int32, device="cpu")
+        out = []
+        for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
+            rows = wp.zeros((1, 2), dtype=wp.vec4, device="cpu")
+            energy = wp.zeros(2, dtype=float, device="cpu")
+            wp.launch(kernel, 2, [counts, index, x, P, wp.zeros(1, dtype=wp.int32, device="cpu"), rows, energy, 1, 0],
+                      device="cpu")
+            out.append(np.concatenate([rows.numpy()[0, 0], energy.numpy()[:1]]).astype(np.float64))  # W, grad, energy
+        # each term to its own scale: W, the cohesion's gradient (a vector), the energy
+        for got, want in ((out[1][:1], out[0][:1]), (out[1][1:4], out[0][1:4]), (out[1][4:], out[0][4:])):
+            np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * np.abs(want).max(),
+                                       err_msg=f"pair at {gap / support:.4f} h_psi")
