@@ -21,7 +21,7 @@ from meniscus import pair_passes, parallel
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-KERNELS = ("density_pairs_cpu", "gradient_pairs", "xsph_pairs")
+KERNELS = ("density_pairs_cpu", "gradient_pairs_cpu", "xsph_pairs")
 
 
 def captured_launches() -> dict[str, tuple[int, list]]:

@@ -5,10 +5,13 @@ Their partial sums go to rows that the per-particle kernels of meniscus.solver a
 (`take_rows`). On the CPU this module is compiled with relaxed floating-point rules
 (RELAXED_FP: products fused into FMAs, sums reassociated, the sign of zero ignored). These loops
 add smooth float32 terms whose order is already not IEEE-exact across devices, and nothing in
-them depends on the sign of a zero. The rules make them 1.09-1.18x faster (BENCHMARKS.md). The
-bits still do not depend on the thread count, since every share runs the same compiled body. The
-solids' integrals, whose closed forms rely on the order of their operations, stay in modules
-compiled with Warp's strict defaults. On CUDA the module compiles as every other.
+them depends on the sign of a zero. The rules make Warp's loops 1.09-1.18x faster, and they let
+LLVM vectorise the C++ loops of the CPU's density and gradient passes (`density_pairs_cpu`,
+`gradient_pairs_cpu`: 1.4-1.7x faster than Warp's, whose generated loops LLVM cannot vectorise;
+BENCHMARKS.md). CUDA runs Warp's loops (`density_pairs`, `gradient_pairs`), which tests compare
+with the C++ ones on the CPU. The bits do not depend on the thread count, since every share runs
+the same compiled body. The solids' integrals, whose closed forms rely on the order of their
+operations, stay in modules compiled with Warp's strict defaults.
 """
 
 from __future__ import annotations
@@ -86,14 +89,15 @@ def density_pairs(
     pair_energy[i] = e_coh * float(1 + P.half_pairs)
 
 
-# The density pass's loop for the CPU, in C++ that LLVM vectorises (BENCHMARKS.md: Warp's own
-# loops are not, as their loads return vector aggregates by value). The entries are taken
-# DENSITY_BATCH at a time: one loop computes their terms into a local buffer (the gathers of x
+# The pass loops for the CPU, in C++ that LLVM vectorises (BENCHMARKS.md: Warp's own loops are
+# not, as their loads return vector aggregates by value). The entries are taken
+# PAIR_BATCH at a time: one loop computes their terms into a local buffer (the gathers of x
 # and of Psi's pieces run eight or sixteen pairs wide), a second adds the mirrors to the rows.
-# The terms are those of `density_pairs` (the Warp loop, kept for CUDA; tests check the two
-# agree): W within h, Psi from its pieces in s = (r/h_psi)^2, and from those in q for pairs
-# closer than a quarter of h_psi, both computed and one taken, as lanes cannot branch.
-DENSITY_BATCH = 64
+# The terms are those of the Warp loops (`density_pairs`, `gradient_pairs`, kept for CUDA; tests
+# check the two agree): in the density pass W within h, Psi from its pieces in s = (r/h_psi)^2,
+# and from those in q for pairs closer than a quarter of h_psi, both computed and one taken, as
+# lanes cannot branch. The snippets compile to empty bodies for CUDA, which never calls them.
+PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack buffer)
 
 
 @wp.func_native("""
@@ -153,7 +157,7 @@ wp::vec_t<5, float> total;
 total[0] = sw; total[1] = sx; total[2] = sy; total[3] = sz; total[4] = e;
 return total;
 #endif
-""" % {"BATCH": DENSITY_BATCH, "SQ": int(PSI_SQ_INTERVALS), "Q": int(PSI_INTERVALS), "FROM": float(PSI_SQ_FROM)})
+""" % {"BATCH": PAIR_BATCH, "SQ": int(PSI_SQ_INTERVALS), "Q": int(PSI_INTERVALS), "FROM": float(PSI_SQ_FROM)})
 def density_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
                      xi: wp.vec3, h: float, support: float, inv_support: float, psi_q: wp.array(dtype=wp.vec4),
                      psi_s: wp.array(dtype=wp.vec4), weight: float, surface: int, half: int,
@@ -231,6 +235,88 @@ def gradient_pairs(
             add_to_row(pair_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
     add_to_row(pair_force, row, i, wp.vec4(force[0], force[1], force[2], curv))
     add_to_row(pair_grad_w, row, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::vec_t<7, float>();
+#else
+const int* list = (const int*)(nbr_index.data) + base;
+const float* xs = (const float*)(x.data);
+const float* fps = (const float*)(fp.data);
+const float* fpps = (const float*)(fpp.data);
+float* dst_f = (float*)((char*)(rows_force.data) + row * rows_force.strides[0]);
+float* dst_g = (float*)((char*)(rows_grad_w.data) + row * rows_grad_w.strides[0]);
+const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
+const float inv_h = 1.0f / h, h2 = h * h, dw_scale = 2.5464790894703255f * inv_h * inv_h * inv_h * inv_h;  // 8/pi h^-4
+const float tiny = 1.0e-12f * h, pair_mass = volume_mass, fp_own = fp_i, fpp_own = fpp_i;
+float fx = 0.0f, fy = 0.0f, fz = 0.0f, gx = 0.0f, gy = 0.0f, gz = 0.0f, curv = 0.0f;
+float terms[7 * %(BATCH)d];
+for (int start = 0; start < count; start += %(BATCH)d) {
+    const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
+#pragma clang loop vectorize(assume_safety)
+    for (int k = 0; k < m; ++k) {
+        const int j = list[start + k];
+        const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
+        const float r2 = dx * dx + dy * dy + dz * dz;
+        const float r = wp::sqrt(r2);
+        const float q = r * inv_h, u = 1.0f - q;
+        const float dw = dw_scale * (q <= 0.5f ? (18.0f * q - 12.0f) * q : -6.0f * u * u);
+        const float a = r2 < h2 && r >= tiny ? dw / r : 0.0f;  // grad W = d dW/dr / r
+        const float wx = a * dx, wy = a * dy, wz = a * dz;
+        const float b = pair_mass * (fp_own + fps[j]);
+        const float gg = wx * wx + wy * wy + wz * wz;
+        fx += b * wx; fy += b * wy; fz += b * wz;
+        gx += wx; gy += wy; gz += wz;
+        curv += fpps[j] * gg;
+        float* t = terms + 7 * k;
+        t[0] = -b * wx; t[1] = -b * wy; t[2] = -b * wz; t[3] = fpp_own * gg; t[4] = -wx; t[5] = -wy; t[6] = -wz;
+    }
+    if (half != 0) {
+        for (int k = 0; k < m; ++k) {
+            const int j = list[start + k];
+            const float* t = terms + 7 * k;
+            float* to_f = dst_f + 4 * j;
+            float* to_g = dst_g + 4 * j;
+            to_f[0] += t[0]; to_f[1] += t[1]; to_f[2] += t[2]; to_f[3] += t[3];
+            to_g[0] += t[4]; to_g[1] += t[5]; to_g[2] += t[6];
+        }
+    }
+}
+wp::vec_t<7, float> total;
+total[0] = fx; total[1] = fy; total[2] = fz; total[3] = curv; total[4] = gx; total[5] = gy; total[6] = gz;
+return total;
+#endif
+""" % {"BATCH": PAIR_BATCH})
+def gradient_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                      xi: wp.vec3, h: float, volume_mass: float, fp: wp.array(dtype=float), fpp: wp.array(dtype=float),
+                      fp_i: float, fpp_i: float, half: int, rows_force: wp.array2d(dtype=wp.vec4),
+                      rows_grad_w: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=7, dtype=float):
+    """Particle i's entries of the gradient pass: (the bulk's force on i, sum_j f''_j |gradW_ij|^2,
+    sum_j gradW_ij), each entry's mirror added to row `row` of the two row arrays when `half`."""
+    ...
+
+
+@wp.kernel
+def gradient_pairs_cpu(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    P: FluidParams,
+    fp: wp.array(dtype=float),
+    fpp: wp.array(dtype=float),
+    pair_force: wp.array2d(dtype=wp.vec4),
+    pair_grad_w: wp.array2d(dtype=wp.vec4),
+    chunks: int,
+    chunk: int,
+):
+    """`gradient_pairs` with the loop of `gradient_list_cpu`: the CPU's gradient pass."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
+    t = gradient_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, P.volume * P.mass, fp, fpp, fp[i],
+                          fpp[i], P.half_pairs, pair_force, pair_grad_w, row)
+    add_to_row(pair_force, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
+    add_to_row(pair_grad_w, row, i, wp.vec4(t[4], t[5], t[6], 0.0))
 
 
 @wp.kernel

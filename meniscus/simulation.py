@@ -104,8 +104,10 @@ class Simulation:
         self.graphs = StepGraphs(self.launch, sim.graph)
         for module in (solver, pair_passes, QN, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
-        # the CPU's density pass vectorised (meniscus.pair_passes); CUDA runs Warp's loop
-        self.density_pairs = pair_passes.density_pairs_cpu if self.device == "cpu" else pair_passes.density_pairs
+        # the CPU's density and gradient passes vectorised (meniscus.pair_passes); CUDA runs Warp's loops
+        cpu = self.device == "cpu"
+        self.density_pairs = pair_passes.density_pairs_cpu if cpu else pair_passes.density_pairs
+        self.gradient_pairs = pair_passes.gradient_pairs_cpu if cpu else pair_passes.gradient_pairs
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
@@ -353,7 +355,7 @@ class Simulation:
 
     def _gradient_passes(self) -> None:
         nb, f = self.neighbors, self.fields
-        self.launch(pair_passes.gradient_pairs, self.count,
+        self.launch(self.gradient_pairs, self.count,
                     [nb.counts_inner, nb.indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
                     [self.x, self.x_pred, self.params, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,

@@ -342,38 +342,66 @@ def test_full_lists_give_the_energy_and_gradient_of_half_lists():
     assert np.abs(full.diag.numpy() - half.diag.numpy()).max() < 1e-5 * np.abs(half.diag.numpy()).max()
 
 
+def disordered_block(half: bool, cohesion: float) -> Simulation:
+    """A block with many pairs closer than d0 (Psi's pieces in q) out to the lists' skin, lists and
+    densities at its positions, half or full lists."""
+    sim = make_sim(solids=(), cohesion=cohesion, colour_support=0.625)
+    sim.neighbors.half = half
+    sim.params.half_pairs = int(half)
+    x, _ = perturbed(sim, seed=8, stretch=0.7)
+    x += np.random.default_rng(9).normal(0.0, 0.4 * sim.scene.spacing, x.shape)
+    energy_at(sim, x)
+    d = x[:, None, :] - x[None, :, :]
+    s = (d * d).sum(axis=2) / sim.params.psi.support**2
+    assert ((s > 0.0) & (s < 1.0 / 16.0)).sum() > sim.count
+    return sim
+
+
+def assert_columns_close(got: np.ndarray, want: np.ndarray) -> None:
+    """Each column within float32 rounding of its own size."""
+    for c in range(want.shape[1]):
+        np.testing.assert_allclose(got[:, c], want[:, c], rtol=1e-4, atol=1e-5 * max(np.abs(want[:, c]).max(), 1e-30))
+
+
 @pytest.mark.parametrize("half", [True, False])
 @pytest.mark.parametrize("cohesion", [0.0, 0.07])
 def test_the_cpus_vectorised_density_pass_matches_warps_loop(half: bool, cohesion: float):
     """pair_passes.density_pairs_cpu (C++ that LLVM vectorises, the CPU's pass) against
     density_pairs (Warp's loop, CUDA's): the same pair sums and cohesion energies within float32
-    rounding, for disordered particles with pairs closer than a quarter of Psi's support (the
-    pieces in q) and out to the lists' skin, with half lists (mirrors added to the rows) and full."""
+    rounding, with half lists (mirrors added to the rows) and full."""
     from meniscus import pair_passes
 
-    sim = make_sim(solids=(), cohesion=cohesion, colour_support=0.625)
-    sim.neighbors.half = half
-    sim.params.half_pairs = int(half)
-    x, _ = perturbed(sim, seed=8, stretch=0.7)
-    x += np.random.default_rng(9).normal(0.0, 0.4 * sim.scene.spacing, x.shape)  # many pairs closer than d0
-    energy_at(sim, x)  # lists at x
+    sim = disordered_block(half, cohesion)
     nb, n = sim.neighbors, sim.count
-    d = x[:, None, :] - x[None, :, :]
-    s = (d * d).sum(axis=2) / sim.params.psi.support**2
-    assert ((s > 0.0) & (s < 1.0 / 16.0)).sum() > n  # close pairs, which read Psi's pieces in q
     results = []
     for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
         sim.pair_sums.zero_()
-        sim.pair_energy.zero_()
         sim.done.zero_()
         sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.done, sim.pair_sums, sim.pair_energy])
-        results.append((sim.pair_sums.numpy()[:, :n].sum(axis=0).astype(np.float64), sim.pair_energy.numpy()[:n].copy()))
-    (sums_warp, e_warp), (sums_cpu, e_cpu) = results
-    for c in range(4):
-        np.testing.assert_allclose(sums_cpu[:, c], sums_warp[:, c], rtol=1e-4, atol=1e-5 * np.abs(sums_warp[:, c]).max())
-    np.testing.assert_allclose(e_cpu, e_warp, rtol=1e-4, atol=1e-5 * max(np.abs(e_warp).max(), 1e-30))
+        results.append(np.column_stack([sim.pair_sums.numpy()[:, :n].sum(axis=0), sim.pair_energy.numpy()[:n]]))
+    assert_columns_close(results[1].astype(np.float64), results[0].astype(np.float64))
     if cohesion == 0.0:
-        assert not e_cpu.any() and not sums_cpu[:, 1:].any()
+        assert not results[1][:, 1:].any()
+
+
+@pytest.mark.parametrize("half", [True, False])
+def test_the_cpus_vectorised_gradient_pass_matches_warps_loop(half: bool):
+    """pair_passes.gradient_pairs_cpu against gradient_pairs: the bulk's force, the curvature sum
+    and sum_j gradW_ij, with half lists and full."""
+    from meniscus import pair_passes
+
+    sim = disordered_block(half, 0.07)
+    nb, n, f = sim.neighbors, sim.count, sim.fields
+    results = []
+    for kernel in (pair_passes.gradient_pairs, pair_passes.gradient_pairs_cpu):
+        sim.pair_sums.zero_()
+        sim.pair_grad_w.zero_()
+        sim.launch(kernel, n, [nb.counts_inner, nb.indices, sim.x, sim.params, f.fp, f.fpp, sim.pair_sums,
+                               sim.pair_grad_w])
+        results.append(np.column_stack([sim.pair_sums.numpy()[:, :n].sum(axis=0),
+                                        sim.pair_grad_w.numpy()[:, :n, :3].sum(axis=0)]).astype(np.float64))
+    assert np.abs(results[0][:, :3]).max() > 0.0 and np.abs(results[0][:, 3]).max() > 0.0
+    assert_columns_close(results[1], results[0])
 
 
 def test_the_cpus_vectorised_density_pass_matches_warps_loop_pair_by_pair():

@@ -177,12 +177,19 @@ def test_wetness_rises_under_the_liquid_and_dries_at_its_rate():
     sim = Simulation(s)
     sim.advance(3)
     wet = sim.wet.per_solid()["plane0"]
-    verts = sim.wet.solids[0].vertices
+    solid = sim.wet.solids[0]
+    verts = solid.vertices
     x = sim.positions()
-    x = x[x[:, 2] < 0.75 * D0]  # in contact with the plane
-    # the corner nearest a contact has barycentric weight >= 1/3 in its triangle: wetness >= 2/3
-    nearest = np.linalg.norm(verts[:, None, :2] - x[None, :, :2], axis=2).argmin(axis=0)
-    assert len(x) >= 5 and wet[nearest].min() > 0.6
+    x = x[x[:, 2] < 0.75 * D0]  # in contact with the plane (within the wetting reach d0)
+    # the triangle under a contact has a corner of barycentric weight >= 1/3, wetted this step to >= 2/3
+    corners = verts[solid.faces][:, :, :2]  # (F, 3, 2)
+    edge1, edge2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    rel = x[:, None, :2] - corners[None, :, 0]
+    det = edge1[:, 0] * edge2[:, 1] - edge1[:, 1] * edge2[:, 0]
+    u = (rel[..., 0] * edge2[:, 1] - rel[..., 1] * edge2[:, 0]) / det
+    v = (edge1[:, 0] * rel[..., 1] - edge1[:, 1] * rel[..., 0]) / det
+    under = ((u >= -1e-9) & (v >= -1e-9) & (u + v <= 1.0 + 1e-9)).argmax(axis=1)  # (particles,)
+    assert len(x) >= 5 and wet[solid.faces[under]].max(axis=1).min() > 0.66
     far = np.linalg.norm(verts[:, :2], axis=1) > 0.015
     assert wet[far].max() == 0.0
     # lift the liquid away: what was wet dries by exp(-t / drying_time)
