@@ -1,5 +1,6 @@
 """The pair passes compiled with Warp's strict floating point against meniscus.pair_passes.RELAXED_FP,
-alternated in one process on one thread.
+alternated in one process on one thread (the CPU's passes, since they exist: their C++ loops are
+vectorised only with RELAXED_FP).
 
 The droplet is run 20 frames; the arguments of its next density, gradient and XSPH pair launches
 are kept; then, in blocks of 20 launches per kernel, the module is switched between its shipped
@@ -21,7 +22,7 @@ from meniscus import pair_passes, parallel
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-KERNELS = ("density_pairs_cpu", "gradient_pairs_cpu", "xsph_pairs")
+KERNELS = ("density_pairs_cpu", "gradient_pairs_cpu", "xsph_pairs_cpu")
 
 
 def captured_launches() -> dict[str, tuple[int, list]]:

@@ -1,5 +1,5 @@
-"""The CPU's vectorised pair passes (meniscus.pair_passes.density_pairs_cpu, gradient_pairs_cpu)
-against Warp's loops (density_pairs, gradient_pairs, which CUDA runs), alternated in one process
+"""The CPU's vectorised pair passes (meniscus.pair_passes.density_pairs_cpu, gradient_pairs_cpu,
+xsph_pairs_cpu) against Warp's loops (density_pairs, gradient_pairs, xsph_pairs, which CUDA runs), alternated in one process
 on one thread, over the droplet at rest (frame 21): median ms per launch and the median of the
 blockwise ratios.
 Run: .venv/bin/python -m benchmarks.bench_vectorised_passes [blocks]
@@ -17,7 +17,8 @@ import warp as wp
 from benchmarks.bench_relaxed_fp import captured_launches
 from meniscus import pair_passes
 
-PASSES = {"density": ("density_pairs", "density_pairs_cpu"), "gradient": ("gradient_pairs", "gradient_pairs_cpu")}
+PASSES = {"density": ("density_pairs", "density_pairs_cpu"), "gradient": ("gradient_pairs", "gradient_pairs_cpu"),
+          "xsph": ("xsph_pairs", "xsph_pairs_cpu")}
 
 
 def main(blocks: int = 15) -> dict:

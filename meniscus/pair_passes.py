@@ -5,11 +5,11 @@ Their partial sums go to rows that the per-particle kernels of meniscus.solver a
 (`take_rows`). On the CPU this module is compiled with relaxed floating-point rules
 (RELAXED_FP: products fused into FMAs, sums reassociated, the sign of zero ignored). These loops
 add smooth float32 terms whose order is already not IEEE-exact across devices, and nothing in
-them depends on the sign of a zero. The rules make Warp's loops 1.09-1.18x faster, and they let
-LLVM vectorise the C++ loops of the CPU's density and gradient passes (`density_pairs_cpu`,
-`gradient_pairs_cpu`: 1.4-1.7x faster than Warp's, whose generated loops LLVM cannot vectorise;
-BENCHMARKS.md). CUDA runs Warp's loops (`density_pairs`, `gradient_pairs`), which tests compare
-with the C++ ones on the CPU. The bits do not depend on the thread count, since every share runs
+them depends on the sign of a zero. The rules make Warp's loops 1.09-1.18x faster. The CPU runs
+C++ loops that LLVM vectorises (`density_pairs_cpu`, `gradient_pairs_cpu`, `xsph_pairs_cpu`:
+1.4-1.7x faster than Warp's, whose generated loops LLVM cannot vectorise; BENCHMARKS.md), and
+the rules add 1.04-1.10x to them. CUDA runs Warp's loops (`density_pairs`, `gradient_pairs`,
+`xsph_pairs`), which tests compare with the C++ ones on the CPU. The bits do not depend on the thread count, since every share runs
 the same compiled body. The solids' integrals, whose closed forms rely on the order of their
 operations, stay in modules compiled with Warp's strict defaults.
 """
@@ -93,10 +93,10 @@ def density_pairs(
 # not, as their loads return vector aggregates by value). The entries are taken
 # PAIR_BATCH at a time: one loop computes their terms into a local buffer (the gathers of x
 # and of Psi's pieces run eight or sixteen pairs wide), a second adds the mirrors to the rows.
-# The terms are those of the Warp loops (`density_pairs`, `gradient_pairs`, kept for CUDA; tests
-# check the two agree): in the density pass W within h, Psi from its pieces in s = (r/h_psi)^2,
-# and from those in q for pairs closer than a quarter of h_psi, both computed and one taken, as
-# lanes cannot branch. The snippets compile to empty bodies for CUDA, which never calls them.
+# The terms are those of the Warp loops (`density_pairs`, `gradient_pairs`, `xsph_pairs`, kept
+# for CUDA; tests check the two agree): in the density pass W within h, Psi from its pieces in
+# s = (r/h_psi)^2, and from those in q for pairs closer than a quarter of h_psi, both computed and
+# one taken, as lanes cannot branch. The snippets compile to empty bodies for CUDA, which never calls them.
 PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack buffer)
 
 
@@ -351,3 +351,69 @@ def xsph_pairs(
             if P.half_pairs != 0:
                 add_to_row(pair_sums, row, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
     add_to_row(pair_sums, row, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::vec3();
+#else
+const int* list = (const int*)(nbr_index.data) + base;
+const float* xs = (const float*)(x.data);
+const float* vs = (const float*)(v.data);
+const float* rhos = (const float*)(rho.data);
+float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
+const float x0 = xi[0], x1 = xi[1], x2 = xi[2], v0 = vi[0], v1 = vi[1], v2 = vi[2], rho_own = rho_i;
+const float inv_h = 1.0f / h, h2 = h * h, w_scale = 2.5464790894703255f * inv_h * inv_h * inv_h;  // 8/pi h^-3
+const float two_m = 2.0f * mass;
+float ax = 0.0f, ay = 0.0f, az = 0.0f;
+float terms[3 * %(BATCH)d];
+for (int start = 0; start < count; start += %(BATCH)d) {
+    const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
+#pragma clang loop vectorize(assume_safety)
+    for (int k = 0; k < m; ++k) {
+        const int j = list[start + k];
+        const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
+        const float r2 = dx * dx + dy * dy + dz * dz;
+        const float q = wp::sqrt(r2) * inv_h, u = 1.0f - q;
+        const float w = r2 < h2 ? w_scale * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
+        const float c = two_m / (rho_own + rhos[j]) * w;
+        const float px = c * (vs[3 * j] - v0), py = c * (vs[3 * j + 1] - v1), pz = c * (vs[3 * j + 2] - v2);
+        ax += px; ay += py; az += pz;
+        terms[3 * k] = -px; terms[3 * k + 1] = -py; terms[3 * k + 2] = -pz;
+    }
+    if (half != 0) {
+        for (int k = 0; k < m; ++k) {
+            float* to = dst + 4 * list[start + k];
+            to[0] += terms[3 * k]; to[1] += terms[3 * k + 1]; to[2] += terms[3 * k + 2];
+        }
+    }
+}
+return wp::vec3(ax, ay, az);
+#endif
+""" % {"BATCH": PAIR_BATCH})
+def xsph_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                  v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), xi: wp.vec3, vi: wp.vec3, rho_i: float,
+                  h: float, mass: float, half: int, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.vec3:
+    """Particle i's entries of the XSPH sum, sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, each
+    entry's negative added to row `row` of `rows` when `half`."""
+    ...
+
+
+@wp.kernel
+def xsph_pairs_cpu(
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    P: FluidParams,
+    pair_sums: wp.array2d(dtype=wp.vec4),
+    chunks: int,
+    chunk: int,
+):
+    """`xsph_pairs` with the loop of `xsph_list_cpu`: the CPU's XSPH pass."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
+    a = xsph_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, v, rho, x[i], v[i], rho[i], P.h, P.mass,
+                      P.half_pairs, pair_sums, row)
+    add_to_row(pair_sums, row, i, wp.vec4(a[0], a[1], a[2], 0.0))

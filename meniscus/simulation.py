@@ -104,10 +104,11 @@ class Simulation:
         self.graphs = StepGraphs(self.launch, sim.graph)
         for module in (solver, pair_passes, QN, health, neighbors):  # compiled here, never by two launching threads at once
             wp.load_module(module, device=self.device)
-        # the CPU's density and gradient passes vectorised (meniscus.pair_passes); CUDA runs Warp's loops
+        # the CPU's pair passes vectorised (meniscus.pair_passes); CUDA runs Warp's loops
         cpu = self.device == "cpu"
         self.density_pairs = pair_passes.density_pairs_cpu if cpu else pair_passes.density_pairs
         self.gradient_pairs = pair_passes.gradient_pairs_cpu if cpu else pair_passes.gradient_pairs
+        self.xsph_pairs = pair_passes.xsph_pairs_cpu if cpu else pair_passes.xsph_pairs
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
@@ -432,7 +433,7 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            self.launch(pair_passes.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
+            self.launch(self.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
             self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums])
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)

@@ -299,10 +299,12 @@ def test_cohesion_energy_matches_a_brute_force_pair_sum():
     assert e - e_bulk == pytest.approx(reference, rel=2e-4)
 
 
+@pytest.mark.parametrize("loop", ["xsph_pairs", "xsph_pairs_cpu"])
 @pytest.mark.parametrize("half", [True, False])
-def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool):
+def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool, loop: str):
     """v_i + c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, from the pair passes against numpy, with
-    each pair once (the CPU's lists) and under both particles (CUDA's)."""
+    each pair once (the CPU's lists) and under both particles (CUDA's), by Warp's loop (CUDA's) and
+    the CPU's vectorised one."""
     from meniscus import pair_passes
     from meniscus import solver as K
 
@@ -314,7 +316,7 @@ def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool):
     rng = np.random.default_rng(4)
     v = rng.normal(0.0, 0.1, (sim.count, 3))
     sim.v.assign(v.astype(np.float32))
-    sim.launch(pair_passes.xsph_pairs, sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.fields.rho,
+    sim.launch(getattr(pair_passes, loop), sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.fields.rho,
                                          sim.params, sim.pair_sums])
     sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.pair_sums])
     rho = sim.fields.rho.numpy()[: sim.count].astype(np.float64)
