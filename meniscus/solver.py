@@ -54,7 +54,7 @@ class FluidParams:
     stiffness: float  # lambda of the bulk energy, Pa
     expansion: float  # mu, its resistance to expansion, Pa (meniscus.energies.bulk)
     inertia_weight: float  # m / dt^2
-    half_pairs: int  # 1: each pair is listed once, under its lower index (meniscus.neighbors), and both sides are summed
+    half_pairs: int  # 1: each pair is listed once, under one of its particles (meniscus.neighbors), and both sides are summed
 
 
 @wp.struct
