@@ -280,5 +280,5 @@ class NeighborLists:
         """The particles sorted by bucket, each bucket's range, and the positions in that order."""
         self.launch(bucket_keys, count, [x, self.inv_width, self.keys, self.ids], light=True)
         wp.utils.radix_sort_pairs(self.keys, self.ids, count, 0, 3 * BUCKET_BITS)
-        self.launch(mark_buckets, count, [self.keys, self.ids, x, count, self.bucket_start, self.bucket_end, self.x_sorted],
-                    light=True)
+        self.launch(mark_buckets, count,
+                    [self.keys, self.ids, x, count, self.bucket_start, self.bucket_end, self.x_sorted], light=True)

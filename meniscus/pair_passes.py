@@ -9,9 +9,11 @@ them depends on the sign of a zero. The rules make Warp's loops 1.09-1.18x faste
 C++ loops that LLVM vectorises (`density_pairs_cpu`, `gradient_pairs_cpu`, `xsph_pairs_cpu`:
 1.4-1.7x faster than Warp's, whose generated loops LLVM cannot vectorise; BENCHMARKS.md), and
 the rules add 1.04-1.10x to them. CUDA runs Warp's loops (`density_pairs`, `gradient_pairs`,
-`xsph_pairs`), which tests compare with the C++ ones on the CPU. The bits do not depend on the thread count, since every share runs
-the same compiled body. The solids' integrals, whose closed forms rely on the order of their
-operations, stay in modules compiled with Warp's strict defaults.
+`xsph_pairs`), which tests compare with the C++ ones on the CPU; each CPU kernel takes the same
+arguments as its Warp twin, so the simulation launches either. The bits do not depend on the
+thread count, since every share runs the same compiled body. The solids' integrals, whose closed
+forms rely on the order of their operations, stay in modules compiled with Warp's strict
+defaults.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ const float* tab_q = (const float*)(psi_q.data);
 const float* tab_s = (const float*)(psi_s.data);
 float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
-const float inv_h = 1.0f / h, h2 = h * h, w_scale = 2.5464790894703255f * inv_h * inv_h * inv_h;  // 8/pi h^-3
+const float inv_h = 1.0f / h, h2 = h * h, w_scale = w_zero;  // W(0) = 8/(pi h^3): W = W(0) w(q)
 const float inv_s = inv_support, inv_s2 = inv_s * inv_s, scale = inv_s2 * inv_s2 * inv_s, tiny = 1.0e-9f * support;
 const float coh = surface != 0 ? weight : 0.0f;
 float sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
@@ -159,9 +161,9 @@ return total;
 #endif
 """ % {"BATCH": PAIR_BATCH, "SQ": int(PSI_SQ_INTERVALS), "Q": int(PSI_INTERVALS), "FROM": float(PSI_SQ_FROM)})
 def density_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
-                     xi: wp.vec3, h: float, support: float, inv_support: float, psi_q: wp.array(dtype=wp.vec4),
-                     psi_s: wp.array(dtype=wp.vec4), weight: float, surface: int, half: int,
-                     rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=5, dtype=float):
+                     xi: wp.vec3, h: float, w_zero: float, support: float, inv_support: float,
+                     psi_q: wp.array(dtype=wp.vec4), psi_s: wp.array(dtype=wp.vec4), weight: float, surface: int,
+                     half: int, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=5, dtype=float):
     """Particle i's entries of the density pass: (sum_j W_ij, the cohesion's gradient on i, i's half
     of the cohesion energy), each entry's mirror added to row `row` of `rows` when `half`."""
     ...
@@ -184,7 +186,8 @@ def density_pairs_cpu(
     row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
     if done[0] != 0:
         return
-    t = density_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, P.psi.support, P.psi.inv_support,
+    t = density_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, kernel_w(0.0, P.h), P.psi.support,
+                         P.psi.inv_support,
                          P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, pair_sums, row)
     add_to_row(pair_sums, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
     pair_energy[i] = t[4] * float(1 + P.half_pairs)
@@ -248,7 +251,7 @@ const float* fpps = (const float*)(fpp.data);
 float* dst_f = (float*)((char*)(rows_force.data) + row * rows_force.strides[0]);
 float* dst_g = (float*)((char*)(rows_grad_w.data) + row * rows_grad_w.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
-const float inv_h = 1.0f / h, h2 = h * h, dw_scale = 2.5464790894703255f * inv_h * inv_h * inv_h * inv_h;  // 8/pi h^-4
+const float inv_h = 1.0f / h, h2 = h * h, dw_scale = w_zero * inv_h;  // dW/dr = W(0) w'(q) / h
 const float tiny = 1.0e-12f * h, pair_mass = volume_mass, fp_own = fp_i, fpp_own = fpp_i;
 float fx = 0.0f, fy = 0.0f, fz = 0.0f, gx = 0.0f, gy = 0.0f, gz = 0.0f, curv = 0.0f;
 float terms[7 * %(BATCH)d];
@@ -289,8 +292,9 @@ return total;
 #endif
 """ % {"BATCH": PAIR_BATCH})
 def gradient_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
-                      xi: wp.vec3, h: float, volume_mass: float, fp: wp.array(dtype=float), fpp: wp.array(dtype=float),
-                      fp_i: float, fpp_i: float, half: int, rows_force: wp.array2d(dtype=wp.vec4),
+                      xi: wp.vec3, h: float, w_zero: float, volume_mass: float, fp: wp.array(dtype=float),
+                      fpp: wp.array(dtype=float), fp_i: float, fpp_i: float, half: int,
+                      rows_force: wp.array2d(dtype=wp.vec4),
                       rows_grad_w: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=7, dtype=float):
     """Particle i's entries of the gradient pass: (the bulk's force on i, sum_j f''_j |gradW_ij|^2,
     sum_j gradW_ij), each entry's mirror added to row `row` of the two row arrays when `half`."""
@@ -313,8 +317,8 @@ def gradient_pairs_cpu(
     """`gradient_pairs` with the loop of `gradient_list_cpu`: the CPU's gradient pass."""
     i = chunk_item(wp.tid(), chunk, chunks)
     row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
-    t = gradient_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, P.volume * P.mass, fp, fpp, fp[i],
-                          fpp[i], P.half_pairs, pair_force, pair_grad_w, row)
+    t = gradient_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, kernel_w(0.0, P.h),
+                          P.volume * P.mass, fp, fpp, fp[i], fpp[i], P.half_pairs, pair_force, pair_grad_w, row)
     add_to_row(pair_force, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
     add_to_row(pair_grad_w, row, i, wp.vec4(t[4], t[5], t[6], 0.0))
 
@@ -363,7 +367,7 @@ const float* vs = (const float*)(v.data);
 const float* rhos = (const float*)(rho.data);
 float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2], v0 = vi[0], v1 = vi[1], v2 = vi[2], rho_own = rho_i;
-const float inv_h = 1.0f / h, h2 = h * h, w_scale = 2.5464790894703255f * inv_h * inv_h * inv_h;  // 8/pi h^-3
+const float inv_h = 1.0f / h, h2 = h * h, w_scale = w_zero;  // W(0) = 8/(pi h^3): W = W(0) w(q)
 const float two_m = 2.0f * mass;
 float ax = 0.0f, ay = 0.0f, az = 0.0f;
 float terms[3 * %(BATCH)d];
@@ -393,7 +397,8 @@ return wp::vec3(ax, ay, az);
 """ % {"BATCH": PAIR_BATCH})
 def xsph_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
                   v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), xi: wp.vec3, vi: wp.vec3, rho_i: float,
-                  h: float, mass: float, half: int, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.vec3:
+                  h: float, w_zero: float, mass: float, half: int, rows: wp.array2d(dtype=wp.vec4),
+                  row: int) -> wp.vec3:
     """Particle i's entries of the XSPH sum, sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, each
     entry's negative added to row `row` of `rows` when `half`."""
     ...
@@ -414,6 +419,6 @@ def xsph_pairs_cpu(
     """`xsph_pairs` with the loop of `xsph_list_cpu`: the CPU's XSPH pass."""
     i = chunk_item(wp.tid(), chunk, chunks)
     row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    a = xsph_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, v, rho, x[i], v[i], rho[i], P.h, P.mass,
-                      P.half_pairs, pair_sums, row)
+    a = xsph_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, v, rho, x[i], v[i], rho[i], P.h,
+                      kernel_w(0.0, P.h), P.mass, P.half_pairs, pair_sums, row)
     add_to_row(pair_sums, row, i, wp.vec4(a[0], a[1], a[2], 0.0))
