@@ -90,7 +90,8 @@ def default_threads() -> int:
 # the caller writes the share (FN, BOUNDS, ARGS: its entry point and arguments, DirectCall) and
 # NEXT, then publishes NEXT as GIVEN with a release store; the helper, spinning on GIVEN, calls
 # the share and stores DONE, on the second line, so the caller's spin on it never fights the
-# helper's over one line. TARGET is what the caller's own wait spins for.
+# helper's over one line. TARGET is what the caller's own wait spins for. The snippets are for the
+# CPU (GCC/Clang atomics): compiled for CUDA, where nothing launches them, their bodies are empty.
 GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE = 0, 1, 2, 3, 4, 5, 6, 8
 
 _PAUSE = """
@@ -107,6 +108,7 @@ _SLOTS = {"GIVEN": GIVEN, "FN": FN, "BOUNDS": BOUNDS, "ARGS": ARGS, "STOP": STOP
 
 
 @wp.func_native("""
+#if !defined(__CUDA_ARCH__)
 long long* t = (long long*)(flags.data) + base;
 long long done = __atomic_load_n(&t[%(DONE)d], __ATOMIC_RELAXED);
 int idle = 0;
@@ -123,6 +125,7 @@ for (;;) {
         idle += 1;
     }
 }
+#endif
 """ % _SLOTS)
 def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """A helper's loop: call each share published in its slots, until `turns` turns pass without one
@@ -131,8 +134,10 @@ def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
 
 
 @wp.func_native("""
+#if !defined(__CUDA_ARCH__)
 long long* t = (long long*)(flags.data) + base;
 __atomic_store_n(&t[%(GIVEN)d], t[%(NEXT)d], __ATOMIC_RELEASE);
+#endif
 """ % _SLOTS)
 def publish_share(flags: wp.array(dtype=wp.int64), base: int):
     """GIVEN = NEXT, ordered after the caller's writes of the share's slots."""
@@ -140,10 +145,12 @@ def publish_share(flags: wp.array(dtype=wp.int64), base: int):
 
 
 @wp.func_native("""
+#if !defined(__CUDA_ARCH__)
 long long* t = (long long*)(flags.data) + base;
 for (int k = 0; k < turns; ++k) {
     if (__atomic_load_n(&t[%(DONE)d], __ATOMIC_ACQUIRE) >= t[%(TARGET)d]) return;%(PAUSE)s
 }
+#endif
 """ % _SLOTS)
 def await_done(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """Spin until DONE reaches TARGET, for at most `turns` turns."""
