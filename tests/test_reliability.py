@@ -107,6 +107,8 @@ def test_a_run_killed_mid_way_resumes_to_the_same_frames(drop: Path, tmp_path: P
     written = frame_bytes(killed)
     assert "00040.ply" not in written, "the run ended before it could be killed"
     for name, data in written.items():  # whatever was left is whole: the same bytes as the finished run
+        if name.endswith(".ply.tmp"):
+            continue  # a frame the kill cut short: never renamed into place, removed by the resume
         assert name.endswith(".ply") and data == frame_bytes(whole)[name]
     res = meniscus("run", "--resume", str(killed))
     assert res.returncode == 0, res.stderr
