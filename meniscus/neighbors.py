@@ -52,11 +52,11 @@ def split_band(xi: wp.vec3, x: wp.array(dtype=wp.vec3), indices: wp.array(dtype=
 
 
 BUCKET_BITS = wp.constant(6)  # buckets per axis: 2^6, so 2^18 in all (the sort's key bits: 3 * BUCKET_BITS)
-BUCKET_MASK = wp.constant(63)
+BUCKET_MASK = wp.constant((1 << BUCKET_BITS) - 1)
 # cells of radius / CELL_REACH, so a particle's neighbours lie within CELL_REACH cells of its own
 # (at 2, fewer candidates and more cells: no faster)
 CELL_REACH = wp.constant(1)
-STENCIL = wp.constant(3)  # 2 CELL_REACH + 1 cells along each axis
+STENCIL = wp.constant(2 * CELL_REACH + 1)  # cells along each axis
 CELL_MARGIN = 1.001  # cell width over radius / CELL_REACH: whatever the rounding of a position to its cell
 
 
@@ -70,7 +70,7 @@ def bucket_of(c: wp.vec3i) -> int:
     """The bucket of cell c: its coordinates modulo 2^BUCKET_BITS. Cells that share a bucket are at
     least 2^BUCKET_BITS - 2 cells apart, so of the 3^3 cells around a particle no two share one,
     and a particle found in a bucket within the lists' radius lies in the cell looked for."""
-    return (((c[0] & BUCKET_MASK) << BUCKET_BITS) + (c[1] & BUCKET_MASK)) * (BUCKET_MASK + 1) + (c[2] & BUCKET_MASK)
+    return (((c[0] & BUCKET_MASK) << BUCKET_BITS | (c[1] & BUCKET_MASK)) << BUCKET_BITS) | (c[2] & BUCKET_MASK)
 
 
 @wp.kernel
