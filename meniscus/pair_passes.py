@@ -112,9 +112,17 @@ const float* tab_q = (const float*)(psi_q.data);
 const float* tab_s = (const float*)(psi_s.data);
 float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
-const float inv_h = 1.0f / h, h2 = h * h, w_scale = w_zero;  // W(0) = 8/(pi h^3): W = W(0) w(q)
+const float inv_h = 1.0f / h, h2 = h * h;  // W = W(0) w(q), W(0) = w_zero = 8/(pi h^3)
 const float inv_s = inv_support, inv_s2 = inv_s * inv_s, scale = inv_s2 * inv_s2 * inv_s, tiny = 1.0e-9f * support;
 const float coh = surface != 0 ? weight : 0.0f;
+// (value, slope in the table's variable) of the Hermite pieces `tab`, `n` of them on [0, 1], at f = n min(t, 1)
+auto piece = [](const float* tab, int n, float f, float& value, float& slope) {
+    const int k = wp::min((int)f, n - 1);
+    const float t = f - (float)k;
+    const float* c = tab + 4 * k;
+    value = ((c[3] * t + c[2]) * t + c[1]) * t + c[0];
+    slope = ((3.0f * c[3] * t + 2.0f * c[2]) * t + c[1]) * (float)n;
+};
 float sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
 float terms[4 * %(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
@@ -126,20 +134,11 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float r2 = dx * dx + dy * dy + dz * dz;
         const float r = wp::sqrt(r2);
         const float q = r * inv_h, u = 1.0f - q;
-        const float w = r2 < h2 ? w_scale * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
+        const float w = r2 < h2 ? w_zero * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
         const float s = r2 * inv_s2;
-        const float fs = wp::min(s, 1.0f) * %(SQ)d.0f;
-        const int ks = wp::min((int)fs, %(SQ)d - 1);
-        const float ts = fs - (float)ks;
-        const float* cs = tab_s + 4 * ks;
-        const float vs = ((cs[3] * ts + cs[2]) * ts + cs[1]) * ts + cs[0];
-        const float ds = ((3.0f * cs[3] * ts + 2.0f * cs[2]) * ts + cs[1]) * %(SQ)d.0f;
-        const float fq = wp::min(r * inv_s, 1.0f) * %(Q)d.0f;
-        const int kq = wp::min((int)fq, %(Q)d - 1);
-        const float tq = fq - (float)kq;
-        const float* cq = tab_q + 4 * kq;
-        const float vq = ((cq[3] * tq + cq[2]) * tq + cq[1]) * tq + cq[0];
-        const float dq = ((3.0f * cq[3] * tq + 2.0f * cq[2]) * tq + cq[1]) * %(Q)d.0f;
+        float vs, ds, vq, dq;
+        piece(tab_s, %(SQ)d, wp::min(s, 1.0f) * %(SQ)d.0f, vs, ds);
+        piece(tab_q, %(Q)d, wp::min(r * inv_s, 1.0f) * %(Q)d.0f, vq, dq);
         const bool close = s < %(FROM)rf;
         const float within = s < 1.0f ? scale : 0.0f;
         const float energy = close ? vq * scale : vs * within;
@@ -367,7 +366,7 @@ const float* vs = (const float*)(v.data);
 const float* rhos = (const float*)(rho.data);
 float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2], v0 = vi[0], v1 = vi[1], v2 = vi[2], rho_own = rho_i;
-const float inv_h = 1.0f / h, h2 = h * h, w_scale = w_zero;  // W(0) = 8/(pi h^3): W = W(0) w(q)
+const float inv_h = 1.0f / h, h2 = h * h;  // W = W(0) w(q), W(0) = w_zero = 8/(pi h^3)
 const float two_m = 2.0f * mass;
 float ax = 0.0f, ay = 0.0f, az = 0.0f;
 float terms[3 * %(BATCH)d];
@@ -379,7 +378,7 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
         const float r2 = dx * dx + dy * dy + dz * dz;
         const float q = wp::sqrt(r2) * inv_h, u = 1.0f - q;
-        const float w = r2 < h2 ? w_scale * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
+        const float w = r2 < h2 ? w_zero * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
         const float c = two_m / (rho_own + rhos[j]) * w;
         const float px = c * (vs[3 * j] - v0), py = c * (vs[3 * j + 1] - v1), pz = c * (vs[3 * j + 2] - v2);
         ax += px; ay += py; az += pz;
