@@ -13,6 +13,10 @@ the descent keeps every particle within skin/2 of its predicted position (a trus
 `meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
 lists were built: on the CPU they are rebuilt only when some particle has drifted further, and
 at the start of every frame (`Simulation.advance`, so that a resumed run rounds as an unbroken one).
+Most particles move far less than the trust region allows, so each step the lists are trimmed
+(`NeighborLists.trim`) to the pairs that can come within the supports given each particle's own
+trust radius (`meniscus.solver.predict`): on the droplet 47 of 82 entries per particle for the
+density pass and 26 of 54 for the gradient pass.
 """
 
 from __future__ import annotations
@@ -203,6 +207,124 @@ def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), sla
         drifted[0] = 1  # every writer writes the same value
 
 
+@wp.kernel
+def trim_lists(
+    x: wp.array(dtype=wp.vec3),
+    reach: wp.array(dtype=float),
+    counts: wp.array(dtype=wp.int32),
+    counts_inner: wp.array(dtype=wp.int32),
+    indices: wp.array(dtype=wp.int32),
+    max_neighbors: int,
+    support: float,
+    inner_support: float,
+    step_counts: wp.array(dtype=wp.int32),
+    step_counts_inner: wp.array(dtype=wp.int32),
+    step_indices: wp.array(dtype=wp.int32),
+    chunks: int,
+    chunk: int,
+):
+    """The entries of the built lists that can come within the supports in this step: the pair
+    (i, j) when |x_i - x_j| < support + reach_i + reach_j, where reach is how far the step may move
+    each particle from x (its x*); first those within inner_support + reach_i + reach_j (taken from
+    the built lists' inner part, which holds them all), then the rest. The built lists allow for the
+    largest reach and for drift since they were built; most particles move far less (VALIDATION.md)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    xi = x[i]
+    ri = reach[i]
+    base = i * max_neighbors
+    n_inner = counts_inner[i]
+    inner = int(0)
+    outer = int(0)
+    for k in range(counts[i]):
+        j = indices[base + k]
+        d = xi - x[j]
+        d2 = wp.dot(d, d)
+        r = ri + reach[j]
+        a = inner_support + r
+        b = support + r
+        near = wp.where(k < n_inner, wp.where(d2 < a * a, 1, 0), 0)
+        within = wp.where(d2 < b * b, 1, 0)
+        # written to both ends, kept at one or neither (no branch on which)
+        step_indices[base + inner] = j
+        step_indices[base + max_neighbors - 1 - outer] = j
+        inner += near
+        outer += within - near
+    for k in range(outer):  # forwards: each write lands below every entry still to be read
+        step_indices[base + inner + k] = step_indices[base + max_neighbors - outer + k]
+    step_counts[i] = inner + outer
+    step_counts_inner[i] = inner
+
+
+TRIM_BATCH = 64  # entries per pass of the CPU's trim loop (its flags' stack buffer)
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::vec2i();
+#else
+const int* list = (const int*)(indices.data) + base;
+int* out = (int*)(step_indices.data) + base;
+const float* xs = (const float*)(x.data);
+const float* rs = (const float*)(reach.data);
+const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
+int inner = 0, outer = 0;
+int near[%(BATCH)d], within[%(BATCH)d];
+for (int start = 0; start < count; start += %(BATCH)d) {
+    const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
+#pragma clang loop vectorize(assume_safety)
+    for (int k = 0; k < m; ++k) {
+        const int j = list[start + k];
+        const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        const float r = ri + rs[j], a = inner_support + r, b = support + r;
+        near[k] = (start + k < count_inner) & (d2 < a * a);
+        within[k] = d2 < b * b;
+    }
+    for (int k = 0; k < m; ++k) {  // written to both ends, kept at one or neither (no branch on which)
+        const int j = list[start + k];
+        out[inner] = j;
+        out[max_neighbors - 1 - outer] = j;
+        inner += near[k];
+        outer += within[k] - near[k];
+    }
+}
+for (int k = 0; k < outer; ++k)  // forwards: each write lands below every entry still to be read
+    out[inner + k] = out[max_neighbors - outer + k];
+return wp::vec2i(inner, outer);
+#endif
+""" % {"BATCH": TRIM_BATCH})
+def trim_list_cpu(indices: wp.array(dtype=wp.int32), base: int, count: int, count_inner: int, x: wp.array(dtype=wp.vec3),
+                  xi: wp.vec3, reach: wp.array(dtype=float), ri: float, support: float, inner_support: float,
+                  max_neighbors: int, step_indices: wp.array(dtype=wp.int32)) -> wp.vec2i:
+    """`trim_lists`'s loop for one particle in C++ that LLVM vectorises (the distance tests eight
+    wide, then the compaction): (entries within the inner reach, the others kept)."""
+    ...
+
+
+@wp.kernel
+def trim_lists_cpu(
+    x: wp.array(dtype=wp.vec3),
+    reach: wp.array(dtype=float),
+    counts: wp.array(dtype=wp.int32),
+    counts_inner: wp.array(dtype=wp.int32),
+    indices: wp.array(dtype=wp.int32),
+    max_neighbors: int,
+    support: float,
+    inner_support: float,
+    step_counts: wp.array(dtype=wp.int32),
+    step_counts_inner: wp.array(dtype=wp.int32),
+    step_indices: wp.array(dtype=wp.int32),
+    chunks: int,
+    chunk: int,
+):
+    """`trim_lists` with the loop of `trim_list_cpu`: the CPU's trim."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    kept = trim_list_cpu(indices, i * max_neighbors, counts[i], counts_inner[i], x, x[i], reach, reach[i], support,
+                         inner_support, max_neighbors, step_indices)
+    step_counts[i] = kept[0] + kept[1]
+    step_counts_inner[i] = kept[0]
+
+
 class NeighborLists:
     """Per-particle lists of every other particle within `radius` (self excluded): those within
     `inner_support` first, then those within `support`, then the rest; the first counts_inner[i]
@@ -237,6 +359,11 @@ class NeighborLists:
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.counts_inner = wp.zeros(capacity, dtype=wp.int32, device=device)  # the entries that can be within inner_support
         self.indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
+        # the entries that can come within the supports in the current step (`trim`)
+        self.step_counts = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.step_counts_inner = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.step_indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
+        self.trim_kernel = trim_lists_cpu if device == "cpu" else trim_lists
         self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
         self.x_built = wp.zeros(capacity if self.slack > 0.0 else 0, dtype=wp.vec3, device=device)
         self.drifted = wp.zeros(1, dtype=wp.int32, device=device)
@@ -262,6 +389,14 @@ class NeighborLists:
         else:
             self._rebuild(x, count)
         self.current = True
+
+    def trim(self, x: wp.array, reach: wp.array, count: int) -> None:
+        """step_counts, step_counts_inner and step_indices: the lists' entries that can come within
+        the supports while each particle i stays within reach[i] of x[i] (at most the trust region
+        the lists were built for)."""
+        self.launch(self.trim_kernel, count,
+                    [x, reach, self.counts, self.counts_inner, self.indices, self.max_neighbors, self.support,
+                     self.inner_support, self.step_counts, self.step_counts_inner, self.step_indices])
 
     def _rebuild(self, x: wp.array, count: int) -> None:
         self._build(x, count)

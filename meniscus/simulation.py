@@ -38,6 +38,7 @@ wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is dif
 
 SKIN = 0.25  # neighbour skin as a fraction of h
 TRUST = 0.5 * SKIN  # how far (in h) the descent may take a particle from x*: the lists stay exact for the step
+TRUST_MIN = TRUST / 4.0  # the least trust radius (in h): most particles' (solver.predict)
 LIST_SLACK = 0.0625  # how far (in h) x* may drift from where the lists were built before they are rebuilt
 COLLISION_GAP = 1.0e-3  # how far short of a triangle a stopped particle stays, in units of d0
 # "when_moved": a particle's boundary model is kept over steps while the step's start stays within this
@@ -162,6 +163,7 @@ class Simulation:
         p.h = h
         p.psi = self.psi
         p.trust = TRUST * h
+        self.trust_min = TRUST_MIN * h
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
         p.volume = d0**3
@@ -183,6 +185,9 @@ class Simulation:
         self.v[: self.count].assign(v)
         self.x_start, self.x_pred, self.x_trial = vec(), vec(), vec()
         self.correction = vec()  # x - x* of the last step: where the next descent starts
+        self.trust_radius = scal()  # how far this step's descent may take each particle from x* (solver.predict)
+        self.pressed = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: a trial held it at its own radius (solver.trial_positions)
+        self.widen = wp.zeros(1, dtype=wp.int32, device=dev)  # 1: some particle was
         self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
         self.clear = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid near x*, trials skip collisions
@@ -250,7 +255,7 @@ class Simulation:
         hundredth of the cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb = self.neighbors
         self.launch(self.density_pairs, self.count,
-                    [nb.counts, nb.indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
+                    [nb.step_counts, nb.step_indices, x, self.params, self.done, self.pair_sums, self.pair_energy])
         self.launch(K.density_energy, self.count,
                     [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,
                      *fields.arrays(), energy,
@@ -301,9 +306,9 @@ class Simulation:
         line search's decision."""
         n, P = self.count, self.params
         wp.capture_if(self.keep_gradient, on_false=self._direction)
-        self.launch(K.trial_positions, n,
-                    [self.x, self.x_pred, self.grad, self.h_grad, self.alpha, P,
-                     self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums], light=True)
+        self.widen.zero_()
+        self._trial_positions()
+        wp.capture_if(self.widen, on_true=self._widen_trust)
         self._density(self.x_trial, self.trial, self.energy_trial, self.x_pred, integrates=self.boundary_refresh == 1)
         self.launch.single(K.line_search_decide,
                            [self.energy, self.energy_trial, self.sums, self.scene.model.solver.max_iterations,
@@ -313,6 +318,21 @@ class Simulation:
                     light=True)
         if self.energy_trace is not None and self.accept.numpy()[0]:
             self.energy_trace.append(float(self.energy.numpy().sum()))
+
+    def _trial_positions(self) -> None:
+        self.launch(K.trial_positions, self.count,
+                    [self.x, self.x_pred, self.grad, self.h_grad, self.alpha, self.trust_radius,
+                     self.solid_params, self.gap, self.done, self.clear, self.x_trial, self.sums, self.params.trust,
+                     self.pressed, self.widen], light=True)
+
+    def _widen_trust(self) -> None:
+        """A trial held some particles at their own trust radius: they get the whole trust region,
+        the step's lists are trimmed for it, and the trial is made again (so the trials are those
+        of one trust radius for all; a few steps in a hundred on the teardrops scene)."""
+        self.launch(K.widen_trust, self.count, [self.pressed, self.params.trust, self.trust_radius], light=True)
+        self.neighbors.trim(self.x_pred, self.trust_radius, self.count)
+        self.launch.single(K.forget_decrease, [self.sums])
+        self._trial_positions()
 
     def _anchor_boundary_model(self) -> None:
         """Integrate the triangles exactly at the current iterate and model them around it from now on.
@@ -357,7 +377,7 @@ class Simulation:
     def _gradient_passes(self) -> None:
         nb, f = self.neighbors, self.fields
         self.launch(self.gradient_pairs, self.count,
-                    [nb.counts_inner, nb.indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
+                    [nb.step_counts_inner, nb.step_indices, self.x, self.params, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(K.energy_gradient, self.count,
                     [self.x, self.x_pred, self.params, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n,
                      f.cohesion_grad, self.pair_sums, self.pair_grad_w, self.grad, self.diag, self.sums])
@@ -418,13 +438,19 @@ class Simulation:
         self.neighbors.current = True  # as the step's refresh leaves it, replayed or not
         self.time += self.dt
 
+    def _predict(self) -> None:
+        """x*, the descent's start and each particle's trust radius (solver.predict)."""
+        self.launch(K.predict, self.count,
+                    [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params, self.gap,
+                     self.correction, self.warm_start, self.params.trust, self.trust_min, self.carry,
+                     (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear, self.trust_radius])
+
     def _device_step(self) -> None:
         """Everything of a step after the host's part: launches only, the same ones for the same key."""
         n = self.count
-        self.launch(K.predict, n, [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params,
-                                   self.gap, self.correction, self.params.trust * self.warm_start, self.carry,
-                                   (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear])
+        self._predict()
         self.neighbors.refresh(self.x_pred, n)
+        self.neighbors.trim(self.x_pred, self.trust_radius, n)
         self._descend()
         self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)
         self.launch(K.update_velocity, n, [self.x_start, self.x, 1.0 / self.dt, self.v], light=True)
@@ -433,7 +459,7 @@ class Simulation:
         visc = self.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
-            self.launch(self.xsph_pairs, n, [nb.counts_inner, nb.indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
+            self.launch(self.xsph_pairs, n, [nb.step_counts_inner, nb.step_indices, self.x, self.v, self.fields.rho, self.params, self.pair_sums])
             self.launch(K.xsph_viscosity, n, [self.v, visc, self.pair_sums])
         self.launch.single(K.accumulate_stats, [self.iterations, self.status, self.stats])
         self.health_monitor.check(n, self.x, self.v, self.fields.rho, self.stats)
@@ -541,6 +567,7 @@ class Simulation:
         if self.count == 0:
             return 0.0
         self.neighbors.build(self.x, self.count)
+        self.neighbors.trim(self.x, self.trust_radius, self.count)  # any radii: the pairs within the supports at x
         self._density(self.x, self.fields, self.energy, self.x_pred)
         return float(self.energy.numpy().sum())
 

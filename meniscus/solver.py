@@ -84,6 +84,7 @@ RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
 MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update "every_step" or K)
 REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from its recorded point, else MODEL
 FREE_MARGIN = wp.constant(1.01)  # a query radius's margin over float rounding (predict)
+TRUST_GROWTH = wp.constant(4.0)  # a particle's trust radius over its previous step's correction (predict)
 
 
 @wp.func
@@ -129,18 +130,27 @@ def predict(
     S: SolidParams,
     gap: float,
     correction: wp.array(dtype=wp.vec3),
+    warm_start: float,
     trust: float,
+    trust_min: float,
     carry: wp.array(dtype=wp.vec3),
     reach: float,
     clear: wp.array(dtype=wp.int32),
+    trust_radius: wp.array(dtype=float),
     chunks: int,
     chunk: int,
 ):
     """v += dt g; x* = x + dt v, kept out of the solids (an inelastic contact). A particle that a
     moving solid carried this step (meniscus.motion) started the step `carry` behind its x.
 
-    The descent starts from x* plus the previous step's correction (x - x*), within the trust
-    region: the pressure that holds a resting fluid up changes little from step to step.
+    The descent starts from x* plus the previous step's correction c = x - x* (times warm_start),
+    within the trust region: the pressure that holds a resting fluid up changes little from step
+    to step. For the same reason each particle's trust radius is TRUST_GROWTH |c| (within
+    [trust_min, trust]): the neighbour pairs that can matter in the step are those within the
+    supports plus the two trust radii (NeighborLists.trim). A trial that would take a particle
+    beyond its own radius widens it to the whole trust radius and is made again (trial_positions),
+    so the radii change no trial. One without a previous step (c = 0: the run's first step, or
+    just emitted) gets the whole trust radius.
     clear = 1 where no triangle lies within `reach` (the trust radius plus the gap) of x*: every
     point of the step's trust region is then free, so its trials need no collision test
     (reach <= 0: always test). Where no triangle lies within reach of both moves and of that
@@ -153,10 +163,13 @@ def predict(
     x_start[i] = x0 - carry[i]
     c = correction[i]
     size = wp.length(c)
+    trust_radius[i] = wp.where(size > 0.0, wp.clamp(TRUST_GROWTH * size, trust_min, trust), trust)
+    cap = trust * warm_start
+    c = c * warm_start
     if size > trust:
         c = c * (trust / size)
     move = dt * vi
-    if nothing_within(x0, FREE_MARGIN * (wp.length(move) + wp.max(reach, trust + gap)), S):
+    if nothing_within(x0, FREE_MARGIN * (wp.length(move) + wp.max(reach, cap + gap)), S):
         xp = x0 + move
         x_pred[i] = xp
         clear[i] = wp.where(reach > 0.0, 1, 0)
@@ -290,18 +303,21 @@ def trial_positions(
     grad: wp.array(dtype=wp.vec3),
     h_grad: wp.array(dtype=wp.vec3),
     alpha: wp.array(dtype=float),
-    P: FluidParams,
+    trust_radius: wp.array(dtype=float),
     S: SolidParams,
     gap: float,
     done: wp.array(dtype=wp.int32),
     clear: wp.array(dtype=wp.int32),
     x_trial: wp.array(dtype=wp.vec3),
     sums: wp.array2d(dtype=wp.float64),
+    trust: float,
+    pressed: wp.array(dtype=wp.int32),
+    widen: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
-    """x_t = x + alpha p, p = -H g (h_grad, meniscus.quasi_newton), within the trust region around x*,
-    out of the solids.
+    """x_t = x + alpha p, p = -H g (h_grad, meniscus.quasi_newton), within each particle's trust
+    region around x* (trust_radius, set by predict), out of the solids.
 
     The limits are projections; Armijo checks that the step still descends. x and x_t both lie in
     the trust region, and so does the segment between them: where no solid comes near it (clear,
@@ -315,15 +331,36 @@ def trial_positions(
     target = x[i] - alpha[0] * h_grad[i]
     off = target - x_pred[i]
     dist = wp.length(off)
-    if dist > P.trust:
-        target = x_pred[i] + off * (P.trust / dist)
+    t = trust_radius[i]
+    if dist > t:
+        target = x_pred[i] + off * (t / dist)
+        if t < trust:  # held by its own radius, not the trust region's: widened, and the trial made again
+            pressed[i] = 1
+            widen[0] = 1
     xt = target
     if clear[i] == 0:
         xt = constrained_move(x[i], target, S, gap)
-    if wp.length(xt - x_pred[i]) > P.trust:  # a slide left the region: keep this particle still
+    if wp.length(xt - x_pred[i]) > t:  # a slide left the region: keep this particle still
         xt = x[i]
     x_trial[i] = xt
     wp.atomic_add(sums, chunk, SUM_DECREASE, wp.float64(-wp.dot(g, xt - x[i])))
+
+
+@wp.kernel
+def widen_trust(pressed: wp.array(dtype=wp.int32), trust: float, trust_radius: wp.array(dtype=float),
+                chunks: int, chunk: int):
+    """The whole trust radius for the particles a trial held at their own (trial_positions)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    if pressed[i] != 0:
+        trust_radius[i] = trust
+        pressed[i] = 0
+
+
+@wp.kernel
+def forget_decrease(sums: wp.array2d(dtype=wp.float64)):
+    """Before a trial is made again: the decrease its first making added is not counted twice."""
+    for r in range(sums.shape[0]):
+        sums[r, SUM_DECREASE] = wp.float64(0.0)
 
 
 @wp.kernel

@@ -144,7 +144,8 @@ def test_prediction_skips_collision_tests_only_where_they_find_nothing():
     x = direction * (0.03 + np.where(rng.uniform(size=(n, 1)) < 0.2, rng.uniform(0.5, 4.0, (n, 1)) * gap,
                                      rng.uniform(0.0, 4.0, (n, 1)) * reach))
     v = rng.normal(0.0, 1.0, (n, 3)) * rng.uniform(0.0, 1.0, (n, 1))
-    correction = rng.normal(size=(n, 3)) * rng.uniform(0.0, 2.0, (n, 1)) * trust / np.sqrt(3.0)
+    correction = rng.normal(size=(n, 3)) * rng.uniform(0.0, 2.0, (n, 1)) ** 2 * trust / np.sqrt(3.0)
+    correction[::50] = 0.0  # particles without a previous step
     arrays = {name: wp.array(a.astype(np.float32), dtype=wp.vec3, device="cpu")
               for name, a in (("x", x), ("v", v), ("correction", correction))}
     x_pred, x_out = (wp.zeros(n, dtype=wp.vec3, device="cpu") for _ in range(2))
@@ -153,12 +154,18 @@ def test_prediction_skips_collision_tests_only_where_they_find_nothing():
                                                gap, trust, reach, x_pred, x_out, clear], device="cpu")
     x_in = wp.clone(arrays["x"])
     got_pred, got_clear = wp.zeros_like(x_pred), wp.zeros_like(clear)
+    radii = wp.zeros(n, dtype=float, device="cpu")
     wp.launch(K.predict, n, [x_in, arrays["v"], wp.zeros_like(x_pred), got_pred, wp.vec3(0.0, 0.0, 0.0), sim.dt,
-                             sim.solid_params, gap, arrays["correction"], trust, wp.zeros_like(x_pred), reach, got_clear,
-                             1, 0], device="cpu")
+                             sim.solid_params, gap, arrays["correction"], 1.0, trust, trust / 4.0, wp.zeros_like(x_pred),
+                             reach, got_clear, radii, 1, 0], device="cpu")
     untested = np.linalg.norm(x, axis=1) - 0.03 > 1.01 * (sim.dt * np.linalg.norm(v, axis=1) + reach) + 1e-6
     assert 0.2 < untested.mean() < 0.9  # both ways taken
     assert 0.0 < clear.numpy().mean() < 1.0
     np.testing.assert_array_equal(got_pred.numpy(), x_pred.numpy())
     np.testing.assert_array_equal(x_in.numpy(), x_out.numpy())
     np.testing.assert_array_equal(got_clear.numpy(), clear.numpy())
+    # each trust radius: 4 |c| within [trust / 4, trust], the whole of it without a previous step (c = 0)
+    size = np.linalg.norm(arrays["correction"].numpy().astype(np.float64), axis=1)
+    expected = np.where(size > 0.0, np.clip(4.0 * size, trust / 4.0, trust), trust)
+    np.testing.assert_allclose(radii.numpy(), expected, rtol=1e-6)
+    assert (size == 0.0).sum() > 0 and 0.1 < (expected == trust).mean() < 0.9 and (expected == trust / 4.0).any()

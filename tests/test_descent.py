@@ -251,6 +251,40 @@ def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
 
 
+def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_whole_region():
+    """Each particle's trust radius is 4 |c| of its last correction (solver.predict), so the step's
+    lists can be trimmed to it. A trial that would take a particle beyond its own radius widens
+    that radius to the whole trust region and is made again (Simulation._widen_trust): the trial
+    positions and the decrease are those of one trust radius for all, to the bit, and the other
+    particles keep their own."""
+    sim = drop_falling_on_ball("every_iteration")
+    for _ in range(10):
+        sim.step()
+    n, trust = sim.count, sim.params.trust
+    radii = sim.trust_radius.numpy()[:n]
+    assert np.all(radii > 0.0) and np.all(radii <= trust) and np.any(radii < trust)
+    rng = np.random.default_rng(4)
+    sim.h_grad.assign((rng.normal(size=(sim.capacity, 3)) * 0.02 * trust).astype(np.float32))
+    sim.done.zero_()
+    sim.alpha.fill_(1.0)
+    results = []
+    for own in (trust, trust / 16.0):
+        sim.trust_radius.fill_(own)
+        sim.neighbors.trim(sim.x_pred, sim.trust_radius, n)
+        sim.sums.zero_()
+        sim.widen.zero_()
+        sim._trial_positions()
+        assert sim.widen.numpy()[0] == int(own < trust)
+        if own < trust:
+            sim._widen_trust()
+        results.append((sim.x_trial.numpy()[:n].copy(), sim.sums.numpy()[:, 1].sum(), sim.trust_radius.numpy()[:n].copy()))
+    (x_whole, decrease_whole, _), (x_own, decrease_own, widened) = results
+    assert np.array_equal(x_whole, x_own) and decrease_whole == decrease_own
+    held = widened == trust
+    assert 0 < held.sum() < n and np.all(widened[~held] == trust / 16.0)
+    assert not sim.pressed.numpy()[:n].any()
+
+
 def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
     """solver.boundary_update = K integrates the triangles exactly every K iterations and models
     them to first order in between. Over 35 steps of a drop hitting a curved mesh, the worst

@@ -91,7 +91,7 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
     """The invariant the step relies on, checked by brute force at each step's final positions:
     every pair within the pair loops' reach is in the lists (once: the CPU's lists are half), and
     every pair within h among the first counts_inner entries (the gradient pass's), though they are
-    not rebuilt every step."""
+    not rebuilt every step; and so do the step's trimmed lists (NeighborLists.trim)."""
     scene = Scene.from_dict({
         "simulation": {"device": "cpu", "gravity": [0.0, 0.0, -1.0]},
         "surface_tension": {"cohesion": 0.07102},
@@ -108,11 +108,14 @@ def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -
         x, n, width = sim.positions(), sim.count, lists.max_neighbors
         counts, indices = lists.counts.numpy(), lists.indices.numpy()[: n * width].reshape(n, width)
         counts_inner = lists.counts_inner.numpy()
-        partners, inner_partners = listed_partners(counts, indices), listed_partners(counts, indices, counts_inner)
-        for i in range(0, n, 3):
-            assert len(set(partners[i])) == len(partners[i])  # no pair listed under both particles
-            assert pairs_within(x, i, reach) <= set(partners[i])
-            assert pairs_within(x, i, scene.support) <= set(inner_partners[i])
+        step_indices = lists.step_indices.numpy()[: n * width].reshape(n, width)
+        for entries, entries_inner, rows in ((counts, counts_inner, indices),
+                                             (lists.step_counts.numpy(), lists.step_counts_inner.numpy(), step_indices)):
+            partners, inner_partners = listed_partners(entries, rows), listed_partners(entries, rows, entries_inner)
+            for i in range(0, n, 3):
+                assert len(set(partners[i])) == len(partners[i])  # no pair listed under both particles
+                assert pairs_within(x, i, reach) <= set(partners[i])
+                assert pairs_within(x, i, scene.support) <= set(inner_partners[i])
     assert 1 < lists.builds <= 0.75 * steps  # 23 of 40 when written
 
 
@@ -137,3 +140,48 @@ def test_cells_that_share_a_bucket_give_no_false_pairs(half: bool) -> None:
         partners = listed_partners(counts, indices) if half else [indices[i, :counts[i]] for i in range(n)]
         for i in range(0, n, 3):
             assert sorted(partners[i]) == sorted(pairs_within(x[:n], i, radius))
+
+
+@pytest.mark.parametrize("half", [False, True])
+def test_trimmed_lists_hold_exactly_the_pairs_that_can_come_within_the_supports(half: bool) -> None:
+    """NeighborLists.trim keeps the pair (i, j) where |x*_i - x*_j| < support + t_i + t_j (and
+    first, among the built lists' inner entries, those within inner + t_i + t_j), with x* within
+    the slack of where the lists were built and t each particle's trust radius (0 to the largest):
+    so at any positions within t of x* every pair within the supports is kept. The CPU's C++ loop
+    and Warp's loop (CUDA's) give the same lists."""
+    from meniscus import neighbors
+
+    rng = np.random.default_rng(21)
+    n, support, inner, trust, slack, width = 1500, 0.015, 0.012, 0.002, 0.001, 160
+    radius = support + 2.0 * trust + 2.0 * slack
+    x_built = rng.uniform(0.0, 0.09, size=(n, 3)).astype(np.float32)
+    launch = Launcher("cpu", 2)
+    lists = NeighborLists(n, radius, support, launch, max_neighbors=width, inner_support=inner, slack=slack, half=half)
+    lists.build(wp.array(x_built, dtype=wp.vec3, device="cpu"), n)
+    assert lists.overflow.numpy().sum() == 0
+    drift = rng.normal(size=(n, 3))
+    x_star = (x_built + 0.99 * slack * drift / np.linalg.norm(drift, axis=1, keepdims=True)).astype(np.float32)
+    t = np.where(rng.uniform(size=n) < 0.1, 0.0, rng.uniform(0.1, 1.0, n) * trust).astype(np.float32)
+    t[:50] = trust
+    got = {}
+    for kernel in (neighbors.trim_lists, neighbors.trim_lists_cpu):
+        lists.trim_kernel = kernel
+        lists.trim(wp.array(x_star, dtype=wp.vec3, device="cpu"), wp.array(t, dtype=float, device="cpu"), n)
+        got[kernel.key] = (lists.step_counts.numpy()[:n].copy(), lists.step_counts_inner.numpy()[:n].copy(),
+                           lists.step_indices.numpy()[: n * width].reshape(n, width).copy())
+    (counts, counts_inner, rows), other = got.values()
+    for i in range(n):
+        assert np.array_equal(rows[i, :counts[i]], other[2][i, :other[0][i]]) and counts_inner[i] == other[1][i]
+    away = rng.normal(size=(n, 3))
+    y = x_star + (rng.uniform(0.9, 1.0, (n, 1)) * t[:, None]) * away / np.linalg.norm(away, axis=1, keepdims=True)
+    partners = listed_partners(counts, rows) if half else [list(rows[i, :counts[i]]) for i in range(n)]
+    inner_partners = listed_partners(counts, rows, counts_inner) if half else [
+        list(rows[i, :counts_inner[i]]) for i in range(n)]
+    xs = x_star.astype(np.float64)
+    for i in range(0, n, 3):
+        d = np.linalg.norm(xs - xs[i], axis=1)
+        bound = t[i].astype(np.float64) + t
+        assert sorted(partners[i]) == sorted(set(np.flatnonzero(d < support + bound)) - {i})
+        assert sorted(inner_partners[i]) == sorted(set(np.flatnonzero(d < inner + bound)) - {i})
+        assert pairs_within(y, i, support) <= set(partners[i])
+        assert pairs_within(y, i, inner) <= set(inner_partners[i])
