@@ -394,9 +394,17 @@ class NeighborLists:
         """step_counts, step_counts_inner and step_indices: the lists' entries that can come within
         the supports while each particle i stays within reach[i] of x[i] (at most the trust region
         the lists were built for)."""
+        if self.trim_kernel is None:
+            return
         self.launch(self.trim_kernel, count,
                     [x, reach, self.counts, self.counts_inner, self.indices, self.max_neighbors, self.support,
                      self.inner_support, self.step_counts, self.step_counts_inner, self.step_indices])
+
+    def keep_whole(self) -> None:
+        """The step's lists are the built lists themselves, untrimmed: for radii that all equal the
+        largest (benchmarks compare the two)."""
+        self.step_counts, self.step_counts_inner, self.step_indices = self.counts, self.counts_inner, self.indices
+        self.trim_kernel = None
 
     def _rebuild(self, x: wp.array, count: int) -> None:
         self._build(x, count)

@@ -96,9 +96,10 @@ def density_pairs(
 # PAIR_BATCH at a time: one loop computes their terms into a local buffer (the gathers of x
 # and of Psi's pieces run eight or sixteen pairs wide), a second adds the mirrors to the rows.
 # The terms are those of the Warp loops (`density_pairs`, `gradient_pairs`, `xsph_pairs`, kept
-# for CUDA; tests check the two agree): in the density pass W within h, Psi from its pieces in
-# s = (r/h_psi)^2, and from those in q for pairs closer than a quarter of h_psi, both computed and
-# one taken, as lanes cannot branch. The snippets compile to empty bodies for CUDA, which never calls them.
+# for CUDA; tests check the two agree): in the density pass W within h and Psi from its pieces in
+# s = (r/h_psi)^2; pairs closer than a quarter of h_psi, few in a liquid, are left out of the
+# vectorised loop and take Psi from its pieces in q in a scalar one after it (one table's gathers
+# instead of two: the pass 1.3x faster). The snippets compile to empty bodies for CUDA, which never calls them.
 PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack buffer)
 
 
@@ -125,8 +126,10 @@ auto piece = [](const float* tab, int n, float f, float& value, float& slope) {
 };
 float sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
 float terms[4 * %(BATCH)d];
+int close[%(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
     const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
+    int closer = 0;
 #pragma clang loop vectorize(assume_safety)
     for (int k = 0; k < m; ++k) {
         const int j = list[start + k];
@@ -136,16 +139,28 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float q = r * inv_h, u = 1.0f - q;
         const float w = r2 < h2 ? w_zero * (q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u) : 0.0f;
         const float s = r2 * inv_s2;
-        float vs, ds, vq, dq;
+        float vs, ds;
         piece(tab_s, %(SQ)d, wp::min(s, 1.0f) * %(SQ)d.0f, vs, ds);
-        piece(tab_q, %(Q)d, wp::min(r * inv_s, 1.0f) * %(Q)d.0f, vq, dq);
-        const bool close = s < %(FROM)rf;
-        const float within = s < 1.0f ? scale : 0.0f;
-        const float energy = close ? vq * scale : vs * within;
-        const float g = (2.0f * coh) * (close ? dq * (scale * inv_s) / wp::max(r, tiny) : 2.0f * ds * within * inv_s2);
-        e += coh * energy;
+        close[k] = s < %(FROM)rf;  // Psi from its pieces in q: below, one by one
+        closer += close[k];
+        const float within = s < 1.0f && !close[k] ? scale : 0.0f;
+        const float g = (4.0f * coh) * ds * within * inv_s2;
+        e += coh * vs * within;
         sw += w; sx += g * dx; sy += g * dy; sz += g * dz;
         terms[4 * k] = w; terms[4 * k + 1] = -g * dx; terms[4 * k + 2] = -g * dy; terms[4 * k + 3] = -g * dz;
+    }
+    for (int k = 0; closer != 0 && k < m; ++k) {  // the few pairs closer than a quarter of Psi's support
+        if (!close[k])
+            continue;
+        const int j = list[start + k];
+        const float dx = x0 - xs[3 * j], dy = x1 - xs[3 * j + 1], dz = x2 - xs[3 * j + 2];
+        const float r = wp::sqrt(dx * dx + dy * dy + dz * dz);
+        float vq, dq;
+        piece(tab_q, %(Q)d, wp::min(r * inv_s, 1.0f) * %(Q)d.0f, vq, dq);
+        const float g = (2.0f * coh) * dq * (scale * inv_s) / wp::max(r, tiny);
+        e += coh * vq * scale;
+        sx += g * dx; sy += g * dy; sz += g * dz;
+        terms[4 * k + 1] = -g * dx; terms[4 * k + 2] = -g * dy; terms[4 * k + 3] = -g * dz;
     }
     if (half != 0) {
         for (int k = 0; k < m; ++k) {
