@@ -164,6 +164,7 @@ class Simulation:
         p.psi = self.psi
         p.trust = TRUST * h
         self.trust_min = TRUST_MIN * h
+        self.solid_reach = h + p.trust  # a particle with no solid this near x* has no boundary terms in the step
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
         p.volume = d0**3
@@ -188,6 +189,7 @@ class Simulation:
         self.trust_radius = scal()  # how far this step's descent may take each particle from x* (solver.predict)
         self.pressed = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: a trial held it at its own radius (solver.trial_positions)
         self.widen = wp.zeros(1, dtype=wp.int32, device=dev)  # 1: some particle was
+        self.solid_far = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid within reach of the step (solver.predict)
         self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)
         self.clear = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid near x*, trials skip collisions
@@ -259,7 +261,7 @@ class Simulation:
         self.launch(K.density_energy, self.count,
                     [x, x_pred, self.params, self.solid_params, self.done, self.pair_sums, self.pair_energy,
                      *fields.arrays(), energy,
-                     self.boundary_mode, self.model_x, self.model], role="" if integrates else "modelled")
+                     self.boundary_mode, self.model_x, self.model, self.solid_far], role="" if integrates else "modelled")
 
     def _descend(self) -> None:
         self.done.zero_()
@@ -443,7 +445,8 @@ class Simulation:
         self.launch(K.predict, self.count,
                     [self.x, self.v, self.x_start, self.x_pred, self.gravity, self.dt, self.solid_params, self.gap,
                      self.correction, self.warm_start, self.params.trust, self.trust_min, self.carry,
-                     (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear, self.trust_radius])
+                     (self.params.trust + self.gap) * self.skip_clear_collisions, self.clear, self.trust_radius,
+                     self.solid_reach, self.solid_far])
 
     def _device_step(self) -> None:
         """Everything of a step after the host's part: launches only, the same ones for the same key."""
@@ -566,6 +569,7 @@ class Simulation:
         self.energy.zero_()
         if self.count == 0:
             return 0.0
+        self.solid_far.zero_()  # x need not be near this step's x*: every boundary term integrated
         self.neighbors.build(self.x, self.count)
         self.neighbors.trim(self.x, self.trust_radius, self.count)  # any radii: the pairs within the supports at x
         self._density(self.x, self.fields, self.energy, self.x_pred)

@@ -84,6 +84,7 @@ RECORD = wp.constant(1)  # integrate, and keep the result as the step's model
 MODEL = wp.constant(2)  # first-order model around the recorded point (solver.boundary_update "every_step" or K)
 REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from its recorded point, else MODEL
 FREE_MARGIN = wp.constant(1.01)  # a query radius's margin over float rounding (predict)
+FAR_AWAY = wp.constant(1.0e30)  # the distance to solids that no query reached (distance_within)
 TRUST_GROWTH = wp.constant(4.0)  # a particle's trust radius over its previous step's correction (predict)
 
 
@@ -112,6 +113,17 @@ def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, mode
 
 
 @wp.func
+def distance_within(x: wp.vec3, radius: float, S: SolidParams) -> float:
+    """The distance from x to the nearest triangle where one lies within `radius`; beyond it, FAR."""
+    if S.triangles == 0:
+        return FAR_AWAY
+    q = wp.mesh_query_point_no_sign(S.mesh, x, radius)
+    if not q.result:
+        return FAR_AWAY
+    return wp.length(wp.mesh_eval_position(S.mesh, q.face, q.u, q.v) - x)
+
+
+@wp.func
 def nothing_within(x: wp.vec3, radius: float, S: SolidParams) -> bool:
     """No triangle within `radius` of x."""
     if S.triangles == 0:
@@ -137,6 +149,8 @@ def predict(
     reach: float,
     clear: wp.array(dtype=wp.int32),
     trust_radius: wp.array(dtype=float),
+    solid_reach: float,
+    solid_far: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
@@ -155,7 +169,10 @@ def predict(
     point of the step's trust region is then free, so its trials need no collision test
     (reach <= 0: always test). Where no triangle lies within reach of both moves and of that
     region (one query around x), the moves are taken as they are, with the same bits as the
-    collision tests give there (the teardrops scene: most particles off the face's film)."""
+    collision tests give there (the teardrops scene: most particles off the face's film).
+    The same query sets solid_far = 1 where no triangle lies within solid_reach (h plus the trust
+    radius) of every point the step can take the particle to: its boundary terms are zero for the
+    whole step, and density_energy skips their mesh query (the droplet: most of the drop)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity
     v[i] = vi
@@ -169,7 +186,11 @@ def predict(
     if size > trust:
         c = c * (trust / size)
     move = dt * vi
-    if nothing_within(x0, FREE_MARGIN * (wp.length(move) + wp.max(reach, cap + gap)), S):
+    free = FREE_MARGIN * (wp.length(move) + wp.max(reach, cap + gap))
+    apart = FREE_MARGIN * (wp.length(move) + solid_reach)
+    nearest = distance_within(x0, wp.max(free, apart), S)
+    solid_far[i] = wp.where(nearest > apart, 1, 0)
+    if nearest > free:
         xp = x0 + move
         x_pred[i] = xp
         clear[i] = wp.where(reach > 0.0, 1, 0)
@@ -225,18 +246,22 @@ def density_energy(
     boundary_mode: wp.array(dtype=wp.int32),
     model_x: wp.array(dtype=wp.vec3),
     model: wp.array(dtype=BoundaryTerms),
+    solid_far: wp.array(dtype=wp.int32),
     chunks: int,
     chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
     part (what the solid's term sees), f'', the adhesion and cohesion gradients, and the energy
-    sum, from the pair sums of `meniscus.pair_passes.density_pairs`."""
+    sum, from the pair sums of `meniscus.pair_passes.density_pairs`. Where solid_far (predict)
+    the boundary terms are zero without a query."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     xi = x[i]
     pairs = take_rows(pair_sums, i)
-    b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
+    b = BoundaryTerms()
+    if solid_far[i] == 0:
+        b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
     r_fluid = P.mass * (kernel_w(0.0, P.h) + pairs[0])
     r = r_fluid + P.rho0 * b.phi
     rho[i] = r

@@ -157,7 +157,7 @@ def test_prediction_skips_collision_tests_only_where_they_find_nothing():
     radii = wp.zeros(n, dtype=float, device="cpu")
     wp.launch(K.predict, n, [x_in, arrays["v"], wp.zeros_like(x_pred), got_pred, wp.vec3(0.0, 0.0, 0.0), sim.dt,
                              sim.solid_params, gap, arrays["correction"], 1.0, trust, trust / 4.0, wp.zeros_like(x_pred),
-                             reach, got_clear, radii, 1, 0], device="cpu")
+                             reach, got_clear, radii, 0.0, wp.zeros_like(got_clear), 1, 0], device="cpu")
     untested = np.linalg.norm(x, axis=1) - 0.03 > 1.01 * (sim.dt * np.linalg.norm(v, axis=1) + reach) + 1e-6
     assert 0.2 < untested.mean() < 0.9  # both ways taken
     assert 0.0 < clear.numpy().mean() < 1.0

@@ -251,6 +251,29 @@ def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
 
 
+@pytest.mark.parametrize("update", ["every_iteration", "when_moved"])
+def test_particles_far_from_every_solid_skip_the_boundary_integrals_without_changing_a_bit(update: str):
+    """Where no triangle lies within h plus the trust radius of x* (solver.predict's solid_far),
+    the boundary terms are zero for the whole step and are not integrated: a drop landing on a
+    curved mesh takes exactly the steps it takes with every particle's terms integrated, with the
+    exact integrals and with boundary models kept over steps."""
+    runs = []
+    for solid_reach in (None, 1.0e30):
+        sim = drop_falling_on_ball(update)
+        if solid_reach is not None:
+            sim.solid_reach = solid_reach
+        far = []
+        for _ in range(25):
+            sim.step()
+            far.append(sim.solid_far.numpy()[: sim.count].mean())
+        runs.append((sim.positions(), sim.velocities()))
+        if solid_reach is None:
+            assert max(far) < 0.9 and min(far) < 0.5 < max(far)  # some skipped, some integrated; more once it lands
+        else:
+            assert max(far) == 0.0
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
 def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_whole_region():
     """Each particle's trust radius is 4 |c| of its last correction (solver.predict), so the step's
     lists can be trimmed to it. A trial that would take a particle beyond its own radius widens

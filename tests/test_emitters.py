@@ -147,13 +147,15 @@ def test_boundary_models_kept_over_steps_stay_each_particles_own():
     by an emitter has no model until its first step records one, and a sink's packing of the
     survivors into other slots makes every model be recorded anew. So each particle's model lies
     within MODEL_REACH of the trust radius of its step's start, and so within that plus the trust
-    region both ways of where the particle ends the step."""
+    region both ways of where the particle ends the step; particles far from the plane (solver.predict's
+    solid_far) have no boundary terms and record none."""
     plane = {"shape": "plane", "size": [0.04, 0.04], "translation": [0.0, 0.0, 0.03], "contact_angle": 90.0}
     strip = {"shape": "box", "center": [0.005, 0.0, 0.03], "size": [0.006, 0.1, 0.02], "remove": "inside"}
     sim = Simulation(scene({"speed": 0.5}, solid=[plane], sink=[strip],
                            solver={"boundary_update": "when_moved"}))
     trust, reach = sim.params.trust, sim.solid_params.model_reach
     drains = 0
+    seen = np.zeros(2, int)  # particles near the plane, and far
     for _ in range(8):
         removed = sim.sources.nozzles[0].emitted - sim.count
         sim.advance(1)
@@ -163,9 +165,12 @@ def test_boundary_models_kept_over_steps_stay_each_particles_own():
             assert np.all(records == FAR)
             sim.step()
             records = sim.model_x.numpy()[: sim.count]
+        near = sim.solid_far.numpy()[: sim.count] == 0  # the others have no boundary terms: nothing recorded
+        seen += near.sum(), (~near).sum()
+        records = records[near]
         assert np.all(records != FAR)
-        assert np.linalg.norm(records - sim.positions(), axis=1).max() <= reach + 2.0 * trust + 1e-7
-    assert drains >= 2 and sim.count > 50
+        assert np.all(np.linalg.norm(records - sim.positions()[near], axis=1) <= reach + 2.0 * trust + 1e-7)
+    assert drains >= 2 and sim.count > 50 and np.all(seen > 50)
 
 
 WET = {"shape": "plane", "size": [0.04, 0.04], "segments": 20, "contact_angle": 90.0, "wetness": True,
