@@ -1,7 +1,10 @@
-"""One build of the droplet's neighbour lists (the sort included), at the positions of frame 20.
+"""One build of the droplet's neighbour lists (the sort included), at the positions of frame 20:
+the CPU's build (meniscus.neighbors `build_lists_cpu`, its candidate scan in vectorised C++)
+against Warp's (`build_lists`, which CUDA runs), alternated in one process.
 
 Run: .venv/bin/python -m benchmarks.bench_list_build [threads] [builds]
-Reports the median ms per build over `builds` builds and the mean listed pairs per particle.
+Reports the median ms per build of each over `builds` builds, their ratio, and the mean listed
+pairs per particle.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import time
 
 import numpy as np
 
+from meniscus import neighbors
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
@@ -20,13 +24,20 @@ def main(threads: int = 1, builds: int = 40) -> dict:
     sim = Simulation(Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', f"simulation.threads={threads}"]))
     sim.advance(20)
     lists = sim.neighbors
-    lists.build(sim.x_pred, sim.count)  # the kernels' first launches: packed, not timed
-    seconds = []
-    for _ in range(builds):
-        t0 = time.perf_counter()
+    kernels = {"warp": neighbors.build_lists, "cpu": neighbors.build_lists_cpu}
+    seconds: dict[str, list[float]] = {name: [] for name in kernels}
+    for name, kernel in kernels.items():  # the kernels' first launches: packed, not timed
+        lists.build_kernel = kernel
         lists.build(sim.x_pred, sim.count)
-        seconds.append(time.perf_counter() - t0)
-    return {"threads": threads, "particles": sim.count, "ms_per_build": round(float(np.median(seconds)) * 1e3, 3),
+    for _ in range(builds):
+        for name, kernel in kernels.items():
+            lists.build_kernel = kernel
+            t0 = time.perf_counter()
+            lists.build(sim.x_pred, sim.count)
+            seconds[name].append(time.perf_counter() - t0)
+    ms = {name: float(np.median(s)) * 1e3 for name, s in seconds.items()}
+    return {"threads": threads, "particles": sim.count, "ms_per_build": {k: round(v, 3) for k, v in ms.items()},
+            "speed_up": round(ms["warp"] / ms["cpu"], 3),
             "listed_per_particle": round(float(lists.counts.numpy()[: sim.count].mean()), 2)}
 
 

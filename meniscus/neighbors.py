@@ -28,6 +28,7 @@ from meniscus.parallel import Launcher, chunk_item
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 
 MAX_NEIGHBORS = 192
+BATCH = 64  # entries or candidates per pass of the CPU's vectorised loops (their flags' stack buffers)
 
 
 @wp.func
@@ -109,90 +110,170 @@ def occupied(b: int, start: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.in
     return first < count and keys[first] == b
 
 
-@wp.kernel
-def build_lists(
-    x: wp.array(dtype=wp.vec3),
-    x_sorted: wp.array(dtype=wp.vec3),
-    keys: wp.array(dtype=wp.int32),
-    ids: wp.array(dtype=wp.int32),
-    start: wp.array(dtype=wp.int32),
-    end: wp.array(dtype=wp.int32),
-    count: int,
-    inv_width: float,
-    radius: float,
-    support: float,
-    inner_support: float,
-    max_neighbors: int,
-    half: int,
-    counts: wp.array(dtype=wp.int32),
-    counts_inner: wp.array(dtype=wp.int32),
-    indices: wp.array(dtype=wp.int32),
-    overflow: wp.array(dtype=wp.int32),
-    chunks: int,
-    chunk: int,
-):
-    """Every other particle within `radius` (with `half`, each pair under one of its two particles)
-    in bands by distance: within `inner_support`, then within `support`, then the skin; and
-    counts_inner[i] entries from the start that hold every particle that can come within
-    `inner_support` while the lists stay valid (those within inner_support + radius - support:
-    the skin's width).
+@wp.func
+def scan_cell(x_sorted: wp.array(dtype=wp.vec3), ids: wp.array(dtype=wp.int32), first: int, last: int, xi: wp.vec3,
+              i: int, lower_too: int, r2: float, s2: float, indices: wp.array(dtype=wp.int32), base: int,
+              max_neighbors: int, inner: int, skin: int) -> wp.vec3i:
+    """The candidates [first, last) of the sorted particles within sqrt(r2) of xi (of higher index
+    than i unless lower_too) entered in i's row: those within sqrt(s2) from the front, the others
+    from the back. Returns the two counts and the pairs dropped for want of room."""
+    dropped = int(0)
+    for k in range(first, last):
+        d = xi - x_sorted[k]
+        d2 = wp.dot(d, d)
+        j = ids[k]
+        # taken or not, without a branch on it (which way it goes is close to random)
+        take = wp.where(d2 < r2, 1, 0) * wp.where(j > i, 1, wp.where(j < i, lower_too, 0))
+        if inner + skin < max_neighbors:
+            # written to both ends, kept at one or neither
+            indices[base + inner] = j
+            indices[base + max_neighbors - 1 - skin] = j
+            within = take * wp.where(d2 < s2, 1, 0)
+            inner += within
+            skin += take - within
+        else:
+            dropped += take
+    return wp.vec3i(inner, skin, dropped)
 
-    The pair loops test each entry against the supports; with the list in that order each test goes
-    the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
-    for the loop alone). A loop over pairs within `inner_support` alone stops at counts_inner. The
-    skin entries are gathered at the end of the row and moved up after; the bands are then split
-    by two-pointer partitions."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    xi = x[i]
-    r2 = radius * radius
-    s2 = support * support
-    base = i * max_neighbors
-    inner = int(0)
-    skin = int(0)
-    cell = cell_of(xi, inv_width)  # as bucket_keys found it: the same float
-    width = 1.0 / inv_width
-    own = (STENCIL * STENCIL * STENCIL - 1) // 2
-    first = wp.where(half != 0, own, 0)  # the cells in turn: `own` is the particle's, those after it one side of it
-    for offset in range(first, STENCIL * STENCIL * STENCIL):
-        o = wp.vec3i(offset // (STENCIL * STENCIL) - CELL_REACH, (offset // STENCIL) % STENCIL - CELL_REACH,
-                     offset % STENCIL - CELL_REACH)
-        gap = wp.vec3(0.0, 0.0, 0.0)  # from xi to the cell's box
-        for a in range(3):
-            lo = float(cell[a] + o[a]) * width
-            gap[a] = wp.max(wp.max(lo - xi[a], xi[a] - (lo + width)), 0.0)
-        if wp.dot(gap, gap) >= r2:
-            continue
-        b = bucket_of(cell + o)
-        if not occupied(b, start, keys, count):
-            continue
-        lower_too = wp.where(offset != own or half == 0, 1, 0)  # in its own cell a half list takes higher indices only
-        for k in range(start[b], end[b]):
-            d = xi - x_sorted[k]
-            d2 = wp.dot(d, d)
-            j = ids[k]
-            # taken or not, without a branch on it (which way it goes is close to random)
-            take = wp.where(d2 < r2, 1, 0) * wp.where(j > i, 1, wp.where(j < i, lower_too, 0))
-            if inner + skin < max_neighbors:
-                # written to both ends, kept at one or neither
-                indices[base + inner] = j
-                indices[base + max_neighbors - 1 - skin] = j
-                within = take * wp.where(d2 < s2, 1, 0)
-                inner += within
-                skin += take - within
-            elif take != 0:
-                wp.atomic_add(overflow, chunk, 1)
-    for k in range(skin):  # forwards: each write lands below every entry still to be read
-        indices[base + inner + k] = indices[base + max_neighbors - skin + k]
-    counts[i] = inner + skin
-    near = inner_support + radius - support
-    near_count = inner + skin
-    if near < support:
-        near_count = split_band(xi, x, indices, base, inner, near * near)
-    elif near < radius:
-        near_count = inner + split_band(xi, x, indices, base + inner, skin, near * near)
-    counts_inner[i] = near_count
-    if inner_support < support:
-        split_band(xi, x, indices, base, wp.min(inner, near_count), inner_support * inner_support)
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::vec3i();
+#else
+const float* xs = (const float*)(x_sorted.data);
+const int* id = (const int*)(ids.data);
+int* row = (int*)(indices.data) + base;
+const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
+int taken[%(BATCH)d], near[%(BATCH)d];
+int in = inner, out = skin, dropped = 0;
+for (int start = first; start < last; start += %(BATCH)d) {
+    const int m = last - start < %(BATCH)d ? last - start : %(BATCH)d;
+#pragma clang loop vectorize(assume_safety)
+    for (int k = 0; k < m; ++k) {
+        const int c = start + k;
+        const float dx = x0 - xs[3 * c], dy = x1 - xs[3 * c + 1], dz = x2 - xs[3 * c + 2];
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        const int j = id[c];
+        taken[k] = (d2 < r2) & ((j > i) | ((j < i) & (lower_too != 0)));
+        near[k] = taken[k] & (d2 < s2);
+    }
+    for (int k = 0; k < m; ++k) {
+        if (!taken[k])  // most candidates are not: the branch is well predicted
+            continue;
+        if (in + out >= max_neighbors) {
+            ++dropped;
+            continue;
+        }
+        const int j = id[start + k];
+        if (near[k])
+            row[in++] = j;
+        else
+            row[max_neighbors - 1 - out++] = j;
+    }
+}
+return wp::vec3i(in, out, dropped);
+#endif
+""" % {"BATCH": BATCH})
+def scan_cell_cpu(x_sorted: wp.array(dtype=wp.vec3), ids: wp.array(dtype=wp.int32), first: int, last: int, xi: wp.vec3,
+                  i: int, lower_too: int, r2: float, s2: float, indices: wp.array(dtype=wp.int32), base: int,
+                  max_neighbors: int, inner: int, skin: int) -> wp.vec3i:
+    """`scan_cell` in C++ that LLVM vectorises: the distance tests eight wide over the sorted
+    positions (contiguous: no gathers), then the entries of the few candidates taken."""
+    ...
+
+
+def make_build_lists(scan, bands: bool):
+    """The list build with `scan` for each cell's candidates: Warp's loop (CUDA) or the CPU's C++ one.
+    With `bands` the entries are ordered in three bands by distance, for Warp's pair loops (CUDA);
+    without, in two (the CPU's pair loops are vectorised and run over lists trimmed each step,
+    NeighborLists.trim): the counts_inner entries first, the others after (no partition pass)."""
+
+    @wp.kernel
+    def build_lists(
+        x: wp.array(dtype=wp.vec3),
+        x_sorted: wp.array(dtype=wp.vec3),
+        keys: wp.array(dtype=wp.int32),
+        ids: wp.array(dtype=wp.int32),
+        start: wp.array(dtype=wp.int32),
+        end: wp.array(dtype=wp.int32),
+        count: int,
+        inv_width: float,
+        radius: float,
+        support: float,
+        inner_support: float,
+        max_neighbors: int,
+        half: int,
+        counts: wp.array(dtype=wp.int32),
+        counts_inner: wp.array(dtype=wp.int32),
+        indices: wp.array(dtype=wp.int32),
+        overflow: wp.array(dtype=wp.int32),
+        chunks: int,
+        chunk: int,
+    ):
+        """Every other particle within `radius` (with `half`, each pair under one of its two particles)
+        in bands by distance: within `inner_support`, then within `support`, then the skin; and
+        counts_inner[i] entries from the start that hold every particle that can come within
+        `inner_support` while the lists stay valid (those within inner_support + radius - support:
+        the skin's width).
+
+        The pair loops test each entry against the supports; with the list in that order each test goes
+        the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
+        for the loop alone). A loop over pairs within `inner_support` alone stops at counts_inner. The
+        skin entries are gathered at the end of the row and moved up after; the bands are then split
+        by two-pointer partitions."""
+        i = chunk_item(wp.tid(), chunk, chunks)
+        xi = x[i]
+        r2 = radius * radius
+        near = wp.min(inner_support + radius - support, radius)
+        s2 = support * support
+        if not wp.static(bands):
+            s2 = near * near  # the front: what counts_inner counts
+        base = i * max_neighbors
+        inner = int(0)
+        skin = int(0)
+        cell = cell_of(xi, inv_width)  # as bucket_keys found it: the same float
+        width = 1.0 / inv_width
+        own = (STENCIL * STENCIL * STENCIL - 1) // 2
+        first = wp.where(half != 0, own, 0)  # the cells in turn: `own` is the particle's, those after it one side of it
+        for offset in range(first, STENCIL * STENCIL * STENCIL):
+            o = wp.vec3i(offset // (STENCIL * STENCIL) - CELL_REACH, (offset // STENCIL) % STENCIL - CELL_REACH,
+                         offset % STENCIL - CELL_REACH)
+            gap = wp.vec3(0.0, 0.0, 0.0)  # from xi to the cell's box
+            for a in range(3):
+                lo = float(cell[a] + o[a]) * width
+                gap[a] = wp.max(wp.max(lo - xi[a], xi[a] - (lo + width)), 0.0)
+            if wp.dot(gap, gap) >= r2:
+                continue
+            b = bucket_of(cell + o)
+            if not occupied(b, start, keys, count):
+                continue
+            lower_too = wp.where(offset != own or half == 0, 1, 0)  # in its own cell a half list takes higher indices only
+            got = scan(x_sorted, ids, start[b], end[b], xi, i, lower_too, r2, s2, indices, base, max_neighbors, inner,
+                       skin)
+            inner = got[0]
+            skin = got[1]
+            if got[2] != 0:
+                wp.atomic_add(overflow, chunk, got[2])
+        for k in range(skin):  # forwards: each write lands below every entry still to be read
+            indices[base + inner + k] = indices[base + max_neighbors - skin + k]
+        counts[i] = inner + skin
+        if wp.static(bands):
+            near_count = inner + skin
+            if near < support:
+                near_count = split_band(xi, x, indices, base, inner, near * near)
+            elif near < radius:
+                near_count = inner + split_band(xi, x, indices, base + inner, skin, near * near)
+            counts_inner[i] = near_count
+            if inner_support < support:
+                split_band(xi, x, indices, base, wp.min(inner, near_count), inner_support * inner_support)
+        else:
+            counts_inner[i] = inner
+
+    return build_lists
+
+
+build_lists = make_build_lists(scan_cell, bands=True)  # Warp's: CUDA's
+build_lists_cpu = make_build_lists(scan_cell_cpu, bands=False)
 
 
 @wp.kernel
@@ -255,9 +336,6 @@ def trim_lists(
     step_counts_inner[i] = inner
 
 
-TRIM_BATCH = 64  # entries per pass of the CPU's trim loop (its flags' stack buffer)
-
-
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
 return wp::vec2i();
@@ -292,7 +370,7 @@ for (int k = 0; k < outer; ++k)  // forwards: each write lands below every entry
     out[inner + k] = out[max_neighbors - outer + k];
 return wp::vec2i(inner, outer);
 #endif
-""" % {"BATCH": TRIM_BATCH})
+""" % {"BATCH": BATCH})
 def trim_list_cpu(indices: wp.array(dtype=wp.int32), base: int, count: int, count_inner: int, x: wp.array(dtype=wp.vec3),
                   xi: wp.vec3, reach: wp.array(dtype=float), ri: float, support: float, inner_support: float,
                   max_neighbors: int, step_indices: wp.array(dtype=wp.int32)) -> wp.vec2i:
@@ -364,6 +442,7 @@ class NeighborLists:
         self.step_counts_inner = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.step_indices = wp.zeros(capacity * max_neighbors, dtype=wp.int32, device=device)
         self.trim_kernel = trim_lists_cpu if device == "cpu" else trim_lists
+        self.build_kernel = build_lists_cpu if device == "cpu" else build_lists
         self.overflow = wp.zeros(launch.rows, dtype=wp.int32, device=device)  # pairs dropped, per chunk
         self.x_built = wp.zeros(capacity if self.slack > 0.0 else 0, dtype=wp.vec3, device=device)
         self.drifted = wp.zeros(1, dtype=wp.int32, device=device)
@@ -413,7 +492,7 @@ class NeighborLists:
 
     def _build(self, x: wp.array, count: int) -> None:
         self._sort(x, count)
-        self.launch(build_lists, count,
+        self.launch(self.build_kernel, count,
                     [x, self.x_sorted, self.keys, self.ids, self.bucket_start, self.bucket_end, count, self.inv_width,
                      self.radius, self.support, self.inner_support, self.max_neighbors, int(self.half), self.counts,
                      self.counts_inner, self.indices, self.overflow])

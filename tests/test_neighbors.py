@@ -14,16 +14,21 @@ from meniscus.simulation import Simulation
 
 @pytest.mark.parametrize("threads, half, support", [(1, False, 0.015), (2, False, 0.015), (2, True, 0.015),
                                                     (2, True, 0.0165)])
-def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: bool, support: float) -> None:
+@pytest.mark.parametrize("build", ["build_lists", "build_lists_cpu"])
+def test_lists_hold_every_pair_within_radius_in_bands(threads: int, half: bool, support: float, build: str) -> None:
     """Full lists hold every neighbour; half lists each pair once, under one of its two particles.
     The first counts_inner entries are those within inner + (radius - support), which lies within
-    the skin (support 0.015) or within the second band (0.0165)."""
+    the skin (support 0.015) or within the second band (0.0165). Warp's build (CUDA's) orders the
+    entries in three bands by distance, for Warp's pair loops; the CPU's in those two."""
+    from meniscus import neighbors
+
     rng = np.random.default_rng(7)
     n, radius, inner = 1500, 0.018, 0.012
     near = inner + radius - support
     x = rng.uniform(0.0, 0.09, size=(n, 3)).astype(np.float32)
     launch = Launcher("cpu", threads)
     lists = NeighborLists(n, radius, support, launch, max_neighbors=128, inner_support=inner, half=half)
+    lists.build_kernel = getattr(neighbors, build)
     lists.build(wp.array(x, dtype=wp.vec3, device="cpu"), n)
     counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
     counts_inner = lists.counts_inner.numpy()
@@ -35,8 +40,9 @@ def test_lists_hold_every_pair_within_radius_in_three_bands(threads: int, half: 
         expected = set(np.flatnonzero(dist < radius)) - {i}
         assert sorted(partners[i]) == sorted(expected)  # each once (half: in the two particles' lists together)
         row = indices[i, :counts[i]]
-        band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
-        assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
+        if build == "build_lists":
+            band = np.digitize(dist[row], [inner, support])  # 0 within inner, 1 within support, 2 skin
+            assert np.all(np.diff(band) >= 0), f"particle {i}: bands out of order {band}"
         assert np.all(dist[row[:counts_inner[i]]] < near) and np.all(dist[row[counts_inner[i]:]] >= near)
 
 
@@ -185,3 +191,25 @@ def test_trimmed_lists_hold_exactly_the_pairs_that_can_come_within_the_supports(
         assert sorted(inner_partners[i]) == sorted(set(np.flatnonzero(d < inner + bound)) - {i})
         assert pairs_within(y, i, support) <= set(partners[i])
         assert pairs_within(y, i, inner) <= set(inner_partners[i])
+
+
+@pytest.mark.parametrize("half", [False, True])
+def test_both_builds_list_the_same_pairs_and_count_the_same_overflow(half: bool) -> None:
+    """Warp's build and the CPU's (its candidate scan in C++) enter the same pairs, each list in
+    its own order, and when the rows are too short they drop the same ones and count them alike."""
+    from meniscus import neighbors
+
+    rng = np.random.default_rng(5)
+    n, radius = 1200, 0.018
+    x = wp.array(rng.uniform(0.0, 0.07, size=(n, 3)).astype(np.float32), dtype=wp.vec3, device="cpu")
+    for width in (128, 24):
+        got = []
+        for build in (neighbors.build_lists, neighbors.build_lists_cpu):
+            lists = NeighborLists(n, radius, 0.015, Launcher("cpu", 2), max_neighbors=width, inner_support=0.012,
+                                  half=half)
+            lists.build_kernel = build
+            lists.build(x, n)
+            rows = lists.indices.numpy().reshape(n, width)
+            got.append(([sorted(rows[i, :c]) for i, c in enumerate(lists.counts.numpy())], lists.overflow.numpy().sum()))
+        assert got[0][0] == got[1][0] and got[0][1] == got[1][1]
+        assert (got[0][1] > 0) == (width == 24)
