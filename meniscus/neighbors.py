@@ -182,13 +182,13 @@ def scan_cell_cpu(x_sorted: wp.array(dtype=wp.vec3), ids: wp.array(dtype=wp.int3
     ...
 
 
-def make_build_lists(scan, bands: bool):
+def make_build_lists(scan, bands: bool, name: str):
     """The list build with `scan` for each cell's candidates: Warp's loop (CUDA) or the CPU's C++ one.
     With `bands` the entries are ordered in three bands by distance, for Warp's pair loops (CUDA);
     without, in two (the CPU's pair loops are vectorised and run over lists trimmed each step,
     NeighborLists.trim): the counts_inner entries first, the others after (no partition pass)."""
 
-    @wp.kernel
+    @wp.kernel(name=name)
     def build_lists(
         x: wp.array(dtype=wp.vec3),
         x_sorted: wp.array(dtype=wp.vec3),
@@ -272,8 +272,8 @@ def make_build_lists(scan, bands: bool):
     return build_lists
 
 
-build_lists = make_build_lists(scan_cell, bands=True)  # Warp's: CUDA's
-build_lists_cpu = make_build_lists(scan_cell_cpu, bands=False)
+build_lists = make_build_lists(scan_cell, True, "build_lists")  # Warp's: CUDA's
+build_lists_cpu = make_build_lists(scan_cell_cpu, False, "build_lists_cpu")
 
 
 @wp.kernel
@@ -288,42 +288,21 @@ def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), sla
         drifted[0] = 1  # every writer writes the same value
 
 
-@wp.kernel
-def trim_lists(
-    x: wp.array(dtype=wp.vec3),
-    reach: wp.array(dtype=float),
-    counts: wp.array(dtype=wp.int32),
-    counts_inner: wp.array(dtype=wp.int32),
-    indices: wp.array(dtype=wp.int32),
-    max_neighbors: int,
-    support: float,
-    inner_support: float,
-    step_counts: wp.array(dtype=wp.int32),
-    step_counts_inner: wp.array(dtype=wp.int32),
-    step_indices: wp.array(dtype=wp.int32),
-    chunks: int,
-    chunk: int,
-):
-    """The entries of the built lists that can come within the supports in this step: the pair
-    (i, j) when |x_i - x_j| < support + reach_i + reach_j, where reach is how far the step may move
-    each particle from x (its x*); first those within inner_support + reach_i + reach_j (taken from
-    the built lists' inner part, which holds them all), then the rest. The built lists allow for the
-    largest reach and for drift since they were built; most particles move far less (VALIDATION.md)."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    xi = x[i]
-    ri = reach[i]
-    base = i * max_neighbors
-    n_inner = counts_inner[i]
+@wp.func
+def trim_row(indices: wp.array(dtype=wp.int32), base: int, count: int, count_inner: int, x: wp.array(dtype=wp.vec3),
+             xi: wp.vec3, reach: wp.array(dtype=float), ri: float, support: float, inner_support: float,
+             max_neighbors: int, step_indices: wp.array(dtype=wp.int32)) -> wp.vec2i:
+    """One particle's trimmed row (see make_trim_lists): (the entries within the inner reach, the others kept)."""
     inner = int(0)
     outer = int(0)
-    for k in range(counts[i]):
+    for k in range(count):
         j = indices[base + k]
         d = xi - x[j]
         d2 = wp.dot(d, d)
         r = ri + reach[j]
         a = inner_support + r
         b = support + r
-        near = wp.where(k < n_inner, wp.where(d2 < a * a, 1, 0), 0)
+        near = wp.where(k < count_inner, wp.where(d2 < a * a, 1, 0), 0)
         within = wp.where(d2 < b * b, 1, 0)
         # written to both ends, kept at one or neither (no branch on which)
         step_indices[base + inner] = j
@@ -332,8 +311,7 @@ def trim_lists(
         outer += within - near
     for k in range(outer):  # forwards: each write lands below every entry still to be read
         step_indices[base + inner + k] = step_indices[base + max_neighbors - outer + k]
-    step_counts[i] = inner + outer
-    step_counts_inner[i] = inner
+    return wp.vec2i(inner, outer)
 
 
 @wp.func_native("""
@@ -374,33 +352,45 @@ return wp::vec2i(inner, outer);
 def trim_list_cpu(indices: wp.array(dtype=wp.int32), base: int, count: int, count_inner: int, x: wp.array(dtype=wp.vec3),
                   xi: wp.vec3, reach: wp.array(dtype=float), ri: float, support: float, inner_support: float,
                   max_neighbors: int, step_indices: wp.array(dtype=wp.int32)) -> wp.vec2i:
-    """`trim_lists`'s loop for one particle in C++ that LLVM vectorises (the distance tests eight
-    wide, then the compaction): (entries within the inner reach, the others kept)."""
+    """`trim_row` in C++ that LLVM vectorises (the distance tests eight wide, then the compaction)."""
     ...
 
 
-@wp.kernel
-def trim_lists_cpu(
-    x: wp.array(dtype=wp.vec3),
-    reach: wp.array(dtype=float),
-    counts: wp.array(dtype=wp.int32),
-    counts_inner: wp.array(dtype=wp.int32),
-    indices: wp.array(dtype=wp.int32),
-    max_neighbors: int,
-    support: float,
-    inner_support: float,
-    step_counts: wp.array(dtype=wp.int32),
-    step_counts_inner: wp.array(dtype=wp.int32),
-    step_indices: wp.array(dtype=wp.int32),
-    chunks: int,
-    chunk: int,
-):
-    """`trim_lists` with the loop of `trim_list_cpu`: the CPU's trim."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    kept = trim_list_cpu(indices, i * max_neighbors, counts[i], counts_inner[i], x, x[i], reach, reach[i], support,
-                         inner_support, max_neighbors, step_indices)
-    step_counts[i] = kept[0] + kept[1]
-    step_counts_inner[i] = kept[0]
+def make_trim_lists(trim, name: str):
+    """The step's trim with `trim` for each row: Warp's loop (CUDA) or the CPU's C++ one."""
+
+    @wp.kernel(name=name)
+    def trim_lists(
+        x: wp.array(dtype=wp.vec3),
+        reach: wp.array(dtype=float),
+        counts: wp.array(dtype=wp.int32),
+        counts_inner: wp.array(dtype=wp.int32),
+        indices: wp.array(dtype=wp.int32),
+        max_neighbors: int,
+        support: float,
+        inner_support: float,
+        step_counts: wp.array(dtype=wp.int32),
+        step_counts_inner: wp.array(dtype=wp.int32),
+        step_indices: wp.array(dtype=wp.int32),
+        chunks: int,
+        chunk: int,
+    ):
+        """The entries of the built lists that can come within the supports in this step: the pair
+        (i, j) when |x_i - x_j| < support + reach_i + reach_j, where reach is how far the step may move
+        each particle from x (its x*); first those within inner_support + reach_i + reach_j (taken from
+        the built lists' inner part, which holds them all), then the rest. The built lists allow for the
+        largest reach and for drift since they were built; most particles move far less (BENCHMARKS.md)."""
+        i = chunk_item(wp.tid(), chunk, chunks)
+        kept = trim(indices, i * max_neighbors, counts[i], counts_inner[i], x, x[i], reach, reach[i], support,
+                    inner_support, max_neighbors, step_indices)
+        step_counts[i] = kept[0] + kept[1]
+        step_counts_inner[i] = kept[0]
+
+    return trim_lists
+
+
+trim_lists = make_trim_lists(trim_row, "trim_lists")  # Warp's: CUDA's
+trim_lists_cpu = make_trim_lists(trim_list_cpu, "trim_lists_cpu")
 
 
 class NeighborLists:

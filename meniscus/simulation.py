@@ -306,7 +306,7 @@ class Simulation:
     def _trial(self) -> None:
         """A trial along the quasi-Newton direction (kept after a rejected trial), its energy, and the
         line search's decision."""
-        n, P = self.count, self.params
+        n = self.count
         wp.capture_if(self.keep_gradient, on_false=self._direction)
         self.widen.zero_()
         self._trial_positions()
