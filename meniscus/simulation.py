@@ -188,7 +188,7 @@ class Simulation:
         self.correction = vec()  # x - x* of the last step: where the next descent starts
         self.trust_radius = scal()  # how far this step's descent may take each particle from x* (solver.predict)
         self.pressed = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: a trial held it at its own radius (solver.trial_positions)
-        self.widen = wp.zeros(1, dtype=wp.int32, device=dev)  # 1: some particle was
+        self.widen = wp.zeros(1, dtype=wp.int32, device=dev)  # 1: the latest trial held some particle at its own radius
         self.solid_far = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid within reach of the step (solver.predict)
         self.carry = vec()  # how far a moving solid pushed each particle at the start of this step
         self.warm_start = 1.0  # 0 starts each descent at x* (benchmarks compare the two)

@@ -357,16 +357,18 @@ def trial_positions(
     off = target - x_pred[i]
     dist = wp.length(off)
     t = trust_radius[i]
-    if dist > t:
+    held = dist > t
+    if held:
         target = x_pred[i] + off * (t / dist)
-        if t < trust:  # held by its own radius, not the trust region's: widened, and the trial made again
-            pressed[i] = 1
-            widen[0] = 1
     xt = target
     if clear[i] == 0:
         xt = constrained_move(x[i], target, S, gap)
     if wp.length(xt - x_pred[i]) > t:  # a slide left the region: keep this particle still
         xt = x[i]
+        held = True
+    if held and t < trust:  # by its own radius, not the trust region's: widened, and the trial made again
+        pressed[i] = 1
+        widen[0] = 1
     x_trial[i] = xt
     wp.atomic_add(sums, chunk, SUM_DECREASE, wp.float64(-wp.dot(g, xt - x[i])))
 
