@@ -210,17 +210,17 @@ def make_build_lists(scan, bands: bool, name: str):
         chunks: int,
         chunk: int,
     ):
-        """Every other particle within `radius` (with `half`, each pair under one of its two particles)
-        in bands by distance: within `inner_support`, then within `support`, then the skin; and
-        counts_inner[i] entries from the start that hold every particle that can come within
+        """Every other particle within `radius` (with `half`, each pair under one of its two particles),
+        and counts_inner[i] entries from the start that hold every particle that can come within
         `inner_support` while the lists stay valid (those within inner_support + radius - support:
-        the skin's width).
+        the skin's width). With `bands`, in bands by distance: within `inner_support`, then within
+        `support`, then the skin.
 
-        The pair loops test each entry against the supports; with the list in that order each test goes
-        the same way for long runs and the CPU predicts it (a pass over the droplet's lists: 1.9 -> 0.5 ms
-        for the loop alone). A loop over pairs within `inner_support` alone stops at counts_inner. The
-        skin entries are gathered at the end of the row and moved up after; the bands are then split
-        by two-pointer partitions."""
+        Warp's pair loops test each entry against the supports; with the list in that order each test
+        goes the same way for long runs and the processor predicts it (a pass over the droplet's lists:
+        1.9 -> 0.5 ms for the loop alone on the CPU, when it ran them). A loop over pairs within
+        `inner_support` alone stops at counts_inner. The back band's entries are gathered at the end of
+        the row and moved up after; the bands are then split by two-pointer partitions."""
         i = chunk_item(wp.tid(), chunk, chunks)
         xi = x[i]
         r2 = radius * radius
@@ -394,10 +394,11 @@ trim_lists_cpu = make_trim_lists(trim_list_cpu, "trim_lists_cpu")
 
 
 class NeighborLists:
-    """Per-particle lists of every other particle within `radius` (self excluded): those within
-    `inner_support` first, then those within `support`, then the rest; the first counts_inner[i]
-    entries of particle i hold all that can be within `inner_support` while the lists are valid
-    (the pairs may shrink by radius - support until then). With `half`, each pair is
+    """Per-particle lists of every other particle within `radius` (self excluded); the first
+    counts_inner[i] entries of particle i hold all that can be within `inner_support` while the
+    lists are valid (the pairs may shrink by radius - support until then). On CUDA (Warp's build)
+    those within `inner_support` come first, then those within `support`, then the rest. Each
+    step `trim` keeps in step_* the entries the step can need (the pair passes read those). With `half`, each pair is
     listed once, under one of its particles: pair loops then add each pair's mirror to the other
     particle (meniscus.solver), half the kernel evaluations; CPU loops do so (threads summing into
     their own rows: no two write the same value), CUDA keeps full lists and gathers.
@@ -413,8 +414,8 @@ class NeighborLists:
         self.half = half
         self.radius = radius
         self.slack = slack if device == "cpu" else 0.0
-        self.support = support  # entries within it come first in each list
-        self.inner_support = support if inner_support is None else inner_support  # and within it, first of all
+        self.support = support  # the pair passes' reach (on CUDA entries within it come first in each list)
+        self.inner_support = support if inner_support is None else inner_support  # the gradient pass's
         self.launch = launch
         self.max_neighbors = max_neighbors
         buckets = 1 << (3 * BUCKET_BITS)
