@@ -31,6 +31,10 @@ wp.set_module_options({"enable_backward": False,  # no adjoints: nothing is diff
                        "cpu_compiler_flags": f"{wp.config.cpu_compiler_flags or '-march=native'} {RELAXED_FP}"})
 
 
+vec5 = wp.types.vector(length=5, dtype=float)  # the density pass's per-particle results
+vec7 = wp.types.vector(length=7, dtype=float)  # the gradient pass's
+
+
 @wp.func
 def pair_reach_sq(P: FluidParams) -> float:
     """The squared distance beyond which a listed pair adds nothing: the larger of W's and Psi's supports."""
@@ -42,36 +46,21 @@ def add_to_row(rows: wp.array2d(dtype=wp.vec4), row: int, j: int, value: wp.vec4
     rows[row, j] = rows[row, j] + value
 
 
-@wp.kernel
-def density_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    done: wp.array(dtype=wp.int32),
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    pair_energy: wp.array(dtype=float),
-    chunks: int,
-    chunk: int,
-):
-    """The pair sums of the density pass in this block's row (meniscus.parallel.chunk_row):
-    (sum_j W_ij, the cohesion's gradient on i) and, in pair_energy[i], i's share of the cohesion
-    energy. The cohesion's gradient depends on the positions alone, so it is taken here, from the
-    same evaluation of Psi as its energy, and the gradient pass needs only the pairs within h.
-    W is symmetric and the gradient antisymmetric, so with half lists each pair adds its mirror to
-    j (half the kernel evaluations; the gather of full lists would count every pair twice), and
-    i keeps the whole pair's energy."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    if done[0] != 0:
-        return
-    xi = x[i]
+@wp.func
+def density_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3), xi: wp.vec3,
+                 P: FluidParams, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=5, dtype=float):
+    """Particle i's entries of the density pass, Warp's loop (CUDA's): (sum_j W_ij, the cohesion's
+    gradient on i, i's share of the cohesion energy), each entry's mirror added to row `row` of
+    `rows` with half lists. The cohesion's gradient depends on the positions alone, so it is taken
+    here, from the same evaluation of Psi as its energy, and the gradient pass needs only the pairs
+    within h. W is symmetric and the gradient antisymmetric, so with half lists each pair adds its
+    mirror to j (half the kernel evaluations; the gather of full lists would count every pair
+    twice), and i keeps the whole pair's energy."""
     sums = wp.vec4(0.0, 0.0, 0.0, 0.0)
     e_coh = float(0.0)
-    base = i * P.max_neighbors
     h2 = P.h * P.h
     cut2 = pair_reach_sq(P)
-    for k in range(nbr_count[i]):
+    for k in range(count):
         j = nbr_index[base + k]
         d = xi - x[j]
         r2 = wp.dot(d, d)
@@ -86,9 +75,12 @@ def density_pairs(
         e_coh += c[0]
         sums += wp.vec4(w, c[1], c[2], c[3])
         if P.half_pairs != 0:
-            add_to_row(pair_sums, row, j, wp.vec4(w, -c[1], -c[2], -c[3]))
-    add_to_row(pair_sums, row, i, sums)
-    pair_energy[i] = e_coh * float(1 + P.half_pairs)
+            add_to_row(rows, row, j, wp.vec4(w, -c[1], -c[2], -c[3]))
+    t = vec5()
+    for a in range(4):
+        t[a] = sums[a]
+    t[4] = e_coh
+    return t
 
 
 # The pass loops for the CPU, in C++ that LLVM vectorises (BENCHMARKS.md: Warp's own loops are
@@ -183,59 +175,62 @@ def density_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int,
     ...
 
 
-@wp.kernel
-def density_pairs_cpu(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    done: wp.array(dtype=wp.int32),
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    pair_energy: wp.array(dtype=float),
-    chunks: int,
-    chunk: int,
-):
-    """`density_pairs` with the loop of `density_list_cpu`: the CPU's density pass."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    if done[0] != 0:
-        return
-    t = density_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, kernel_w(0.0, P.h), P.psi.support,
-                         P.psi.inv_support,
-                         P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, pair_sums, row)
-    add_to_row(pair_sums, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
-    pair_energy[i] = t[4] * float(1 + P.half_pairs)
+@wp.func
+def density_list_native(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                        xi: wp.vec3, P: FluidParams, rows: wp.array2d(dtype=wp.vec4),
+                        row: int) -> wp.types.vector(length=5, dtype=float):
+    """`density_list` by the loop of `density_list_cpu`."""
+    return density_list_cpu(nbr_index, base, count, x, xi, P.h, kernel_w(0.0, P.h), P.psi.support, P.psi.inv_support,
+                            P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, rows, row)
 
 
-@wp.kernel
-def gradient_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    fp: wp.array(dtype=float),
-    fpp: wp.array(dtype=float),
-    pair_force: wp.array2d(dtype=wp.vec4),
-    pair_grad_w: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """The pair sums of the gradient pass in this block's rows, over the pairs within h (nbr_count:
-    the lists' counts_inner): the bulk's force on i, V0 m (f'_i + f'_j) gradW_ij (xyz; w: sum_j
-    f''_j |gradW_ij|^2, for D), and sum_j gradW_ij (xyz). Each is antisymmetric in (i, j) or,
-    for the curvature, symmetric with i and j swapped, so with half lists each pair adds its
-    mirror to j."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
-    xi = x[i]
+def make_density_pairs(pair_list, name: str):
+    """The density pass with `pair_list` for each particle's entries: Warp's loop (CUDA) or the CPU's C++ one."""
+
+    @wp.kernel(name=name)
+    def density_pairs(
+        nbr_count: wp.array(dtype=wp.int32),
+        nbr_index: wp.array(dtype=wp.int32),
+        x: wp.array(dtype=wp.vec3),
+        P: FluidParams,
+        done: wp.array(dtype=wp.int32),
+        pair_sums: wp.array2d(dtype=wp.vec4),
+        pair_energy: wp.array(dtype=float),
+        chunks: int,
+        chunk: int,
+    ):
+        """The pair sums of the density pass in this block's row (meniscus.parallel.chunk_row):
+        (sum_j W_ij, the cohesion's gradient on i) and, in pair_energy[i], i's share of the cohesion
+        energy (density_list)."""
+        i = chunk_item(wp.tid(), chunk, chunks)
+        row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
+        if done[0] != 0:
+            return
+        t = pair_list(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P, pair_sums, row)
+        add_to_row(pair_sums, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
+        pair_energy[i] = t[4] * float(1 + P.half_pairs)
+
+    return density_pairs
+
+
+density_pairs = make_density_pairs(density_list, "density_pairs")  # Warp's: CUDA's
+density_pairs_cpu = make_density_pairs(density_list_native, "density_pairs_cpu")
+
+
+@wp.func
+def gradient_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3), xi: wp.vec3,
+                  P: FluidParams, fp: wp.array(dtype=float), fpp: wp.array(dtype=float), fp_i: float, fpp_i: float,
+                  rows_force: wp.array2d(dtype=wp.vec4), rows_grad_w: wp.array2d(dtype=wp.vec4),
+                  row: int) -> wp.types.vector(length=7, dtype=float):
+    """Particle i's entries of the gradient pass over the pairs within h, Warp's loop (CUDA's): the
+    bulk's force on i, V0 m (f'_i + f'_j) gradW_ij, sum_j f''_j |gradW_ij|^2 (for D) and sum_j
+    gradW_ij. Each is antisymmetric in (i, j) or, for the curvature, symmetric with i and j
+    swapped, so with half lists each pair adds its mirror to j."""
     force = wp.vec3(0.0, 0.0, 0.0)
     grad_w = wp.vec3(0.0, 0.0, 0.0)
     curv = float(0.0)
-    base = i * P.max_neighbors
     h2 = P.h * P.h
-    fp_i = fp[i]
-    fpp_i = fpp[i]
-    for k in range(nbr_count[i]):
+    for k in range(count):
         j = nbr_index[base + k]
         d = xi - x[j]
         r2 = wp.dot(d, d)
@@ -248,10 +243,14 @@ def gradient_pairs(
         grad_w += gw
         curv += fpp[j] * gg
         if P.half_pairs != 0:
-            add_to_row(pair_force, row, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
-            add_to_row(pair_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
-    add_to_row(pair_force, row, i, wp.vec4(force[0], force[1], force[2], curv))
-    add_to_row(pair_grad_w, row, i, wp.vec4(grad_w[0], grad_w[1], grad_w[2], 0.0))
+            add_to_row(rows_force, row, j, wp.vec4(-f[0], -f[1], -f[2], fpp_i * gg))
+            add_to_row(rows_grad_w, row, j, wp.vec4(-gw[0], -gw[1], -gw[2], 0.0))
+    t = vec7()
+    for a in range(3):
+        t[a] = force[a]
+        t[4 + a] = grad_w[a]
+    t[3] = curv
+    return t
 
 
 @wp.func_native("""
@@ -315,51 +314,58 @@ def gradient_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int
     ...
 
 
-@wp.kernel
-def gradient_pairs_cpu(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    P: FluidParams,
-    fp: wp.array(dtype=float),
-    fpp: wp.array(dtype=float),
-    pair_force: wp.array2d(dtype=wp.vec4),
-    pair_grad_w: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """`gradient_pairs` with the loop of `gradient_list_cpu`: the CPU's gradient pass."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
-    t = gradient_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P.h, kernel_w(0.0, P.h),
-                          P.volume * P.mass, fp, fpp, fp[i], fpp[i], P.half_pairs, pair_force, pair_grad_w, row)
-    add_to_row(pair_force, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
-    add_to_row(pair_grad_w, row, i, wp.vec4(t[4], t[5], t[6], 0.0))
+@wp.func
+def gradient_list_native(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                         xi: wp.vec3, P: FluidParams, fp: wp.array(dtype=float), fpp: wp.array(dtype=float), fp_i: float,
+                         fpp_i: float, rows_force: wp.array2d(dtype=wp.vec4), rows_grad_w: wp.array2d(dtype=wp.vec4),
+                         row: int) -> wp.types.vector(length=7, dtype=float):
+    """`gradient_list` by the loop of `gradient_list_cpu`."""
+    return gradient_list_cpu(nbr_index, base, count, x, xi, P.h, kernel_w(0.0, P.h), P.volume * P.mass, fp, fpp, fp_i,
+                             fpp_i, P.half_pairs, rows_force, rows_grad_w, row)
 
 
-@wp.kernel
-def xsph_pairs(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    rho: wp.array(dtype=float),
-    P: FluidParams,
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this block's row: antisymmetric, so
-    with half lists each pair adds its negative to j."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    xi = x[i]
-    vi = v[i]
+def make_gradient_pairs(pair_list, name: str):
+    """The gradient pass with `pair_list` for each particle's entries: Warp's loop (CUDA) or the CPU's C++ one."""
+
+    @wp.kernel(name=name)
+    def gradient_pairs(
+        nbr_count: wp.array(dtype=wp.int32),
+        nbr_index: wp.array(dtype=wp.int32),
+        x: wp.array(dtype=wp.vec3),
+        P: FluidParams,
+        fp: wp.array(dtype=float),
+        fpp: wp.array(dtype=float),
+        pair_force: wp.array2d(dtype=wp.vec4),
+        pair_grad_w: wp.array2d(dtype=wp.vec4),
+        chunks: int,
+        chunk: int,
+    ):
+        """The pair sums of the gradient pass in this block's rows, over the pairs within h (nbr_count:
+        the lists' counts_inner): the bulk's force on i (xyz; w: the curvature sum, for D) and
+        sum_j gradW_ij (gradient_list)."""
+        i = chunk_item(wp.tid(), chunk, chunks)
+        row = chunk_row(wp.tid(), chunk, chunks, pair_force.shape[0])
+        t = pair_list(nbr_index, i * P.max_neighbors, nbr_count[i], x, x[i], P, fp, fpp, fp[i], fpp[i], pair_force,
+                      pair_grad_w, row)
+        add_to_row(pair_force, row, i, wp.vec4(t[0], t[1], t[2], t[3]))
+        add_to_row(pair_grad_w, row, i, wp.vec4(t[4], t[5], t[6], 0.0))
+
+    return gradient_pairs
+
+
+gradient_pairs = make_gradient_pairs(gradient_list, "gradient_pairs")  # Warp's: CUDA's
+gradient_pairs_cpu = make_gradient_pairs(gradient_list_native, "gradient_pairs_cpu")
+
+
+@wp.func
+def xsph_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+              v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), xi: wp.vec3, vi: wp.vec3, rho_i: float,
+              P: FluidParams, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.vec3:
+    """Particle i's entries of the XSPH sum, sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, Warp's
+    loop (CUDA's): antisymmetric, so with half lists each pair adds its negative to j."""
     acc = wp.vec3(0.0, 0.0, 0.0)
-    rho_i = rho[i]
-    base = i * P.max_neighbors
     h2 = P.h * P.h
-    for k in range(nbr_count[i]):
+    for k in range(count):
         j = nbr_index[base + k]
         d = xi - x[j]
         r2 = wp.dot(d, d)
@@ -367,8 +373,8 @@ def xsph_pairs(
             a = (2.0 * P.mass / (rho_i + rho[j])) * kernel_w(wp.sqrt(r2), P.h) * (v[j] - vi)
             acc += a
             if P.half_pairs != 0:
-                add_to_row(pair_sums, row, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
-    add_to_row(pair_sums, row, i, wp.vec4(acc[0], acc[1], acc[2], 0.0))
+                add_to_row(rows, row, j, wp.vec4(-a[0], -a[1], -a[2], 0.0))
+    return acc
 
 
 @wp.func_native("""
@@ -418,21 +424,38 @@ def xsph_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x:
     ...
 
 
-@wp.kernel
-def xsph_pairs_cpu(
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    rho: wp.array(dtype=float),
-    P: FluidParams,
-    pair_sums: wp.array2d(dtype=wp.vec4),
-    chunks: int,
-    chunk: int,
-):
-    """`xsph_pairs` with the loop of `xsph_list_cpu`: the CPU's XSPH pass."""
-    i = chunk_item(wp.tid(), chunk, chunks)
-    row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
-    a = xsph_list_cpu(nbr_index, i * P.max_neighbors, nbr_count[i], x, v, rho, x[i], v[i], rho[i], P.h,
-                      kernel_w(0.0, P.h), P.mass, P.half_pairs, pair_sums, row)
-    add_to_row(pair_sums, row, i, wp.vec4(a[0], a[1], a[2], 0.0))
+@wp.func
+def xsph_list_native(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
+                     v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), xi: wp.vec3, vi: wp.vec3, rho_i: float,
+                     P: FluidParams, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.vec3:
+    """`xsph_list` by the loop of `xsph_list_cpu`."""
+    return xsph_list_cpu(nbr_index, base, count, x, v, rho, xi, vi, rho_i, P.h, kernel_w(0.0, P.h), P.mass,
+                         P.half_pairs, rows, row)
+
+
+def make_xsph_pairs(pair_list, name: str):
+    """The XSPH pass with `pair_list` for each particle's entries: Warp's loop (CUDA) or the CPU's C++ one."""
+
+    @wp.kernel(name=name)
+    def xsph_pairs(
+        nbr_count: wp.array(dtype=wp.int32),
+        nbr_index: wp.array(dtype=wp.int32),
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        rho: wp.array(dtype=float),
+        P: FluidParams,
+        pair_sums: wp.array2d(dtype=wp.vec4),
+        chunks: int,
+        chunk: int,
+    ):
+        """sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij (xyz) in this block's row (xsph_list)."""
+        i = chunk_item(wp.tid(), chunk, chunks)
+        row = chunk_row(wp.tid(), chunk, chunks, pair_sums.shape[0])
+        a = pair_list(nbr_index, i * P.max_neighbors, nbr_count[i], x, v, rho, x[i], v[i], rho[i], P, pair_sums, row)
+        add_to_row(pair_sums, row, i, wp.vec4(a[0], a[1], a[2], 0.0))
+
+    return xsph_pairs
+
+
+xsph_pairs = make_xsph_pairs(xsph_list, "xsph_pairs")  # Warp's: CUDA's
+xsph_pairs_cpu = make_xsph_pairs(xsph_list_native, "xsph_pairs_cpu")
