@@ -1,5 +1,5 @@
 """Steps replayed from captured graphs against eager steps, in one process: two simulations of a
-scene (one thread each: a CPU graph replays its launches on one thread) stepped in alternating blocks.
+scene stepped in alternating blocks (on more threads, a replay shares its launches natively).
 
 Run: .venv/bin/python -m benchmarks.bench_graphs [SCENE] [blocks] [steps_per_block] [warm_frames] [threads]
 (defaults: scenes/droplet.toml, 6 blocks of 17 steps after 5 frames, one thread)

@@ -26,7 +26,8 @@ about a millisecond without work. Even so a hand-off costs more than a cheap ker
 thousand particles takes on one thread, so each kernel's launches are timed, shared and unshared
 (`ShareChoice`), and the faster way is taken; the bits are the same either way, as above. Where
 there are more threads than cores, nothing spins (a spinning thread would take a core from one
-with work).
+with work). A captured step (meniscus.graphs) hands out its shares from native kernels
+(`give`, `finish`), with the choices ShareChoice had made when it was captured.
 """
 
 from __future__ import annotations
@@ -88,11 +89,14 @@ def default_threads() -> int:
 
 # The native side of the helpers. Per helper w, 16 int64 slots of `Crew.flags` (two cache lines):
 # the caller writes the share (FN, BOUNDS, ARGS: its entry point and arguments, DirectCall) and
-# NEXT, then publishes NEXT as GIVEN with a release store; the helper, spinning on GIVEN, calls
-# the share and stores DONE, on the second line, so the caller's spin on it never fights the
-# helper's over one line. TARGET is what the caller's own wait spins for. The snippets are for the
-# CPU (GCC/Clang atomics): compiled for CUDA, where nothing launches them, their bodies are empty.
-GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE = 0, 1, 2, 3, 4, 5, 6, 8
+# NEXT, then publishes NEXT as GIVEN with a release store. Whoever takes share g first moves
+# CLAIMED from g - 1 to g (a compare-and-swap), runs it and stores DONE: the helper, spinning on
+# GIVEN, or, in a replayed graph, the caller once its own share is done (`finish_share`), so a
+# helper that sleeps or was descheduled never holds a step up. CLAIMED and DONE sit on the second
+# line, so the caller's spin on DONE never fights over the line the caller writes. TARGET is what
+# the caller's own wait spins for. The snippets are for the CPU (GCC/Clang atomics): compiled for
+# CUDA, where nothing launches them, their bodies are empty.
+GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE, CLAIMED = 0, 1, 2, 3, 4, 5, 6, 8, 9
 
 _PAUSE = """
 #if defined(__x86_64__) || defined(__i386__)
@@ -104,20 +108,24 @@ _PAUSE = """
 
 
 _SLOTS = {"GIVEN": GIVEN, "FN": FN, "BOUNDS": BOUNDS, "ARGS": ARGS, "STOP": STOP, "TARGET": TARGET, "NEXT": NEXT,
-          "DONE": DONE, "PAUSE": _PAUSE}
+          "DONE": DONE, "CLAIMED": CLAIMED, "PAUSE": _PAUSE}
 
 
 @wp.func_native("""
 #if !defined(__CUDA_ARCH__)
 long long* t = (long long*)(flags.data) + base;
-long long done = __atomic_load_n(&t[%(DONE)d], __ATOMIC_RELAXED);
+long long seen = __atomic_load_n(&t[%(DONE)d], __ATOMIC_RELAXED);
 int idle = 0;
 for (;;) {
-    if (__atomic_load_n(&t[%(GIVEN)d], __ATOMIC_ACQUIRE) > done) {
+    const long long g = __atomic_load_n(&t[%(GIVEN)d], __ATOMIC_ACQUIRE);
+    if (g > seen) {
         if (t[%(STOP)d] != 0) return;
-        ((void (*)(void*, void*))t[%(FN)d])((void*)t[%(BOUNDS)d], (void*)t[%(ARGS)d]);
-        done += 1;
-        __atomic_store_n(&t[%(DONE)d], done, __ATOMIC_RELEASE);
+        long long expected = g - 1;
+        if (__atomic_compare_exchange_n(&t[%(CLAIMED)d], &expected, g, false, __ATOMIC_ACQ_REL, __ATOMIC_ACQUIRE)) {
+            ((void (*)(void*, void*))t[%(FN)d])((void*)t[%(BOUNDS)d], (void*)t[%(ARGS)d]);
+            __atomic_store_n(&t[%(DONE)d], g, __ATOMIC_RELEASE);
+        }
+        seen = g;
         idle = 0;
     } else if (idle >= turns) {
         return;
@@ -128,8 +136,8 @@ for (;;) {
 #endif
 """ % _SLOTS)
 def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
-    """A helper's loop: call each share published in its slots, until `turns` turns pass without one
-    (with 0: the shares already published)."""
+    """A helper's loop: claim and call each share published in its slots (unless the caller took it
+    first), until `turns` turns pass without one (with 0: the shares already published)."""
     ...
 
 
@@ -155,6 +163,49 @@ for (int k = 0; k < turns; ++k) {
 def await_done(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """Spin until DONE reaches TARGET, for at most `turns` turns."""
     ...
+
+
+@wp.func_native("""
+#if !defined(__CUDA_ARCH__)
+long long* t = (long long*)(flags.data) + base;
+t[%(FN)d] = fn;
+t[%(BOUNDS)d] = bounds;
+t[%(ARGS)d] = args;
+__atomic_store_n(&t[%(GIVEN)d], t[%(GIVEN)d] + 1, __ATOMIC_RELEASE);
+#endif
+""" % _SLOTS)
+def give_share(flags: wp.array(dtype=wp.int64), base: int, fn: wp.int64, bounds: wp.int64, args: wp.int64):
+    """Publish the share (fn, bounds, args) as the next one, all in native code (a replayed graph)."""
+    ...
+
+
+@wp.func_native("""
+#if !defined(__CUDA_ARCH__)
+long long* t = (long long*)(flags.data) + base;
+const long long g = t[%(GIVEN)d];
+long long expected = g - 1;
+if (__atomic_compare_exchange_n(&t[%(CLAIMED)d], &expected, g, false, __ATOMIC_ACQ_REL, __ATOMIC_ACQUIRE)) {
+    ((void (*)(void*, void*))t[%(FN)d])((void*)t[%(BOUNDS)d], (void*)t[%(ARGS)d]);
+    __atomic_store_n(&t[%(DONE)d], g, __ATOMIC_RELEASE);
+    return;
+}
+while (__atomic_load_n(&t[%(DONE)d], __ATOMIC_ACQUIRE) < g) {%(PAUSE)s
+}
+#endif
+""" % _SLOTS)
+def finish_share(flags: wp.array(dtype=wp.int64), base: int):
+    """The latest share given: run it here if the helper has not claimed it, else wait until it is done."""
+    ...
+
+
+@wp.kernel
+def give(flags: wp.array(dtype=wp.int64), base: int, fn: wp.int64, bounds: wp.int64, args: wp.int64):
+    give_share(flags, base, fn, bounds, args)
+
+
+@wp.kernel
+def finish(flags: wp.array(dtype=wp.int64), base: int):
+    finish_share(flags, base)
 
 
 @wp.kernel
@@ -246,12 +297,27 @@ class Crew:
         self.view[base + FN] = share.address
         self.view[base + BOUNDS] = share.bounds_address
         self.view[base + ARGS] = share.args_address
-        self.given[w] += 1
+        self.given[w] = int(self.view[base + GIVEN]) + 1  # a replayed graph gives shares too
         self.view[base + NEXT] = self.given[w]
         self.publish[w].launch()
         if self.asleep[w]:
             with self.wake:
                 self.wake.notify_all()
+
+    def rouse(self) -> None:
+        """Wake the helpers that sleep, before a replayed graph gives them shares (one that is not
+        yet awake when its share comes leaves it to the caller: `finish_share`)."""
+        if any(self.asleep):
+            with self.wake:
+                self.wake.notify_all()
+
+    def record(self, w: int, share: DirectCall, start: bool) -> None:
+        """In a graph capture: give helper w the share (start), or finish it (after the caller's own)."""
+        if start:
+            wp.launch(give, 1, [self.flags, 16 * w, share.address, share.bounds_address, share.args_address],
+                      device="cpu")
+        else:
+            wp.launch(finish, 1, [self.flags, 16 * w], device="cpu")
 
     def wait(self, w: int) -> None:
         """Wait until helper w has run its share."""
@@ -270,7 +336,7 @@ class Crew:
         self.stopped = True
         for w in self.publish:
             self.view[16 * w + STOP] = 1
-            self.given[w] += 1
+            self.given[w] = int(self.view[16 * w + GIVEN]) + 1
             self.view[16 * w + NEXT] = self.given[w]
             self.publish[w].launch()
         with self.wake:
@@ -310,6 +376,12 @@ class ShareChoice:
         total = self.launches[True] + self.launches[False]
         return (not best) if total % EXPLORE_EVERY == 0 else best
 
+    def preferred(self) -> bool:
+        """The faster way as far as known, without exploring (shared until both ways are timed)."""
+        if len(self.seconds) < 2:
+            return True
+        return self.seconds[True] <= self.seconds[False]
+
     def learn(self, shared: bool, seconds_per_particle: float) -> None:
         self.launches[shared] += 1
         if self.launches[shared] == 1:
@@ -334,7 +406,8 @@ class Launcher:
         self.spin(self.threads <= default_threads())  # more threads than cores: no spinning
         self.recorded: dict[tuple, tuple[wp.Launch | DirectCall, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
-        self.serial = False  # True while a graph is captured (meniscus.graphs): one launch per kernel
+        self.serial = False  # True while a graph is captured (meniscus.graphs): Warp's launches, recorded
+        self.captured_shares: list[DirectCall] = []  # the helpers' shares of the graph being captured
         self.choices: dict[tuple[wp.Kernel, str], ShareChoice] = {}
         self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
 
@@ -359,11 +432,17 @@ class Launcher:
         thread hand-off costs more than they do; the others shared between the threads or not,
         whichever their ShareChoice has found faster (the same bits either way). A kernel whose
         cost per particle differs by call site names the `role` of each, which learns its own choice."""
-        parts = 1 if light or self.serial else self.chunks(n)
+        parts = 1 if light or (self.serial and self.crew is None) else self.chunks(n)
         if parts == 1:
             self._command(kernel, n, args, 1, 0).launch()
             return
         choice = self.choices.setdefault((kernel, role), ShareChoice())
+        if self.serial:  # captured as a graph: the way found faster so far, recorded
+            if choice.preferred() or not self.choose:
+                self._record_shared(kernel, n, args, parts)
+            else:
+                self._command(kernel, n, args, 1, 0).launch()
+            return
         shared = choice.shared() or not self.choose
         t0 = time.perf_counter()
         if shared:
@@ -380,6 +459,17 @@ class Launcher:
         for c in range(1, parts):
             self.crew.wait(c)
 
+    def _record_shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> None:
+        """A shared launch in a graph capture: the helpers' shares given and finished by native
+        kernels around the caller's own, so that a replay shares it without Python."""
+        shares = [self._recorded(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(1, parts)]
+        self.captured_shares.extend(shares)  # the graph calls them by address: kept with it (meniscus.graphs)
+        for c, share in enumerate(shares, start=1):
+            self.crew.record(c, share, start=True)
+        self._command(kernel, chunk_size(n, 0, parts), args, parts, 0).launch()
+        for c, share in enumerate(shares, start=1):
+            self.crew.record(c, share, start=False)
+
     def forget(self) -> None:
         """Drop the recorded launches (the particle count changed: they would not be used again)."""
         self.recorded.clear()
@@ -395,6 +485,13 @@ class Launcher:
         (DirectCall), except while a graph is captured, which records Warp's own launches.
         Arguments are taken as they are when first seen: arrays and structs by identity (kept alive
         here), numbers by value, so a struct must not be changed once it has been launched with."""
+        entry = self._recorded(kernel, dim, args, chunks, chunk)
+        if self.serial and isinstance(entry, DirectCall):
+            return entry.cmd
+        return entry
+
+    def _recorded(self, kernel: wp.Kernel, dim: int, args: list, chunks: int | None,
+                  chunk: int | None) -> wp.Launch | DirectCall:
         key = (kernel, dim, chunks, chunk, tuple(a if isinstance(a, (int, float)) else id(a) for a in args))
         entry = self.recorded.get(key) if self.reuse else None
         if entry is None:
@@ -403,6 +500,4 @@ class Launcher:
             entry = (DirectCall(cmd) if self.direct else cmd, list(args))
             if self.reuse:
                 self.recorded[key] = entry
-        if self.serial and isinstance(entry[0], DirectCall):
-            return entry[0].cmd
         return entry[0]
