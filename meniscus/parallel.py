@@ -96,7 +96,7 @@ def default_threads() -> int:
 # line, so the caller's spin on DONE never fights over the line the caller writes. TARGET is what
 # the caller's own wait spins for. The snippets are for the CPU (GCC/Clang atomics): compiled for
 # CUDA, where nothing launches them, their bodies are empty.
-GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE, CLAIMED = 0, 1, 2, 3, 4, 5, 6, 8, 9
+GIVEN, FN, BOUNDS, ARGS, STOP, TARGET, NEXT, DONE, CLAIMED, SPINNING = 0, 1, 2, 3, 4, 5, 6, 8, 9, 10
 
 _PAUSE = """
 #if defined(__x86_64__) || defined(__i386__)
@@ -108,7 +108,8 @@ _PAUSE = """
 
 
 _SLOTS = {"GIVEN": GIVEN, "FN": FN, "BOUNDS": BOUNDS, "ARGS": ARGS, "STOP": STOP, "TARGET": TARGET, "NEXT": NEXT,
-          "DONE": DONE, "CLAIMED": CLAIMED, "PAUSE": _PAUSE}
+          "DONE": DONE, "CLAIMED": CLAIMED, "SPINNING": SPINNING,
+          "PAUSE": _PAUSE}
 
 
 @wp.func_native("""
@@ -116,10 +117,11 @@ _SLOTS = {"GIVEN": GIVEN, "FN": FN, "BOUNDS": BOUNDS, "ARGS": ARGS, "STOP": STOP
 long long* t = (long long*)(flags.data) + base;
 long long seen = __atomic_load_n(&t[%(DONE)d], __ATOMIC_RELAXED);
 int idle = 0;
+__atomic_store_n(&t[%(SPINNING)d], 1, __ATOMIC_RELAXED);
 for (;;) {
     const long long g = __atomic_load_n(&t[%(GIVEN)d], __ATOMIC_ACQUIRE);
     if (g > seen) {
-        if (t[%(STOP)d] != 0) return;
+        if (t[%(STOP)d] != 0) break;
         long long expected = g - 1;
         if (__atomic_compare_exchange_n(&t[%(CLAIMED)d], &expected, g, false, __ATOMIC_ACQ_REL, __ATOMIC_ACQUIRE)) {
             ((void (*)(void*, void*))t[%(FN)d])((void*)t[%(BOUNDS)d], (void*)t[%(ARGS)d]);
@@ -128,16 +130,18 @@ for (;;) {
         seen = g;
         idle = 0;
     } else if (idle >= turns) {
-        return;
+        break;
     } else {%(PAUSE)s
         idle += 1;
     }
 }
+__atomic_store_n(&t[%(SPINNING)d], 0, __ATOMIC_RELEASE);
 #endif
 """ % _SLOTS)
 def run_shares(flags: wp.array(dtype=wp.int64), base: int, turns: int):
     """A helper's loop: claim and call each share published in its slots (unless the caller took it
-    first), until `turns` turns pass without one (with 0: the shares already published)."""
+    first), until `turns` turns pass without one (with 0: the shares already published); SPINNING
+    is 1 while it runs."""
     ...
 
 
@@ -291,9 +295,11 @@ class Crew:
         probe.launch()
         return 200_000 / max(time.perf_counter() - t0, 1e-6)
 
-    def hand(self, w: int, share: DirectCall) -> None:
-        """Give helper w a share to run now."""
+    def hand(self, w: int, share: DirectCall) -> bool:
+        """Give helper w a share to run now; False if the helper was not spinning (waking it costs
+        more than most shares take: ShareChoice must not learn from that launch)."""
         base = 16 * w
+        awake = bool(self.view[base + SPINNING])
         self.view[base + FN] = share.address
         self.view[base + BOUNDS] = share.bounds_address
         self.view[base + ARGS] = share.args_address
@@ -303,6 +309,7 @@ class Crew:
         if self.asleep[w]:
             with self.wake:
                 self.wake.notify_all()
+        return awake
 
     def rouse(self) -> None:
         """Wake the helpers that sleep, before a replayed graph gives them shares (one that is not
@@ -362,8 +369,9 @@ class ShareChoice:
     an estimate of seconds per particle each way that follows a faster launch at once and a slower
     one by at most DRIFT (a thread that the machine took away for a moment must not decide; a
     cost that really grew, as the boundary integrals do when the liquid reaches a wall, is followed
-    within a few launches). The first launch each way is not counted (it packs the arguments), and
-    every EXPLORE_EVERY-th launch goes the other way, to see whether that has become faster."""
+    within a few launches). The first launch each way is not counted (it packs the arguments), nor
+    is a shared launch that had to wake a helper (Launcher._shared), and every EXPLORE_EVERY-th
+    launch goes the other way, to see whether that has become faster."""
 
     seconds: dict[bool, float] = field(default_factory=dict)  # shared? -> estimated seconds per particle
     launches: dict[bool, int] = field(default_factory=lambda: {True: 0, False: 0})
@@ -445,19 +453,23 @@ class Launcher:
             return
         shared = choice.shared() or not self.choose
         t0 = time.perf_counter()
+        typical = True
         if shared:
-            self._shared(kernel, n, args, parts)
+            typical = self._shared(kernel, n, args, parts)
         else:
             self._command(kernel, n, args, 1, 0).launch()
-        choice.learn(shared, (time.perf_counter() - t0) / n)
+        if typical:
+            choice.learn(shared, (time.perf_counter() - t0) / n)
 
-    def _shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> None:
+    def _shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> bool:
+        """Shared out; False if a helper that waits by spinning had to be woken first (untypical:
+        it spins again for the launches that follow)."""
         commands = [self._command(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(parts)]
-        for c in range(1, parts):
-            self.crew.hand(c, commands[c])
+        awake = all([self.crew.hand(c, commands[c]) for c in range(1, parts)])
         commands[0].launch()  # chunk 0 on the calling thread
         for c in range(1, parts):
             self.crew.wait(c)
+        return awake or not self.crew.turns
 
     def _record_shared(self, kernel: wp.Kernel, n: int, args: list, parts: int) -> None:
         """A shared launch in a graph capture: the helpers' shares given and finished by native

@@ -230,6 +230,34 @@ def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads):
         assert not helper.is_alive()
 
 
+def test_a_launch_that_wakes_a_helper_teaches_the_share_choice_nothing():
+    """Waking a sleeping helper costs more than most shares take (parallel.Crew): a shared launch
+    that had to wake one is not timed (else a kernel launched alone for a while, whose helper then
+    sleeps, would find sharing slow whenever it tried it again, and never share), and the next
+    launch, with the helper spinning again, is."""
+    import warp as wp
+
+    from benchmarks.bench_thread_handoff import touch
+    from meniscus.parallel import SPINNING, Launcher
+
+    launch = Launcher("cpu", 2)
+    n = 2196
+    a = wp.zeros(n, dtype=float, device="cpu")
+    launch(touch, n, [a])
+    choice = next(iter(launch.choices.values()))
+    calls = 1
+    while choice.launches[True] < 1 and calls < 20:  # the first typical launch packs the arguments: not timed
+        launch(touch, n, [a])
+        calls += 1
+    time.sleep(0.05)  # the helper spins about 1 ms, then sleeps
+    assert not launch.crew.view[16 + SPINNING]
+    launch(touch, n, [a])
+    assert choice.launches[True] == 1  # woken: not learned
+    launch(touch, n, [a])
+    assert choice.launches[True] == 2 and True in choice.seconds
+    assert np.all(a.numpy() == calls + 2)
+
+
 def test_an_unchecked_warp_version_runs_on_one_thread_with_a_warning(monkeypatch):
     """Helper threads call kernels at their entry points, whose layout is checked for some Warp
     versions only (parallel.DIRECT_CALL_VERSIONS): with another, one warning, one thread, and
