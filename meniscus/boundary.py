@@ -76,6 +76,11 @@ class TriangleTerms:
     n_psi: wp.vec3  # n_facing int_T Psi dA
 
 
+# An edge that stays this much (relative, in the squared radius) outside the larger support circle
+# has no edge term (edge_chord finds no chord: the margin covers its rounding); a foot point this
+# far inside or outside (in barycentric terms) sweeps the whole turn or nothing, without the angles.
+CIRCLE_MARGIN = wp.constant(1.0e-4)
+CLEAR_OF_EDGES = wp.constant(1.0e-5)
 ARC_2_POINTS = wp.constant(0.2)  # pieces narrower than this in w take the 2-point rule,
 ARC_4_POINTS = wp.constant(0.8)  # and than this the 4-point rule (both within 1.5e-5 of a piece there)
 ARC_PIECE = wp.constant(2.5)  # and wider pieces are cut into pieces at most this wide
@@ -193,6 +198,17 @@ def arc_pieces(c: float, w0: float, w1: float, z: float, h: float, K: PsiKernel,
 
 
 @wp.func
+def segment_within(u: wp.vec3, e: wp.vec3, r2: float) -> bool:
+    """Whether the segment u + t e, t in [0, 1], comes within distance sqrt(r2) of the origin."""
+    a2 = wp.dot(e, e)
+    t = float(0.0)
+    if a2 > 0.0:
+        t = wp.clamp(-wp.dot(u, e) / a2, 0.0, 1.0)
+    d = u + t * e
+    return wp.dot(d, d) < r2
+
+
+@wp.func
 def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, K: PsiKernel, with_psi: bool,
                     far: wp.vec4) -> wp.vec4:
     """Where the edge u -> v (relative to the foot point) passes inside a support circle, the
@@ -227,7 +243,10 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
 
     The integrals are far * (angle the triangle subtends around the foot point, 2 pi inside, 0
     outside) plus a correction along each edge that enters a support circle. Bits of `skip` drop
-    the edge terms of edges shared with a coplanar neighbour, where the two cancel exactly.
+    the edge terms of edges shared with a coplanar neighbour, where the two cancel exactly. Where
+    no other edge enters the larger circle and the foot point is clear of the edges' lines, the
+    angle is 2 pi or 0 without its arctangents (a particle over a large flat face: the droplet's
+    density pass 1.5x faster per particle near the plane, BENCHMARKS.md).
     """
     out = TriangleTerms()
     nn = wp.cross(b - a, c - a)
@@ -248,21 +267,30 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     ua = a - foot
     ub = b - foot
     uc = c - foot
-    if skip == 7:  # an interior triangle of a flat patch: only whether it holds the foot point matters
-        lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
-        if lowest < -1.0e-7 * area2:
-            return out
+    # twice the sub-triangles' signed areas: over area2, the foot point's barycentric coordinates
+    lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
+    if skip == 7 and lowest < -1.0e-7 * area2:
+        return out  # an interior triangle of a flat patch: only whether it holds the foot point matters
     zeta = wp.min(wp.abs(z) / h, 1.0)
     zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
-    sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
-    s = sweep * far_integrands(zeta, zeta_psi, K)
-    far = far_ray_part(zeta, zeta_psi, K)
-    if (skip & 1) == 0:
-        s += edge_correction(ua, ub, n, z, h, K, with_psi, far)
-    if (skip & 2) == 0:
-        s += edge_correction(ub, uc, n, z, h, K, with_psi, far)
-    if (skip & 4) == 0:
-        s += edge_correction(uc, ua, n, z, h, K, with_psi, far)
+    circle2 = (reach * reach - z * z) * (1.0 + CIRCLE_MARGIN)  # the larger support circle around the foot point
+    enters = ((skip & 1) == 0 and segment_within(ua, ub - ua, circle2)) or (
+        (skip & 2) == 0 and segment_within(ub, uc - ub, circle2)) or ((skip & 4) == 0 and segment_within(uc, ua - uc, circle2))
+    if not enters and lowest < -CLEAR_OF_EDGES * area2:
+        return out  # outside, with no edge term: nothing
+    s = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    if not enters and lowest > CLEAR_OF_EDGES * area2:
+        s = (2.0 * wp.pi) * far_integrands(zeta, zeta_psi, K)  # inside, with no edge term: the whole turn
+    else:
+        sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
+        s = sweep * far_integrands(zeta, zeta_psi, K)
+        far = far_ray_part(zeta, zeta_psi, K)
+        if (skip & 1) == 0:
+            s += edge_correction(ua, ub, n, z, h, K, with_psi, far)
+        if (skip & 2) == 0:
+            s += edge_correction(ub, uc, n, z, h, K, with_psi, far)
+        if (skip & 4) == 0:
+            s += edge_correction(uc, ua, n, z, h, K, with_psi, far)
     nf = n
     if z < 0.0:
         if two_sided == 0:

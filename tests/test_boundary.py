@@ -184,6 +184,44 @@ def test_single_triangles_match_a_direct_area_quadrature():
     assert err.max() < 2e-5, err
 
 
+def test_triangles_whose_edges_stay_out_of_reach_sweep_the_whole_turn_or_nothing():
+    """A foot point inside a triangle whose edges all stay outside the support circles takes the
+    whole turn without the angles (triangle_integrals' shortcut): the integrals of the plane, by a
+    radial quadrature; one outside such a triangle (also on the line of an edge, far along it),
+    exactly nothing."""
+    rng = np.random.default_rng(3)
+    h_psi = 1.25 * H
+    xs, tris, inside = [], [], []
+    for k in range(24):
+        height = H * rng.uniform(0.125, 0.9)
+        turn = rng.uniform(0.0, 2.0 * np.pi)
+        corners = 6.0 * H * np.array([[np.cos(turn + a), np.sin(turn + a)] for a in (0.0, 2.2, 4.3)])
+        shift = np.zeros(2)
+        if k % 3 == 1:
+            shift = -corners[0] * 1.6  # the triangle moved off: the foot point outside, every edge beyond reach
+        elif k % 3 == 2:
+            e = corners[1] - corners[0]
+            shift = -(corners[0] + 3.0 * e) + 1e-6 * H * np.array([-e[1], e[0]]) / np.linalg.norm(e)  # on an edge's line, far along it
+        xs.append([0.0, 0.0, height])
+        tris.append([[*(c + shift), 0.0] for c in corners])
+        inside.append(k % 3 == 0)
+    x, tri, inside = np.array(xs), np.array(tris), np.array(inside)
+    out = wp.zeros((len(x), 3), dtype=float)
+    wp.launch(_triangle_terms, len(x), [wp.array(x.astype(np.float32), dtype=wp.vec3),
+                                        wp.array(tri.astype(np.float32), dtype=wp.vec3), psi_kernel(h_psi, "cpu"), H, out])
+    got = out.numpy().astype(np.float64)
+
+    def plane(z: float) -> list[float]:
+        w = quad_w(lambda r: spline_w(r) * 2.0 * np.pi * r, z, H)  # int W dA over the plane, r dr = rho drho
+        psi = quad_w(lambda r: polynomial(PSI, np.array([r / h_psi]))[0] / h_psi**5 * 2.0 * np.pi * r, z, h_psi)
+        return [half_space_phi(z), w, psi]
+
+    ref = np.array([plane(z) if i else [0.0, 0.0, 0.0] for z, i in zip(x[:, 2], inside)])
+    scale = np.abs(ref).max(axis=0)
+    assert (np.abs(got - ref).max(axis=0) / scale).max() < 2e-5
+    assert np.all(got[~inside] == 0.0)
+
+
 @pytest.mark.parametrize("segments", [1, 100], ids=["2 triangles", "20000 triangles"])
 def test_plane_matches_half_space(segments):
     ss = solid_set([{"shape": "plane", "size": [0.2, 0.2], "segments": segments}])
