@@ -91,7 +91,8 @@ def density_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: 
 # for CUDA; tests check the two agree): in the density pass W within h and Psi from its pieces in
 # s = (r/h_psi)^2; pairs closer than a quarter of h_psi, few in a liquid, are left out of the
 # vectorised loop and take Psi from its pieces in q in a scalar one after it (one table's gathers
-# instead of two: BENCHMARKS.md). The snippets compile to empty bodies for CUDA, which never calls them.
+# instead of two: BENCHMARKS.md). The density and XSPH loops add each mirror to its row as one 16-byte vector
+# (1.1-1.15x a launch; the gradient loop's two rows gained nothing). The snippets compile to empty bodies for CUDA, which never calls them.
 PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack buffer)
 
 
@@ -117,7 +118,7 @@ auto piece = [](const float* tab, int n, float f, float& value, float& slope) {
     slope = ((3.0f * c[3] * t + 2.0f * c[2]) * t + c[1]) * (float)n;
 };
 float sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
-float terms[4 * %(BATCH)d];
+alignas(16) float terms[4 * %(BATCH)d];
 int close[%(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
     const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
@@ -155,9 +156,10 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         terms[4 * k + 1] = -g * dx; terms[4 * k + 2] = -g * dy; terms[4 * k + 3] = -g * dz;
     }
     if (half != 0) {
+        typedef float quad __attribute__((vector_size(16)));  // one row entry: a 16-byte load, add and store
         for (int k = 0; k < m; ++k) {
-            float* to = dst + 4 * list[start + k];
-            to[0] += terms[4 * k]; to[1] += terms[4 * k + 1]; to[2] += terms[4 * k + 2]; to[3] += terms[4 * k + 3];
+            quad* to = (quad*)(dst + 4 * list[start + k]);
+            *to += *(const quad*)(terms + 4 * k);
         }
     }
 }
@@ -390,7 +392,7 @@ const float x0 = xi[0], x1 = xi[1], x2 = xi[2], v0 = vi[0], v1 = vi[1], v2 = vi[
 const float inv_h = 1.0f / h, h2 = h * h;  // W = W(0) w(q), W(0) = w_zero = 8/(pi h^3)
 const float two_m = 2.0f * mass;
 float ax = 0.0f, ay = 0.0f, az = 0.0f;
-float terms[3 * %(BATCH)d];
+alignas(16) float terms[4 * %(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
     const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
 #pragma clang loop vectorize(assume_safety)
@@ -403,13 +405,12 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float c = two_m / (rho_own + rhos[j]) * w;
         const float px = c * (vs[3 * j] - v0), py = c * (vs[3 * j + 1] - v1), pz = c * (vs[3 * j + 2] - v2);
         ax += px; ay += py; az += pz;
-        terms[3 * k] = -px; terms[3 * k + 1] = -py; terms[3 * k + 2] = -pz;
+        terms[4 * k] = -px; terms[4 * k + 1] = -py; terms[4 * k + 2] = -pz; terms[4 * k + 3] = 0.0f;
     }
     if (half != 0) {
-        for (int k = 0; k < m; ++k) {
-            float* to = dst + 4 * list[start + k];
-            to[0] += terms[3 * k]; to[1] += terms[3 * k + 1]; to[2] += terms[3 * k + 2];
-        }
+        typedef float quad __attribute__((vector_size(16)));  // one row entry: a 16-byte load, add and store
+        for (int k = 0; k < m; ++k)
+            *(quad*)(dst + 4 * list[start + k]) += *(const quad*)(terms + 4 * k);
     }
 }
 return wp::vec3(ax, ay, az);
