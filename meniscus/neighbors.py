@@ -11,8 +11,10 @@ radius of the particle. A droplet's build is 1.3x faster than with Warp's hash g
 query visits all 27 cells (BENCHMARKS.md). The lists stay exact for a step because
 the descent keeps every particle within skin/2 of its predicted position (a trust region,
 `meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
-lists were built: on the CPU they are rebuilt only when some particle has drifted further, and
-at the start of every frame (`Simulation.advance`, so that a resumed run rounds as an unbroken one).
+lists were built, or further where the particle's own trust radius is smaller than the region's
+(`NeighborLists.refresh`): on the CPU they are rebuilt only when some particle has drifted past
+that, and at the start of every frame (`Simulation.advance`, so that a resumed run rounds as an
+unbroken one). The droplet's first 30 frames build 86 times in 510 steps (195 with the slack alone).
 Most particles move far less than the trust region allows, so each step the lists are trimmed
 (`NeighborLists.trim`) to the pairs that can come within the supports given each particle's own
 trust radius (`meniscus.solver.predict`): on the droplet 47 of 82 entries per particle for the
@@ -277,13 +279,13 @@ build_lists_cpu = make_build_lists(scan_cell_cpu, False, "build_lists_cpu")
 
 
 @wp.kernel
-def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), slack: float,
-               drifted: wp.array(dtype=wp.int32), chunks: int, chunk: int):
-    """drifted[0] = 1 if some particle lies further than `slack` from where the lists were built
-    (or is not finite: the lists are then rebuilt, as before any step, and the health check stops the run)."""
+def find_drift(x: wp.array(dtype=wp.vec3), x_built: wp.array(dtype=wp.vec3), reach: wp.array(dtype=float),
+               budget: float, drifted: wp.array(dtype=wp.int32), chunks: int, chunk: int):
+    """drifted[0] = 1 if some particle's distance from where the lists were built plus its reach
+    exceeds `budget` (or is not finite: the lists are then rebuilt, as before any step, and the
+    health check stops the run)."""
     i = chunk_item(wp.tid(), chunk, chunks)
-    d = x[i] - x_built[i]
-    near = wp.dot(d, d) <= slack * slack
+    near = wp.length(x[i] - x_built[i]) + reach[i] <= budget
     if not near:
         drifted[0] = 1  # every writer writes the same value
 
@@ -410,10 +412,12 @@ class NeighborLists:
     def __init__(self, capacity: int, radius: float, support: float, launch: Launcher,
                  max_neighbors: int = MAX_NEIGHBORS, inner_support: float | None = None, slack: float = 0.0,
                  half: bool = False) -> None:
+        """radius: support + 2 (trust + slack), trust the largest reach `refresh` and `trim` are given."""
         device = launch.device
         self.half = half
         self.radius = radius
         self.slack = slack if device == "cpu" else 0.0
+        self.trust = 0.5 * (radius - support) - slack  # the largest reach a particle may be given
         self.support = support  # the pair passes' reach (on CUDA entries within it come first in each list)
         self.inner_support = support if inner_support is None else inner_support  # the gradient pass's
         self.launch = launch
@@ -449,16 +453,26 @@ class NeighborLists:
         """The particles were renumbered, added or removed: the next `refresh` rebuilds."""
         self.current = False
 
-    def refresh(self, x: wp.array, count: int) -> None:
-        """Lists valid for positions within `slack` of x plus the trust region: kept if they are.
-        The drift test's outcome stays on the device (a conditional node in a captured step)."""
+    def refresh(self, x: wp.array, count: int, reach: wp.array) -> None:
+        """Lists that hold every pair that can come within the supports while each particle i stays
+        within reach[i] (at most `trust`) of x[i]: kept if they are. A pair left out was at least
+        radius = support + 2 (trust + slack) apart where they were built, so they are while every
+        particle's drift since then plus its reach stays within trust + slack (a particle with a
+        small reach may drift further than the slack). The test's outcome stays on the device (a
+        conditional node in a captured step)."""
         if self.current and self.slack > 0.0:
-            self.drifted.zero_()
-            self.launch(find_drift, count, [x, self.x_built, self.slack, self.drifted], light=True)
-            wp.capture_if(self.drifted, on_true=self._rebuild, x=x, count=count)
+            self.recheck(x, count, reach)
         else:
             self._rebuild(x, count)
         self.current = True
+
+    def recheck(self, x: wp.array, count: int, reach: wp.array) -> None:
+        """Rebuild if the lists no longer hold for these reaches (refresh's test: after reaches grew
+        within a step). Lists built every step (no slack) always hold."""
+        if self.slack > 0.0:
+            self.drifted.zero_()
+            self.launch(find_drift, count, [x, self.x_built, reach, self.trust + self.slack, self.drifted], light=True)
+            wp.capture_if(self.drifted, on_true=self._rebuild, x=x, count=count)
 
     def trim(self, x: wp.array, reach: wp.array, count: int) -> None:
         """step_counts, step_counts_inner and step_indices: the lists' entries that can come within

@@ -329,9 +329,12 @@ class Simulation:
 
     def _widen_trust(self) -> None:
         """A trial held some particles at their own trust radius: they get the whole trust region,
-        the step's lists are trimmed for it, and the trial is made again (so the trials are those
-        of one trust radius for all; a few steps in a hundred on the teardrops scene)."""
+        the step's lists are trimmed for it (rebuilt first if a widened particle has drifted past
+        the slack since they were built: NeighborLists.recheck), and the trial is made again (so
+        the trials are those of one trust radius for all; a few steps in a hundred on the
+        teardrops scene)."""
         self.launch(K.widen_trust, self.count, [self.pressed, self.params.trust, self.trust_radius], light=True)
+        self.neighbors.recheck(self.x_pred, self.count, self.trust_radius)
         self.neighbors.trim(self.x_pred, self.trust_radius, self.count)
         self.launch.single(K.forget_decrease, [self.sums])
         self._trial_positions()
@@ -452,7 +455,7 @@ class Simulation:
         """Everything of a step after the host's part: launches only, the same ones for the same key."""
         n = self.count
         self._predict()
-        self.neighbors.refresh(self.x_pred, n)
+        self.neighbors.refresh(self.x_pred, n, self.trust_radius)
         self.neighbors.trim(self.x_pred, self.trust_radius, n)
         self._descend()
         self.launch(K.store_correction, n, [self.x, self.x_pred, self.correction], light=True)

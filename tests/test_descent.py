@@ -279,7 +279,8 @@ def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_who
     lists can be trimmed to it. A trial that would take a particle beyond its own radius widens
     that radius to the whole trust region and is made again (Simulation._widen_trust): the trial
     positions and the decrease are those of one trust radius for all, to the bit, and the other
-    particles keep their own."""
+    particles keep their own. A widened particle that has drifted past the slack since the lists
+    were built has them rebuilt first."""
     sim = drop_falling_on_ball("every_iteration")
     for _ in range(10):
         sim.step()
@@ -299,7 +300,12 @@ def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_who
         sim._trial_positions()
         assert sim.widen.numpy()[0] == int(own < trust)
         if own < trust:
+            # the lists as if built two slacks away: within the small radii's budget, past the widened ones'
+            lists = sim.neighbors
+            lists.x_built.assign(sim.x_pred.numpy() + np.float32(2.0 * lists.slack / np.sqrt(3.0)))
+            builds = lists.builds
             sim._widen_trust()
+            assert lists.builds == builds + 1  # rebuilt before the trim (NeighborLists.refresh)
         results.append((sim.x_trial.numpy()[:n].copy(), sim.sums.numpy()[:, 1].sum(), sim.trust_radius.numpy()[:n].copy()))
     (x_whole, decrease_whole, _), (x_own, decrease_own, widened) = results
     assert np.array_equal(x_whole, x_own) and decrease_whole == decrease_own

@@ -71,26 +71,57 @@ def test_kept_lists_hold_every_pair_until_a_particle_drifts_past_the_slack() -> 
     x0 = rng.uniform(0.0, 0.08, size=(n, 3)).astype(np.float32)
     lists = NeighborLists(n, reach + 2 * slack, reach, Launcher("cpu", 2), max_neighbors=128, slack=slack)
     x = wp.array(x0, dtype=wp.vec3, device="cpu")
-    lists.refresh(x, n)
+    still = wp.zeros(n, dtype=float, device="cpu")  # no trust region: every pair within `reach` of x
+    lists.refresh(x, n, still)
     step = rng.normal(size=(n, 3))
     x1 = (x0 + 0.95 * slack * step / np.linalg.norm(step, axis=1, keepdims=True)).astype(np.float32)
     x.assign(x1)
-    lists.refresh(x, n)
+    lists.refresh(x, n, still)
     assert lists.builds == 1  # every particle within the slack: kept
     counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
     for i in range(0, n, 5):
         assert pairs_within(x1, i, reach) <= set(indices[i, :counts[i]])
     x1[17] += np.float32(1.05 * slack)
     x.assign(x1)
-    lists.refresh(x, n)
+    lists.refresh(x, n, still)
     assert lists.builds == 2  # one particle past it: rebuilt where the particles are now
     counts, indices = lists.counts.numpy(), lists.indices.numpy().reshape(n, 128)
     for i in range(0, n, 5):
         assert sorted(indices[i, :counts[i]]) == sorted(pairs_within(x1, i, reach + 2 * slack))
     x1[3] = np.nan  # a particle gone bad: rebuilt too (the health check stops the run after the step)
     x.assign(x1)
-    lists.refresh(x, n)
+    lists.refresh(x, n, still)
     assert lists.builds == 3
+
+
+def test_a_particle_with_a_small_trust_radius_may_drift_further_than_the_slack() -> None:
+    """Lists built for trust radii up to `trust` hold every pair that can come within the support
+    while each particle's drift plus its own radius stays within trust + slack
+    (NeighborLists.refresh): kept then, with every such pair listed; rebuilt once one exceeds it."""
+    rng = np.random.default_rng(5)
+    n, support, trust, slack = 1200, 0.012, 0.0015, 0.00075
+    x0 = rng.uniform(0.0, 0.07, size=(n, 3)).astype(np.float32)
+    lists = NeighborLists(n, support + 2 * (trust + slack), support, Launcher("cpu", 2), max_neighbors=160, slack=slack)
+    x = wp.array(x0, dtype=wp.vec3, device="cpu")
+    radii = np.full(n, 0.25 * trust, dtype=np.float32)
+    reach = wp.array(radii, dtype=float, device="cpu")
+    lists.refresh(x, n, reach)
+    step = rng.normal(size=(n, 3))
+    drift = (trust + slack - radii[:, None]) * 0.97  # 2.3 slacks: within each particle's budget
+    x1 = (x0 + drift * step / np.linalg.norm(step, axis=1, keepdims=True)).astype(np.float32)
+    x.assign(x1)
+    lists.refresh(x, n, reach)
+    assert lists.builds == 1  # kept
+    partners = listed_partners(lists.counts.numpy(), lists.indices.numpy().reshape(n, 160))
+    r = radii.astype(np.float64)
+    for i in range(0, n, 3):
+        dist = np.linalg.norm(x1.astype(np.float64) - x1[i], axis=1)
+        need = set(np.flatnonzero(dist < support + r[i] + r)) - {i}
+        assert need <= set(partners[i]), i
+    radii[40] = trust  # widened: its drift alone is now past the slack
+    reach.assign(radii)
+    lists.refresh(x, n, reach)
+    assert lists.builds == 2
 
 
 def test_a_falling_drop_keeps_its_lists_for_several_steps_and_misses_no_pair() -> None:
