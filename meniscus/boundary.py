@@ -267,19 +267,26 @@ def triangle_integrals(x: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, two_sided
     ua = a - foot
     ub = b - foot
     uc = c - foot
-    # twice the sub-triangles' signed areas: over area2, the foot point's barycentric coordinates
-    lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
+    circle2 = (reach * reach - z * z) * (1.0 + CIRCLE_MARGIN)  # the larger support circle around the foot point
+    # a triangle with no edge as long as the circle's radius is not worth the shortcut's tests (a fine mesh's)
+    large = wp.max(wp.max(wp.dot(b - a, b - a), wp.dot(c - b, c - b)), wp.dot(a - c, a - c)) > circle2
+    lowest = float(0.0)  # twice the sub-triangles' signed areas: over area2, the foot point's barycentric coordinates
+    if skip == 7 or large:
+        lowest = wp.min(wp.min(wp.dot(wp.cross(ua, ub), n), wp.dot(wp.cross(ub, uc), n)), wp.dot(wp.cross(uc, ua), n))
     if skip == 7 and lowest < -1.0e-7 * area2:
         return out  # an interior triangle of a flat patch: only whether it holds the foot point matters
     zeta = wp.min(wp.abs(z) / h, 1.0)
     zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
-    circle2 = (reach * reach - z * z) * (1.0 + CIRCLE_MARGIN)  # the larger support circle around the foot point
-    enters = ((skip & 1) == 0 and segment_within(ua, ub - ua, circle2)) or (
-        (skip & 2) == 0 and segment_within(ub, uc - ub, circle2)) or ((skip & 4) == 0 and segment_within(uc, ua - uc, circle2))
-    if not enters and lowest < -CLEAR_OF_EDGES * area2:
-        return out  # outside, with no edge term: nothing
+    whole_turn = False
+    if large:
+        enters = ((skip & 1) == 0 and segment_within(ua, ub - ua, circle2)) or (
+            (skip & 2) == 0 and segment_within(ub, uc - ub, circle2)) or (
+            (skip & 4) == 0 and segment_within(uc, ua - uc, circle2))
+        if not enters and lowest < -CLEAR_OF_EDGES * area2:
+            return out  # outside, with no edge term: nothing
+        whole_turn = not enters and lowest > CLEAR_OF_EDGES * area2
     s = wp.vec4(0.0, 0.0, 0.0, 0.0)
-    if not enters and lowest > CLEAR_OF_EDGES * area2:
+    if whole_turn:
         s = (2.0 * wp.pi) * far_integrands(zeta, zeta_psi, K)  # inside, with no edge term: the whole turn
     else:
         sweep = signed_angle(ua, ub, n) + signed_angle(ub, uc, n) + signed_angle(uc, ua, n)
