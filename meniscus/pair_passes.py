@@ -91,8 +91,9 @@ def density_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: 
 # for CUDA; tests check the two agree): in the density pass W within h and Psi from its pieces in
 # s = (r/h_psi)^2; pairs closer than a quarter of h_psi, few in a liquid, are left out of the
 # vectorised loop and take Psi from its pieces in q in a scalar one after it (one table's gathers
-# instead of two: BENCHMARKS.md). The density and XSPH loops add each mirror to its row as one 16-byte vector
-# (1.1-1.15x a launch; the gradient loop's two rows gained nothing). The snippets compile to empty bodies for CUDA, which never calls them.
+# instead of two: BENCHMARKS.md). The density and XSPH loops add each mirror to its row as one
+# 16-byte vector (1.1-1.15x a launch; the gradient loop's two rows gained nothing). The snippets
+# compile to empty bodies for CUDA, which never calls them.
 PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack buffer)
 
 

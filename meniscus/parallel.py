@@ -318,13 +318,13 @@ class Crew:
             with self.wake:
                 self.wake.notify_all()
 
-    def record(self, w: int, share: DirectCall, start: bool) -> None:
-        """In a graph capture: give helper w the share (start), or finish it (after the caller's own)."""
-        if start:
-            wp.launch(give, 1, [self.flags, 16 * w, share.address, share.bounds_address, share.args_address],
-                      device="cpu")
-        else:
-            wp.launch(finish, 1, [self.flags, 16 * w], device="cpu")
+    def record_give(self, w: int, share: DirectCall) -> None:
+        """In a graph capture: give helper w the share."""
+        wp.launch(give, 1, [self.flags, 16 * w, share.address, share.bounds_address, share.args_address], device="cpu")
+
+    def record_finish(self, w: int) -> None:
+        """In a graph capture, after the caller's own share: finish helper w's."""
+        wp.launch(finish, 1, [self.flags, 16 * w], device="cpu")
 
     def wait(self, w: int) -> None:
         """Wait until helper w has run its share."""
@@ -465,7 +465,7 @@ class Launcher:
         """Shared out; False if a helper that waits by spinning had to be woken first (untypical:
         it spins again for the launches that follow)."""
         commands = [self._command(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(parts)]
-        awake = all([self.crew.hand(c, commands[c]) for c in range(1, parts)])
+        awake = all([self.crew.hand(c, commands[c]) for c in range(1, parts)])  # a list: every share handed
         commands[0].launch()  # chunk 0 on the calling thread
         for c in range(1, parts):
             self.crew.wait(c)
@@ -477,10 +477,10 @@ class Launcher:
         shares = [self._recorded(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(1, parts)]
         self.captured_shares.extend(shares)  # the graph calls them by address: kept with it (meniscus.graphs)
         for c, share in enumerate(shares, start=1):
-            self.crew.record(c, share, start=True)
+            self.crew.record_give(c, share)
         self._command(kernel, chunk_size(n, 0, parts), args, parts, 0).launch()
-        for c, share in enumerate(shares, start=1):
-            self.crew.record(c, share, start=False)
+        for c in range(1, parts):
+            self.crew.record_finish(c)
 
     def forget(self) -> None:
         """Drop the recorded launches (the particle count changed: they would not be used again)."""
