@@ -153,7 +153,8 @@ class SolidMotion:
         self.poses: list[tuple[int, int, KeyframedPose, float]] = []  # first vertex, count, pose, radius
         self.sequences: list[tuple[int, MeshSequence]] = []
         self.moving_solids = {i for i, spec in enumerate(scene.model.solid) if spec.motion or spec.mesh_sequence}
-        for i, (spec, solid, (a, b)) in enumerate(zip(scene.model.solid, solids.solids, solids.vertex_ranges)):
+        for i, (spec, solid, given) in enumerate(zip(scene.model.solid, solids.solids, solids.vertex_ranges)):
+            a, b = given if given is not None else (0, 0)  # a simplified solid stands still
             if spec.motion:
                 pivot = np.asarray(spec.pivot if spec.pivot is not None else solid.vertices.mean(axis=0))
                 radius = float(np.linalg.norm(solid.vertices - pivot, axis=1).max())

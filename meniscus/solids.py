@@ -15,6 +15,7 @@ import trimesh
 import warp as wp
 
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
+from meniscus.simplification import simplify_within
 from meniscus.mesh_repair import repair, warn, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
 
@@ -35,6 +36,7 @@ class SolidMesh:
     adhesion: float = 0.0  # K_s, J/m
     friction: float = 0.0  # share of the tangential velocity relative to the solid removed in contact
     deforms: bool = False  # a mesh sequence: its flat regions need not stay flat
+    moves: bool = False  # keyframed motion or a mesh sequence: the device follows its given vertices
     flat_tolerance: float = 0.0  # m: how far re-triangulated flat regions may depart from the mesh
 
 
@@ -137,7 +139,8 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{source.stem}{index}")
     adhesion = scene.solid_adhesion(index) * scene.surface_unit
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion, spec.friction,
-                     spec.mesh_sequence is not None, spec.flat_tolerance * scene.spacing)
+                     spec.mesh_sequence is not None, bool(spec.motion) or spec.mesh_sequence is not None,
+                     spec.flat_tolerance * scene.spacing)
 
 
 def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6,
@@ -171,30 +174,36 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
     return mask
 
 
-def simulated_faces(solid: SolidMesh, merge_flat: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The triangles the device integrates (the solid's, with regions flat to within its
-    flat_tolerance merged unless not merge_flat) and their coplanar-edge masks."""
+def simulated_mesh(solid: SolidMesh, simplify: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The vertices and triangles the device integrates, and their coplanar-edge masks: the solid's
+    own, or with `simplify` its regions flat to within its flat_tolerance merged and, if it stands
+    still and that pays, its curved regions simplified within the same bound (meniscus.simplification)."""
     if solid.deforms:  # no edge may be skipped on a surface that bends
-        return solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
+        return solid.vertices, solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
     pairs = manifold_pairs(solid.faces)
-    faces = merge_flat_patches(solid.vertices, solid.faces, solid.flat_tolerance, pairs) if merge_flat else solid.faces
+    faces = merge_flat_patches(solid.vertices, solid.faces, solid.flat_tolerance, pairs) if simplify else solid.faces
+    simplified = None if solid.moves or not simplify else simplify_within(
+        solid.vertices, solid.faces, solid.flat_tolerance, solid.closed, len(faces))
+    if simplified is not None:
+        return *simplified, coplanar_interior_edges(*simplified)
     if faces is solid.faces:  # nothing merged: the pairs found above still hold
-        return faces, coplanar_interior_edges(solid.vertices, faces, coplanar_neighbours(solid.vertices, faces, pairs=pairs))
-    return faces, coplanar_interior_edges(solid.vertices, faces)
+        mask = coplanar_interior_edges(solid.vertices, faces, coplanar_neighbours(solid.vertices, faces, pairs=pairs))
+        return solid.vertices, faces, mask
+    return solid.vertices, faces, coplanar_interior_edges(solid.vertices, faces)
 
 
 class SolidSet:
     """Every solid of a scene merged into one device mesh with its BVH."""
 
-    def __init__(self, solids: list[SolidMesh], device: str, merge_flat: bool = True) -> None:
-        """merge_flat=False integrates the solids' triangles as given (tests, benchmarks)."""
+    def __init__(self, solids: list[SolidMesh], device: str, simplify: bool = True) -> None:
+        """simplify=False integrates the solids' triangles as given (tests, benchmarks)."""
         self.has_adhesion = any(s.adhesion > 0.0 for s in solids)
         self.solids = solids
         self.device = device
         if solids:
-            simulated, masks = zip(*(simulated_faces(s, merge_flat) for s in solids))
-            offsets = np.cumsum([0] + [len(s.vertices) for s in solids])
-            verts = np.concatenate([s.vertices for s in solids]).astype(np.float32)
+            points, simulated, masks = zip(*(simulated_mesh(s, simplify) for s in solids))
+            offsets = np.cumsum([0] + [len(p) for p in points])
+            verts = np.concatenate(points).astype(np.float32)
             faces = np.concatenate([f + o for f, o in zip(simulated, offsets[:-1])]).astype(np.int32)
             two_sided = np.concatenate([np.full(len(f), 0 if s.closed else 1, np.int32) for s, f in zip(solids, simulated)])
             skip = np.concatenate(masks)
@@ -208,7 +217,9 @@ class SolidSet:
             adhesion = np.zeros(1, np.float32)
             friction = np.zeros(1, np.float32)
             offsets = np.zeros(1, np.int64)
-        self.vertex_ranges = list(zip(offsets[:-1], offsets[1:]))  # each solid's vertices in `points`
+        # each solid's given vertices in `points`; None for one that stands still, simulated simplified
+        self.vertex_ranges = [(a, b) if own is s.vertices else None
+                              for a, b, own, s in zip(offsets[:-1], offsets[1:], points, solids)] if solids else []
         self.simulated_counts = [len(f) for f in simulated] if solids else []  # each solid's triangles on the device
         self.triangle_count = sum(len(s.faces) for s in solids)  # as given; the device holds device_triangles
         self.device_triangles = len(faces) if solids else 0
@@ -231,6 +242,6 @@ class SolidSet:
                     '; solver.boundary_update = "when_moved" integrates them once a step, only where a particle has moved')
                 warn(f"{scene.source}: solid[{index}]: {count} triangles simulated, {math.sqrt(area / count) / scene.spacing:.2f} "
                      f"d0 across on average: a particle near it integrates many of them; a larger flat_tolerance "
-                     f"(now {scene.model.solid[index].flat_tolerance}, at most 0.1) merges more, moving the surface by up to "
+                     f"(now {scene.model.solid[index].flat_tolerance}, at most 0.1) merges and simplifies more, moving the surface by up to "
                      f"twice it{kept}")
         return solids

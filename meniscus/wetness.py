@@ -41,10 +41,11 @@ def dry(wetness: wp.array(dtype=float), keep: wp.array(dtype=float)):
 class WetTraces:
     """The wetness of every vertex of the solids with `wetness = true`, on the device."""
 
-    def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int]]], solid_points: wp.array, spacing: float,
-                 dt: float, device: str) -> None:
-        """`solids`: (solid, drying_time, its vertex range in `solid_points`), the device vertices of
-        every solid (followed when they move); nothing is allocated when the list is empty."""
+    def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int] | None]], solid_points: wp.array,
+                 spacing: float, dt: float, device: str) -> None:
+        """`solids`: (solid, drying_time, its vertex range in `solid_points`, None if simulated
+        simplified), the device vertices of every solid (followed when they move); nothing is
+        allocated when the list is empty."""
         self.solids = [s for s, _, _ in solids]
         self.sources = [r for _, _, r in solids]
         self.solid_points = solid_points
@@ -71,8 +72,10 @@ class WetTraces:
 
     def follow(self) -> None:
         """Take the solids' vertices where they are now (moving solids) and refit the BVH."""
-        for (a, b), (src, _) in zip(self.ranges, self.sources):
-            wp.copy(self.points, self.solid_points, a, int(src), b - a)
+        for (a, b), source in zip(self.ranges, self.sources):
+            if source is None:  # simulated simplified: it stands still
+                continue
+            wp.copy(self.points, self.solid_points, a, int(source[0]), b - a)
         self.mesh.refit()
 
     def touch(self, x: wp.array, count: int) -> None:

@@ -47,10 +47,10 @@ def _ray_hits(x: wp.vec3, dirs: wp.array(dtype=wp.vec3), mesh: wp.uint64, h: flo
         t = t + 1.0e-7
 
 
-def solid_set(solids: list[dict], merge_flat: bool = False) -> SolidSet:
-    """The solids as given (flat regions not merged), unless merge_flat."""
+def solid_set(solids: list[dict], simplify: bool = False) -> SolidSet:
+    """The solids as given (nothing merged or simplified), unless simplify."""
     scene = Scene.from_dict({"fluid": [{"shape": "sphere", "radius": 0.01}], "solid": solids})
-    return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu", merge_flat)
+    return SolidSet([build_solid(scene, i) for i in range(len(solids))], "cpu", simplify)
 
 
 def integrals(ss: SolidSet, points: np.ndarray, h_psi: float = H) -> tuple[np.ndarray, np.ndarray]:
@@ -248,7 +248,7 @@ def test_merged_flat_regions_integrate_the_same(solid):
     (near the box's vertical edges) are 5e-8 in Phi, 2.1e-6 of the largest N and 2.6e-6 of the
     largest adhesion gradient (with the rule in the ray's angle of before 2026-12-18: 5e-5, 7e-4
     and 2e-3)."""
-    given, merged = solid_set([solid]), solid_set([solid], merge_flat=True)
+    given, merged = solid_set([solid]), solid_set([solid], simplify=True)
     assert merged.device_triangles == {"plane": 2, "box": 12}[solid["shape"]] < given.device_triangles
     rng = np.random.default_rng(1)
     pts = np.column_stack([rng.uniform(-0.049, 0.049, 300), rng.uniform(-0.049, 0.049, 300), rng.uniform(0.0, 0.012, 300)])

@@ -78,8 +78,8 @@ def test_integrals_over_a_merged_jittered_plane_are_those_of_a_plane_moved_by_th
     amplitude = 5e-7
     for name, jitter in (("plane", amplitude), ("flat", 0.0)):
         jittered_plane(100, jitter).export(tmp_path / f"{name}.ply")
-    merged = solid_set([{"mesh": str(tmp_path / "plane.ply")}], merge_flat=True)
-    flat = solid_set([{"mesh": str(tmp_path / "flat.ply")}], merge_flat=True)
+    merged = solid_set([{"mesh": str(tmp_path / "plane.ply")}], simplify=True)
+    flat = solid_set([{"mesh": str(tmp_path / "flat.ply")}], simplify=True)
     assert merged.device_triangles == flat.device_triangles == 2
     rng = np.random.default_rng(3)
     pts = np.column_stack([rng.uniform(-0.05, 0.05, 300), rng.uniform(-0.05, 0.05, 300), rng.uniform(0.0, 0.012, 300)])
@@ -94,8 +94,8 @@ def test_integrals_over_a_merged_jittered_plane_are_those_of_a_plane_moved_by_th
 def test_flat_tolerance_zero_simulates_the_triangles_as_given(tmp_path):
     jittered_plane(20, 5e-7).export(tmp_path / "plane.ply")
     solid = {"mesh": str(tmp_path / "plane.ply")}
-    assert solid_set([{**solid, "flat_tolerance": 0.0}], merge_flat=True).device_triangles == 800
-    assert solid_set([solid], merge_flat=True).device_triangles == 2
+    assert solid_set([{**solid, "flat_tolerance": 0.0}], simplify=True).device_triangles == 800
+    assert solid_set([solid], simplify=True).device_triangles == 2
 
 
 def test_no_simulated_triangle_is_degenerate():
@@ -117,16 +117,17 @@ def test_no_simulated_triangle_is_degenerate():
 
 def test_a_solid_of_many_triangles_smaller_than_the_particles_gets_a_hint(tmp_path):
     """The hint names the solid and the settings (flat_tolerance, and boundary_update unless it keeps
-    the boundary models already); a jittered plane as fine, merged to 2, gets none."""
+    the boundary models already); a jittered plane as fine, merged to 2, gets none (and a smooth
+    curved one, simplified, none either: tests/test_simplification.py)."""
     from meniscus.scene import Scene, SceneWarning
     from meniscus.solids import SolidSet
 
     fine = grid_plane(0.2, 0.2, 100)  # 20,000 triangles 0.14 d0 across on average, at d0 = 1 cm
-    x, y = fine.vertices[:, 0], fine.vertices[:, 1]
-    fine.vertices[:, 2] += 1e-3 * np.sin(x / 0.01) * np.sin(y / 0.01)  # curved both ways: nothing merges
-    fine.export(tmp_path / "wavy.ply")
+    rng = np.random.default_rng(2)  # rough by 1e-2 d0, ten times the tolerance: nothing merges or simplifies
+    fine.vertices[:, 2] += rng.uniform(-1e-4, 1e-4, len(fine.vertices))
+    fine.export(tmp_path / "rough.ply")
     jittered_plane(100, 1e-7).export(tmp_path / "jittered.ply")
-    for name, update, hinted in (("wavy", "every_iteration", True), ("wavy", "when_moved", True),
+    for name, update, hinted in (("rough", "every_iteration", True), ("rough", "when_moved", True),
                                  ("jittered", "every_iteration", False)):
         scene = Scene.from_dict({"simulation": {"particle_spacing": 0.01}, "fluid": [{"shape": "sphere", "radius": 0.03}],
                                  "solid": [{"mesh": str(tmp_path / f"{name}.ply")}], "solver": {"boundary_update": update}})
