@@ -116,3 +116,24 @@ def test_the_measurement_refuses_a_mesh_that_does_not_stand_for_the_given_one(ba
         new_v[tip] *= 1.0 - 1.5 * limit / (10 * D0)
     # an open mesh may have a hole; the other checks are tried alone where they can be
     assert not faithful(v, f, new_v, new_f, limit, closed=broken in ("holed", "short", "shifted"))
+
+
+def test_a_simplified_solid_wets_beside_a_moving_one(wavy_file):
+    """Wetness is tracked on the given vertices of a simplified solid, while a moving box (whose
+    vertices the device follows, so the wet traces are refreshed each step) passes by."""
+    from meniscus.scene import Scene
+    from meniscus.simulation import Simulation
+
+    scene = Scene.from_dict({
+        "fluid": [{"shape": "sphere", "radius": 0.008, "center": [0.0, 0.0, 0.0085]}],
+        "solid": [{"mesh": wavy_file, "name": "wave", "wetness": True},
+                  {"shape": "box", "size": [0.01, 0.01, 0.01], "translation": [0.03, 0.03, 0.02], "wetness": True,
+                   "motion": [{"time": 0.0}, {"time": 1.0, "translation": [0.0, 0.0, 0.05]}]}],
+    })
+    sim = Simulation(scene)
+    assert sim.solids.vertex_ranges[0] is None and sim.solids.vertex_ranges[1] is not None
+    sim.advance(2)
+    wet = sim.wet.per_solid()
+    assert wet["wave"].shape == (len(trimesh.load(wavy_file, process=False).vertices),) and wet["wave"].max() > 0.5
+    moved = sim.motion.points_of(1)
+    assert moved[:, 2].min() > 0.015 + 0.05 * sim.time - 1e-6  # the box rose with its keyframes
