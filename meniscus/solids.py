@@ -37,7 +37,7 @@ class SolidMesh:
     friction: float = 0.0  # share of the tangential velocity relative to the solid removed in contact
     deforms: bool = False  # a mesh sequence: its flat regions need not stay flat
     moves: bool = False  # keyframed motion or a mesh sequence: the device follows its given vertices
-    flat_tolerance: float = 0.0  # m: how far re-triangulated flat regions may depart from the mesh
+    flat_tolerance: float = 0.0  # m: how far merged flat regions and simplified curved ones may depart from the mesh
 
 
 def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
