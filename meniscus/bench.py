@@ -13,8 +13,10 @@ first neighbour lists excluded):
     two triangles coplanar, yet flat to within the default solid.flat_tolerance of 1e-3 d0, so
     also simulated as 2), and wavy: z = d0 sin(2 pi x / 20 d0) sin(2 pi y / 20 d0), curved
     everywhere (radius of curvature down to 10 d0), so that only patches of a few triangles are
-    flat to within the tolerance: the cost of a finely meshed curved surface; and the wavy plane
-    again with solver.boundary_update = "when_moved" (boundary models kept while particles stay near).
+    flat to within the tolerance and the finer meshes are simplified to what the tolerance allows
+    (meniscus.simplification: 1M triangles simulated as 127,589): the cost of a finely meshed curved
+    surface; and the wavy plane again with solver.boundary_update = "when_moved" (boundary models
+    kept while particles stay near).
 Each case reports ms per step and per 1/60 s frame, particle-steps per second, descent iterations
 and the process's peak resident memory so far (cases run from small to large, so it is the
 largest case's). The paper's claim is the triangles group: a boundary integral over the mesh, not
