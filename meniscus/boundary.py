@@ -32,8 +32,10 @@ particle. The gradient of Phi is -N with N = sum over triangles of n_facing * A_
 Adhesion needs the same two integrals for the surface-energy pair kernel Psi instead of W
 (meniscus.surface_kernel): Phi_Psi = int over the solid of Psi dV, whose gradient is -N_Psi.
 Psi has its own support (2 `surface_tension.colour_support` h: 1.25 h at the default, h at
-colour support h/2), so its arcs are cut at its own circle; one pass over the
-triangles near a particle gives all four, and Psi is integrated only for triangles with adhesion.
+colour support h/2), so its arcs are cut at its own circle: an edge's part within the
+smaller circle is one set of Gauss nodes for both kernels, the parts between the circles the larger
+one's alone (bench_boundary on the face 1.06-1.10x). One pass over the triangles near a particle
+gives all four, and Psi is integrated only for triangles with adhesion.
 """
 
 from __future__ import annotations
@@ -170,18 +172,43 @@ def arc_correction(c: float, w0: float, w1: float, z: float, h: float, K: PsiKer
 
 
 @wp.func
-def edge_arc(u: wp.vec3, e: wp.vec3, length: float, along: float, c: float, z: float, support: float, h: float,
-             K: PsiKernel, kernels: int, far: wp.vec4) -> wp.vec4:
-    """The Gauss sums over the part of the edge u + t e within the circle of `support` around the
-    foot, split where it passes the perpendicular."""
-    t = edge_chord(u, e, support * support - z * z)
-    if t[1] <= t[0]:
-        return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the edge stays outside the circle: all its rays leave the support first
-    w0 = asinh((along + t[0] * length) / c)
-    w1 = asinh((along + t[1] * length) / c)
+def chord_arcs(t0: float, t1: float, length: float, along: float, c: float, z: float, h: float, K: PsiKernel,
+               kernels: int, far: wp.vec4) -> wp.vec4:
+    """The Gauss sums over the edge's parameters [t0, t1] (inside the circles of the `kernels`
+    chosen), split where the edge passes the perpendicular."""
+    if t1 <= t0:
+        return wp.vec4(0.0, 0.0, 0.0, 0.0)
+    w0 = asinh((along + t0 * length) / c)
+    w1 = asinh((along + t1 * length) / c)
     if w0 < 0.0 and w1 > 0.0:
         return arc_pieces(c, w0, 0.0, z, h, K, kernels, far) + arc_pieces(c, 0.0, w1, z, h, K, kernels, far)
     return arc_pieces(c, w0, w1, z, h, K, kernels, far)
+
+
+@wp.func
+def edge_arcs(u: wp.vec3, e: wp.vec3, length: float, along: float, c: float, z: float, h: float, K: PsiKernel,
+              with_psi: bool, far: wp.vec4) -> wp.vec4:
+    """The Gauss sums over the parts of the edge u + t e within the support circles around the foot.
+
+    With both kernels, the part within the smaller circle is one set of pieces for both (one
+    cosh and one rho per node), and the parts between the circles are the larger one's alone; the
+    smaller kernel's terms vanish beyond its circle, so cutting there also keeps the kink of its
+    integrand at the ends of pieces."""
+    if not with_psi:
+        t = edge_chord(u, e, h * h - z * z)
+        return chord_arcs(t[0], t[1], length, along, c, z, h, K, W_ONLY, far)
+    inner = wp.min(h, K.support)
+    outer = wp.max(h, K.support)
+    t_out = edge_chord(u, e, outer * outer - z * z)
+    if K.support == h:
+        return chord_arcs(t_out[0], t_out[1], length, along, c, z, h, K, BOTH, far)
+    alone = wp.where(K.support > h, PSI_ONLY, W_ONLY)  # the kernel of the larger circle
+    t_in = edge_chord(u, e, inner * inner - z * z)
+    if t_in[1] <= t_in[0]:
+        return chord_arcs(t_out[0], t_out[1], length, along, c, z, h, K, alone, far)
+    return (chord_arcs(t_out[0], t_in[0], length, along, c, z, h, K, alone, far)
+            + chord_arcs(t_in[0], t_in[1], length, along, c, z, h, K, BOTH, far)
+            + chord_arcs(t_in[1], t_out[1], length, along, c, z, h, K, alone, far))
 
 
 @wp.func
@@ -213,7 +240,7 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, K: P
                     far: wp.vec4) -> wp.vec4:
     """Where the edge u -> v (relative to the foot point) passes inside a support circle, the
     integrals over the sub-triangle (foot, u, v) differ from far * (swept angle): this difference,
-    for W and (with_psi) for Psi, on one set of arcs when their supports are equal."""
+    for W and (with_psi) for Psi."""
     e = v - u
     length = wp.length(e)
     if length <= 0.0:
@@ -223,13 +250,7 @@ def edge_correction(u: wp.vec3, v: wp.vec3, n: wp.vec3, z: float, h: float, K: P
     if wp.abs(c) * length <= 1.0e-7 * wp.length(u) * wp.length(v):
         return wp.vec4(0.0, 0.0, 0.0, 0.0)  # the foot point is on the edge's line: no area
     along = wp.dot(u, e_hat)  # where u lies along the edge's line, from the perpendicular foot
-    c_abs = wp.abs(c)
-    if with_psi and K.support == h:
-        arc = edge_arc(u, e, length, along, c_abs, z, h, h, K, BOTH, far)
-    else:
-        arc = edge_arc(u, e, length, along, c_abs, z, h, h, K, W_ONLY, far)
-        if with_psi:
-            arc += edge_arc(u, e, length, along, c_abs, z, K.support, h, K, PSI_ONLY, far)
+    arc = edge_arcs(u, e, length, along, wp.abs(c), z, h, K, with_psi, far)
     if c < 0.0:
         return -arc  # the edge turns clockwise about n as seen from the foot point
     return arc

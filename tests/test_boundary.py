@@ -168,13 +168,15 @@ def area_quadrature(x: np.ndarray, tri: np.ndarray, h_psi: float, levels: int = 
     return out
 
 
-def test_single_triangles_match_a_direct_area_quadrature():
+@pytest.mark.parametrize("psi_reach", [1.25, 0.8], ids=["Psi beyond W", "Psi within W"])
+def test_single_triangles_match_a_direct_area_quadrature(psi_reach):
     """Each triangle's Phi_T, int_T W dA and int_T Psi dA against a quadrature over its area, for
     small and large triangles and edges passing close to the foot point (where a Gauss rule in the
     ray's angle was off by 0.5-0.9% of the largest value, and by up to 18% of one triangle's Psi
-    integral)."""
+    integral), with Psi's support beyond h (the default colour support) and within it (the arcs
+    inside the smaller circle are shared by both kernels, the rest the larger one's alone)."""
     x, tri = random_triangles(60, np.random.default_rng(7))
-    h_psi = 1.25 * H
+    h_psi = psi_reach * H
     out = wp.zeros((len(x), 3), dtype=float)
     wp.launch(_triangle_terms, len(x), [wp.array(x.astype(np.float32), dtype=wp.vec3),
                                         wp.array(tri.astype(np.float32), dtype=wp.vec3), psi_kernel(h_psi, "cpu"), H, out])
