@@ -19,9 +19,10 @@ Int. J. Numer. Meth. Eng. 62, 564, 2005). In the angle itself, an edge passing c
 point (c small against the height) crowds all of rho's range into the ends of the interval, where
 8 Gauss points missed up to 3% of the arc. The arc is split where it passes the perpendicular
 (w = 0, where the weight 1/cosh w peaks) and into pieces at most 2.5 wide in w (an edge passing
-very close to the foot point spans many units of w); pieces narrower than 0.8 (0.2) take the 4-
-(2-) point rule, within 1.5e-5 of the piece there (the many small triangles of a fine mesh cost no
-more than before). tests/test_boundary.py checks single triangles against a direct area
+very close to the foot point spans many units of w); pieces narrower than 1.4 (0.8, 0.2) take the
+6- (4-, 2-) point rule, within 1.5e-5 of the largest piece there (measured against composite rules:
+7.3e-6 at most; tests/test_boundary.py), so that the many small triangles of a fine mesh cost no
+more than they must. tests/test_boundary.py checks single triangles against a direct area
 quadrature (within 2.2e-6 of the largest value). This is correct for triangles of any size.
 
 Sides: a closed mesh's triangles face out of the solid and contributions are signed, so the sum
@@ -45,14 +46,16 @@ import warp as wp
 from meniscus.kernels import eta_of_q, pf_of_q
 from meniscus.surface_kernel import PsiKernel, eta_psi_of_q, pf_psi_of_q
 
-# Gauss-Legendre rules on [-1, 1] of 2, 4 and 8 points (rows 0, 1, 2), as symmetric pairs: nodes
-# +-x_k with weights w_k for the first 1, 2 or 4 columns.
-GaussRules = wp.types.matrix(shape=(3, 4), dtype=float)
+# Gauss-Legendre rules on [-1, 1] of 2, 4, 6 and 8 points (rows 0-3), as symmetric pairs: nodes
+# +-x_k with weights w_k for the first row + 1 columns.
+GaussRules = wp.types.matrix(shape=(4, 4), dtype=float)
 GAUSS_X = wp.constant(GaussRules(0.5773502691896258, 0.0, 0.0, 0.0,
                                  0.3399810435848563, 0.8611363115940526, 0.0, 0.0,
+                                 0.2386191860831969, 0.6612093864662645, 0.9324695142031521, 0.0,
                                  0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363))
 GAUSS_W = wp.constant(GaussRules(1.0, 0.0, 0.0, 0.0,
                                  0.6521451548625461, 0.3478548451374538, 0.0, 0.0,
+                                 0.4679139345726910, 0.3607615730481386, 0.1713244923791704, 0.0,
                                  0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763))
 
 
@@ -84,7 +87,8 @@ class TriangleTerms:
 CIRCLE_MARGIN = wp.constant(1.0e-4)
 CLEAR_OF_EDGES = wp.constant(1.0e-5)
 ARC_2_POINTS = wp.constant(0.2)  # pieces narrower than this in w take the 2-point rule,
-ARC_4_POINTS = wp.constant(0.8)  # and than this the 4-point rule (both within 1.5e-5 of a piece there)
+ARC_4_POINTS = wp.constant(0.8)  # than this the 4-point rule,
+ARC_6_POINTS = wp.constant(1.4)  # and than this the 6-point rule (all within 1.5e-5 of a piece there)
 ARC_PIECE = wp.constant(2.5)  # and wider pieces are cut into pieces at most this wide
 W_ONLY = wp.constant(1)  # which kernels an arc integrates: the density kernel W (support h),
 PSI_ONLY = wp.constant(2)  # the surface pair kernel Psi (its own support, 2 colour_support h),
@@ -133,8 +137,8 @@ def edge_chord(u: wp.vec3, e: wp.vec3, r2: float) -> wp.vec2:
 @wp.func
 def gauss_rule(width: float) -> int:
     """The Gauss rule (row of GAUSS_X) for a piece of arc `width` wide in w: 8 points for wide
-    pieces, 4 or 2 for narrow ones, whose integrand varies little."""
-    return wp.where(width < ARC_2_POINTS, 0, wp.where(width < ARC_4_POINTS, 1, 2))
+    pieces, 6, 4 or 2 for narrower ones, whose integrand varies less."""
+    return wp.where(width < ARC_2_POINTS, 0, wp.where(width < ARC_4_POINTS, 1, wp.where(width < ARC_6_POINTS, 2, 3)))
 
 
 @wp.func
@@ -158,7 +162,7 @@ def arc_correction(c: float, w0: float, w1: float, z: float, h: float, K: PsiKer
     zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
     acc_w = wp.vec2(0.0, 0.0)
     acc_psi = wp.vec2(0.0, 0.0)
-    for k in range(1 << rule):
+    for k in range(rule + 1):
         for side in range(2):
             sgn = 1.0 - 2.0 * float(side)
             stretch = wp.cosh(mid + sgn * half * GAUSS_X[rule, k])

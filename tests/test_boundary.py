@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from meniscus.boundary import boundary_integrals, triangle_integrals
+from meniscus.boundary import BOTH, arc_correction, boundary_integrals, far_ray_part, triangle_integrals
 from meniscus.scene import Scene
 from meniscus.solids import SolidSet, build_solid
 from meniscus.surface_kernel import PsiKernel, psi_kernel
@@ -166,6 +166,46 @@ def area_quadrature(x: np.ndarray, tri: np.ndarray, h_psi: float, levels: int = 
         psi = np.where(r < h_psi, polynomial(PSI, q.ravel()).reshape(q.shape), 0.0) / h_psi**5
         out[i] = [(g_r * (y[..., 2] - x[i, 2]) / r**3 * dA).sum(), (spline_w(r) * dA).sum(), (psi * dA).sum()]
     return out
+
+
+@wp.kernel
+def _arc_piece(c: wp.array(dtype=float), w0: wp.array(dtype=float), w1: wp.array(dtype=float), z: wp.array(dtype=float),
+               h: float, K: PsiKernel, pieces: int, out: wp.array(dtype=wp.vec4)):
+    """One piece of arc by the rule its width picks (pieces = 1), or as `pieces` narrow pieces."""
+    i = wp.tid()
+    far = far_ray_part(wp.min(z[i] / h, 1.0), wp.min(z[i] * K.inv_support, 1.0), K)
+    step = (w1[i] - w0[i]) / float(pieces)
+    acc = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    for k in range(pieces):
+        acc += arc_correction(c[i], w0[i] + float(k) * step, w0[i] + float(k + 1) * step, z[i], h, K, BOTH, far)
+    out[i] = acc
+
+
+def test_each_gauss_rule_holds_over_the_widths_it_is_picked_for():
+    """Pieces of arc inside the support circles (heights to 0.95 h, edges from 1e-3 h to h from the
+    foot point, widths to ARC_PIECE in w): the rule a piece's width picks against 128 pieces of
+    the narrowest rule, within 1.5e-5 of the largest piece's value, for W's and Psi's Phi and
+    normal integrals (measured: 2e-6, 7.3e-6, 7.3e-6 and 1.1e-5 for the 2-, 4-, 6- and 8-point
+    widths; a 6-point rule up to 2.0 would be 5.3e-5 off)."""
+    rng = np.random.default_rng(11)
+    n = 30000
+    z = rng.uniform(0.0, 0.95, n) * H
+    c = np.exp(rng.uniform(np.log(1e-3), 0.0, n)) * H
+    w_max = np.arcsinh(np.sqrt(np.maximum(H * H - z * z - c * c, 0.0)) / c)  # where the edge leaves W's circle
+    w0 = rng.uniform(0.0, 1.0, n) * w_max
+    w1 = np.minimum(w0 + rng.uniform(0.02, 2.5, n), w_max)
+    keep = w1 - w0 > 0.01
+    f = lambda a: wp.array(a[keep].astype(np.float32), dtype=float)  # noqa: E731
+    K = psi_kernel(H, "cpu")  # one support for both: every piece lies inside both circles
+    got, ref = wp.zeros(int(keep.sum()), dtype=wp.vec4), wp.zeros(int(keep.sum()), dtype=wp.vec4)
+    wp.launch(_arc_piece, len(got), [f(c), f(w0), f(w1), f(z), H, K, 1, got])
+    wp.launch(_arc_piece, len(ref), [f(c), f(w0), f(w1), f(z), H, K, 128, ref])
+    got, ref = got.numpy().astype(np.float64), ref.numpy().astype(np.float64)
+    width = (w1 - w0)[keep]
+    for lo, hi in ((0.0, 0.2), (0.2, 0.8), (0.8, 1.4), (1.4, 2.5)):
+        band = (width >= lo) & (width < hi)
+        assert band.sum() > 500
+        assert (np.abs(got - ref)[band].max(axis=0) / np.abs(ref).max(axis=0)).max() < 1.5e-5, (lo, hi)
 
 
 @pytest.mark.parametrize("psi_reach", [1.25, 0.8], ids=["Psi beyond W", "Psi within W"])
