@@ -96,13 +96,14 @@ BOTH = wp.constant(3)  # or both, when their supports are the same and so are th
 
 
 @wp.func
-def ray_part(rho: float, z: float, zeta: float, support: float, psi: bool, K: PsiKernel) -> wp.vec2:
+def ray_part(r: float, inv_r: float, z_abs: float, zeta: float, inv_support: float, psi: bool, K: PsiKernel) -> wp.vec2:
     """The part of the (Phi, A) integrands per radian, of W or of Psi, that depends on where the ray
-    leaves the triangle (at rho in the plane); the rest depends on the height alone (far_integrands)."""
-    q_r = wp.min(wp.sqrt(rho * rho + z * z) / support, 1.0)
-    ratio = 1.0
-    if q_r > 0.0:
-        ratio = wp.min(zeta / q_r, 1.0)
+    leaves the triangle, at distance r from the particle (inv_r = 1 / r, shared by both kernels);
+    the rest depends on the height alone (far_integrands). zeta = min(|z| / support, 1)."""
+    q_r = wp.min(r * inv_support, 1.0)
+    ratio = zeta  # zeta / q_r, with q_r = 1 beyond the support
+    if q_r < 1.0:
+        ratio = wp.min(z_abs * inv_r, 1.0)
     if psi:
         return wp.vec2(-ratio * pf_psi_of_q(q_r, K), eta_psi_of_q(q_r, K))
     return wp.vec2(-ratio * pf_of_q(q_r), eta_of_q(q_r))
@@ -158,8 +159,10 @@ def arc_correction(c: float, w0: float, w1: float, z: float, h: float, K: PsiKer
     mid = 0.5 * (w0 + w1)
     half = 0.5 * (w1 - w0)
     rule = gauss_rule(w1 - w0)
-    zeta = wp.min(wp.abs(z) / h, 1.0)
-    zeta_psi = wp.min(wp.abs(z) * K.inv_support, 1.0)
+    z_abs = wp.abs(z)
+    inv_h = 1.0 / h
+    zeta = wp.min(z_abs * inv_h, 1.0)
+    zeta_psi = wp.min(z_abs * K.inv_support, 1.0)
     acc_w = wp.vec2(0.0, 0.0)
     acc_psi = wp.vec2(0.0, 0.0)
     for k in range(rule + 1):
@@ -168,10 +171,12 @@ def arc_correction(c: float, w0: float, w1: float, z: float, h: float, K: PsiKer
             stretch = wp.cosh(mid + sgn * half * GAUSS_X[rule, k])
             rho = c * stretch
             weight = GAUSS_W[rule, k] / stretch
+            r = wp.sqrt(rho * rho + z * z)
+            inv_r = 1.0 / r
             if (kernels & W_ONLY) != 0:
-                acc_w += weight * (ray_part(rho, z, zeta, h, False, K) - wp.vec2(far[0], far[1]))
+                acc_w += weight * (ray_part(r, inv_r, z_abs, zeta, inv_h, False, K) - wp.vec2(far[0], far[1]))
             if (kernels & PSI_ONLY) != 0:
-                acc_psi += weight * (ray_part(rho, z, zeta_psi, K.support, True, K) - wp.vec2(far[2], far[3]))
+                acc_psi += weight * (ray_part(r, inv_r, z_abs, zeta_psi, K.inv_support, True, K) - wp.vec2(far[2], far[3]))
     return wp.vec4(acc_w[0], acc_w[1], acc_psi[0], acc_psi[1]) * half
 
 
