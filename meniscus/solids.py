@@ -15,9 +15,9 @@ import trimesh
 import warp as wp
 
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
-from meniscus.simplification import simplify_within
 from meniscus.mesh_repair import repair, warn, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
+from meniscus.simplification import simplify_within
 
 # a solid simulated with this many triangles or more, smaller on average than this many particle
 # spacings across, gets a hint that a larger flat_tolerance would make its steps cheaper
