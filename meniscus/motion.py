@@ -153,12 +153,14 @@ class SolidMotion:
         self.poses: list[tuple[int, int, KeyframedPose, float]] = []  # first vertex, count, pose, radius
         self.sequences: list[tuple[int, MeshSequence]] = []
         self.moving_solids = {i for i, spec in enumerate(scene.model.solid) if spec.motion or spec.mesh_sequence}
-        for i, (spec, solid, given) in enumerate(zip(scene.model.solid, solids.solids, solids.vertex_ranges)):
-            a, b = given if given is not None else (0, 0)  # a simplified solid stands still
+        self.pose_of: dict[int, KeyframedPose] = {}  # by solid
+        self.time = 0.0  # where the solids were placed last
+        for i, (spec, solid, (a, b)) in enumerate(zip(scene.model.solid, solids.solids, solids.vertex_ranges)):
             if spec.motion:
                 pivot = np.asarray(spec.pivot if spec.pivot is not None else solid.vertices.mean(axis=0))
                 radius = float(np.linalg.norm(solid.vertices - pivot, axis=1).max())
-                self.poses.append((int(a), int(b - a), KeyframedPose(spec.motion, pivot), radius))
+                self.pose_of[i] = KeyframedPose(spec.motion, pivot)
+                self.poses.append((int(a), int(b - a), self.pose_of[i], radius))
             elif spec.mesh_sequence:
                 self.sequences.append((int(a), MeshSequence(scene, i, solid.vertices, self.device)))
         self.friction = any(s.friction > 0.0 for s in solids.solids)
@@ -176,6 +178,7 @@ class SolidMotion:
     def move_to(self, t: float, previous: float | None) -> None:
         """Place the moving solids at time t; displacements are from where they were (at `previous`)."""
         self.largest_move = 0.0
+        self.time = t
         for first, count, pose, radius in self.poses:
             rot, shift = pose.at(t)
             if previous is not None:
@@ -196,6 +199,13 @@ class SolidMotion:
             self.solids.mesh.refit()
 
     def points_of(self, index: int) -> np.ndarray:
-        """Solid `index`'s vertices where they are now."""
+        """Solid `index`'s given vertices where they are now (those of its simplified copy move on
+        the device: its given ones are placed here by the same pose)."""
+        if self.solids.simplified[index]:
+            vertices = self.solids.solids[index].vertices
+            if index not in self.pose_of:
+                return vertices
+            rot, shift = self.pose_of[index].at(self.time)
+            return vertices @ rot.T + shift
         a, b = self.solids.vertex_ranges[index]
         return self.solids.points[int(a):int(b)].numpy().astype(np.float64)  # reads only this solid

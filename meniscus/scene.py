@@ -191,7 +191,7 @@ class Solid(_Table):
     sequence_rate: Positive | None = None  # mesh_sequence files per second; default: simulation.frame_rate
     friction: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.0  # tangential drag: 0 slip, 1 no-slip
     # particle spacings by which the simulated surface may depart from the mesh: flat regions merged, curved
-    # ones of a solid without motion simplified (fewer triangles; meniscus.flat_patches, meniscus.simplification)
+    # ones simplified (fewer triangles; meniscus.flat_patches, meniscus.simplification)
     flat_tolerance: Annotated[float, Strict(), Field(ge=0.0, le=0.1)] = 0.001
     wetness: Annotated[bool, Strict()] = False  # track per-vertex wetness, written per frame in solids/NAME/
     drying_time: Positive = 10.0  # seconds for wetness to fall to 1/e once nothing touches it

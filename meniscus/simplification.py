@@ -1,4 +1,4 @@
-"""Finely meshed curved regions of a solid that stands still, simplified within a distance tolerance.
+"""Finely meshed curved regions of a solid simplified within a distance tolerance.
 
 meniscus.flat_patches merges regions flat to within solid.flat_tolerance into few large triangles.
 A finely meshed curved surface (a scan, a smooth CAD surface tessellated fine) has few such
@@ -17,8 +17,10 @@ both ways (from every given vertex to the new surface, and from seven points of 
 to the given one), no triangle facing away from the given surface beneath it, no edge of three
 triangles, a closed mesh still closed. Thresholds are tried from loose to strict.
 
-Collapses place vertices anew, so the device holds the simplified solid's own vertices: only solids
-that stand still are simplified (a moving solid's vertices are followed, written and wetted as given).
+Collapses place vertices anew, so the device holds the simplified copy's own vertices: a keyframed
+motion moves them like any solid's, and the frames written for the solid hold its given vertices
+placed by the same pose (meniscus.motion). A mesh sequence (which blends the given vertices) and a
+moving solid whose wetness is tracked (on its given vertices, followed on the device) are not simplified.
 """
 
 from __future__ import annotations

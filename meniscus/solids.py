@@ -36,7 +36,7 @@ class SolidMesh:
     adhesion: float = 0.0  # K_s, J/m
     friction: float = 0.0  # share of the tangential velocity relative to the solid removed in contact
     deforms: bool = False  # a mesh sequence: its flat regions need not stay flat
-    moves: bool = False  # keyframed motion or a mesh sequence: the device follows its given vertices
+    follows_given: bool = False  # the device must hold the given vertices: a mesh sequence, or moving and wet
     flat_tolerance: float = 0.0  # m: how far merged flat regions and simplified curved ones may depart from the mesh
 
 
@@ -139,7 +139,7 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
     name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{source.stem}{index}")
     adhesion = scene.solid_adhesion(index) * scene.surface_unit
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion, spec.friction,
-                     spec.mesh_sequence is not None, bool(spec.motion) or spec.mesh_sequence is not None,
+                     spec.mesh_sequence is not None, spec.mesh_sequence is not None or (bool(spec.motion) and spec.wetness),
                      spec.flat_tolerance * scene.spacing)
 
 
@@ -176,13 +176,14 @@ def coplanar_interior_edges(vertices: np.ndarray, faces: np.ndarray,
 
 def simulated_mesh(solid: SolidMesh, simplify: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The vertices and triangles the device integrates, and their coplanar-edge masks: the solid's
-    own, or with `simplify` its regions flat to within its flat_tolerance merged and, if it stands
-    still and that pays, its curved regions simplified within the same bound (meniscus.simplification)."""
+    own, or with `simplify` its regions flat to within its flat_tolerance merged and, where that
+    pays and the device need not hold the given vertices, its curved regions simplified within the
+    same bound (meniscus.simplification)."""
     if solid.deforms:  # no edge may be skipped on a surface that bends
         return solid.vertices, solid.faces, np.zeros(len(solid.faces), dtype=np.int32)
     pairs = manifold_pairs(solid.faces)
     faces = merge_flat_patches(solid.vertices, solid.faces, solid.flat_tolerance, pairs) if simplify else solid.faces
-    simplified = None if solid.moves or not simplify else simplify_within(
+    simplified = None if solid.follows_given or not simplify else simplify_within(
         solid.vertices, solid.faces, solid.flat_tolerance, solid.closed, len(faces))
     if simplified is not None:
         return *simplified, coplanar_interior_edges(*simplified)
@@ -217,9 +218,9 @@ class SolidSet:
             adhesion = np.zeros(1, np.float32)
             friction = np.zeros(1, np.float32)
             offsets = np.zeros(1, np.int64)
-        # each solid's given vertices in `points`; None for one that stands still, simulated simplified
-        self.vertex_ranges = [(a, b) if own is s.vertices else None
-                              for a, b, own, s in zip(offsets[:-1], offsets[1:], points, solids)] if solids else []
+        self.vertex_ranges = list(zip(offsets[:-1], offsets[1:]))  # each solid's vertices in `points`
+        # whether they are a simplified copy's (meniscus.simplification), not the solid's own
+        self.simplified = [own is not s.vertices for own, s in zip(points, solids)] if solids else []
         self.simulated_counts = [len(f) for f in simulated] if solids else []  # each solid's triangles on the device
         self.triangle_count = sum(len(s.faces) for s in solids)  # as given; the device holds device_triangles
         self.device_triangles = len(faces) if solids else 0

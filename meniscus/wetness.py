@@ -43,9 +43,9 @@ class WetTraces:
 
     def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int] | None]], solid_points: wp.array,
                  spacing: float, dt: float, device: str) -> None:
-        """`solids`: (solid, drying_time, its vertex range in `solid_points`, None if simulated
-        simplified), the device vertices of every solid (followed when they move); nothing is
-        allocated when the list is empty."""
+        """`solids`: (solid, drying_time, its vertex range in `solid_points`, None where those are a
+        simplified copy's: such a solid stands still), the device vertices of every solid (followed
+        when they move); nothing is allocated when the list is empty."""
         self.solids = [s for s, _, _ in solids]
         self.sources = [r for _, _, r in solids]
         self.solid_points = solid_points

@@ -39,7 +39,7 @@ def test_a_fine_curved_plane_is_simulated_with_far_fewer_triangles_near_its_surf
     chord error, 4e-4 d0 at most) and its outline is the given square."""
     given, simplified = solid_set([{"mesh": wavy_file}]), solid_set([{"mesh": wavy_file}], simplify=True)
     vertices, faces = given.points.numpy().astype(np.float64), given.indices.numpy().reshape(-1, 3)
-    assert simplified.vertex_ranges == [None]  # it stands still: the device holds its own vertices
+    assert simplified.simplified == [True]  # the device holds the simplified copy's own vertices
     assert simplified.device_triangles < len(merge_flat_patches(vertices, faces, TOLERANCE)) / 3
     again = solid_set([{"mesh": wavy_file}], simplify=True)
     assert np.array_equal(again.indices.numpy(), simplified.indices.numpy())  # the same surface every time
@@ -82,13 +82,38 @@ def test_a_fine_sphere_stays_closed_with_its_volume():
     assert abs(mesh.volume - before.volume) < DEVIATION * TOLERANCE * before.area
 
 
-def test_flat_tolerance_zero_or_motion_keeps_the_given_triangles(wavy_file):
+def test_flat_tolerance_zero_or_a_moving_wet_solid_keeps_the_given_triangles(wavy_file):
     exact = solid_set([{"mesh": wavy_file, "flat_tolerance": 0.0}], simplify=True)
     assert exact.device_triangles == 51_200
-    moving = solid_set([{"mesh": wavy_file, "motion": [{"time": 0.0}, {"time": 1.0, "translation": [0.0, 0.0, 0.01]}]}],
-                       simplify=True)
-    assert moving.vertex_ranges[0] is not None  # the device follows the given vertices
-    assert moving.points.shape[0] == len(trimesh.load(wavy_file, process=False).vertices)
+    motion = [{"time": 0.0}, {"time": 1.0, "translation": [0.0, 0.0, 0.01]}]
+    wet = solid_set([{"mesh": wavy_file, "motion": motion, "wetness": True}], simplify=True)
+    assert wet.simplified == [False]  # the wet traces follow the given vertices on the device
+    assert wet.points.shape[0] == len(trimesh.load(wavy_file, process=False).vertices)
+
+
+@pytest.mark.filterwarnings("ignore:.*triangles simulated")  # the fine-mesh hint for the twin simulated as given
+def test_a_moving_simplified_solid_is_written_where_its_pose_puts_it(wavy_file):
+    """A simplified solid with keyframed motion: its copy moves on the device, and the frames
+    written for it hold the given vertices placed by the same pose, as the device places them when
+    the solid is simulated as given (flat_tolerance = 0)."""
+    from meniscus.scene import Scene
+    from meniscus.simulation import Simulation
+
+    def run(tolerance: float) -> Simulation:
+        sim = Simulation(Scene.from_dict({
+            "fluid": [{"shape": "sphere", "radius": 0.006, "center": [0.0, 0.0, 0.02]}],
+            "solid": [{"mesh": wavy_file, "flat_tolerance": tolerance, "motion": [
+                {"time": 0.0}, {"time": 1.0, "translation": [0.0, 0.0, 0.03], "rotation": [0.0, 0.0, 20.0]}]}],
+        }))
+        sim.advance(3)
+        return sim
+
+    simplified, given = run(1e-3), run(0.0)
+    assert simplified.solids.simplified == [True] and given.solids.simplified == [False]
+    assert simplified.solids.device_triangles < given.solids.device_triangles / 3
+    assert np.abs(simplified.motion.points_of(0) - given.motion.points_of(0)).max() < 1e-6
+    device = simplified.solids.points.numpy()
+    assert abs(float(device[:, 2].mean()) - 0.03 * simplified.time) < 2 * TOLERANCE  # the copy rose with the pose
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +156,7 @@ def test_a_simplified_solid_wets_beside_a_moving_one(wavy_file):
                    "motion": [{"time": 0.0}, {"time": 1.0, "translation": [0.0, 0.0, 0.05]}]}],
     })
     sim = Simulation(scene)
-    assert sim.solids.vertex_ranges[0] is None and sim.solids.vertex_ranges[1] is not None
+    assert sim.solids.simplified == [True, False]
     sim.advance(2)
     wet = sim.wet.per_solid()
     assert wet["wave"].shape == (len(trimesh.load(wavy_file, process=False).vertices),) and wet["wave"].max() > 0.5
