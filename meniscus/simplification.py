@@ -11,11 +11,11 @@ collapses start from the given mesh (the long thin triangles of a flat-merged on
 collapsed), and the flat regions of the result are merged after.
 
 That threshold does not bound the distance between the two surfaces, so the result is measured,
-and used only where it keeps flat_patches' promise, within twice the tolerance of the given mesh,
-and saves at least MIN_SAVING of the triangles that flat merging alone leaves:
-both ways (from every given vertex to the new surface, and from seven points of every new triangle
-to the given one), no triangle facing away from the given surface beneath it, no edge of three
-triangles, a closed mesh still closed. Thresholds are tried from loose to strict.
+and used only where it keeps flat_patches' promise (within twice the tolerance of the given mesh,
+both ways: from every given vertex to the new surface, and from seven points of every new
+triangle to the given one), no triangle faces away from the given surface beneath it, no edge has
+three triangles, a closed mesh stays closed, and it saves at least MIN_SAVING of the triangles
+that flat merging alone leaves. Thresholds are tried from loose to strict.
 
 Collapses place vertices anew, so the device holds the simplified copy's own vertices: a keyframed
 motion moves them like any solid's, and the frames written for the solid hold its given vertices
@@ -66,10 +66,12 @@ def nearest(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, reach: 
     return distance.numpy(), face.numpy()
 
 
-def unit_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def normals_and_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's unit normal (by its winding) and twice its area."""
     tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    doubled = np.linalg.norm(cross, axis=1)
+    return cross / np.maximum(doubled, 1e-300)[:, None], doubled
 
 
 def edge_uses(faces: np.ndarray) -> np.ndarray:
@@ -84,10 +86,8 @@ def faithful(vertices: np.ndarray, faces: np.ndarray, new_vertices: np.ndarray, 
     facing as the given triangles nearest to it, no degenerate triangle, no edge used by more than
     two triangles, and, if the given mesh is closed, every edge used by two (manifold_pairs
     confirms the winding)."""
-    normals = unit_normals(new_vertices, new_faces)
-    tri = new_vertices[new_faces]
-    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    if not np.all(area > 1e-12 * limit * limit):
+    normals, doubled_area = normals_and_areas(new_vertices, new_faces)
+    if not np.all(doubled_area > 1e-12 * limit * limit):
         return False
     uses = edge_uses(new_faces)
     if uses.max() > 2 or (closed and (uses.min() < 2 or 2 * len(manifold_pairs(new_faces)[0]) != 3 * len(new_faces))):
@@ -96,11 +96,12 @@ def faithful(vertices: np.ndarray, faces: np.ndarray, new_vertices: np.ndarray, 
     there, _ = nearest(new_vertices, new_faces, vertices[np.unique(faces)], reach)
     if there.max() > limit:
         return False
-    samples = np.einsum("kb,fbc->fkc", SAMPLES, tri).reshape(-1, 3)
+    samples = np.einsum("kb,fbc->fkc", SAMPLES, new_vertices[new_faces]).reshape(-1, 3)
     back, under = nearest(vertices, faces, samples, reach)
     if back.max() > limit or (under < 0).any():
         return False
-    facing = np.einsum("fkc,fkc->fk", normals[:, None, :], unit_normals(vertices, faces)[under].reshape(len(new_faces), -1, 3))
+    beneath = normals_and_areas(vertices, faces)[0][under].reshape(len(new_faces), -1, 3)
+    facing = np.einsum("fkc,fkc->fk", normals[:, None, :], beneath)
     return bool((facing > 0.0).all())
 
 
