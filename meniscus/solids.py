@@ -17,7 +17,7 @@ import warp as wp
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
 from meniscus.mesh_repair import repair, warn, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
-from meniscus.simplification import simplify_within
+from meniscus.simplification import normals_and_areas, simplify_within
 
 # a solid simulated with this many triangles or more, smaller on average than this many particle
 # spacings across, gets a hint that a larger flat_tolerance would make its steps cheaper
@@ -148,10 +148,8 @@ def coplanar_neighbours(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e
     """Pairs of triangles (f, g) sharing an edge, in one plane and consistently oriented, with the
     edge's slot k in each (edge k runs from corner k to corner k+1 mod 3)."""
     f, g, slot_f, slot_g = manifold_pairs(faces) if pairs is None else pairs
-    tri = vertices[faces]
-    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, tri[:, 0])
+    normals = normals_and_areas(vertices, faces)[0]
+    offsets = np.einsum("ij,ij->i", normals, vertices[faces[:, 0]])
     scale = max(float(np.ptp(vertices, axis=0).max()), 1e-30)
     ok = np.einsum("ij,ij->i", normals[f], normals[g]) > 1.0 - tol
     ok &= np.abs(offsets[f] - offsets[g]) < tol * scale
