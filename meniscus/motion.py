@@ -199,13 +199,10 @@ class SolidMotion:
             self.solids.mesh.refit()
 
     def points_of(self, index: int) -> np.ndarray:
-        """Solid `index`'s given vertices where they are now (those of its simplified copy move on
+        """Moving solid `index`'s given vertices where they are now (those of its simplified copy move on
         the device: its given ones are placed here by the same pose)."""
         if self.solids.simplified[index]:
-            vertices = self.solids.solids[index].vertices
-            if index not in self.pose_of:
-                return vertices
             rot, shift = self.pose_of[index].at(self.time)
-            return vertices @ rot.T + shift
+            return self.solids.solids[index].vertices @ rot.T + shift
         a, b = self.solids.vertex_ranges[index]
         return self.solids.points[int(a):int(b)].numpy().astype(np.float64)  # reads only this solid

@@ -128,8 +128,8 @@ class Simulation:
         self.sources.reserve(self.capacity)
         self.steps_per_frame = scene.substeps
         self.dt = scene.frame_dt / self.steps_per_frame
-        self.wet = WetTraces([(s, spec.drying_time, None if simplified else r) for s, spec, r, simplified in
-                              zip(self.solids.solids, scene.model.solid, self.solids.vertex_ranges, self.solids.simplified)
+        self.wet = WetTraces([(s, spec.drying_time, r if i in self.motion.moving_solids else None) for i, (s, spec, r) in
+                              enumerate(zip(self.solids.solids, scene.model.solid, self.solids.vertex_ranges))
                               if spec.wetness],
                              self.solids.points, scene.spacing, self.dt, self.device)
         self.frame = 0

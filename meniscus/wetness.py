@@ -43,9 +43,9 @@ class WetTraces:
 
     def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int] | None]], solid_points: wp.array,
                  spacing: float, dt: float, device: str) -> None:
-        """`solids`: (solid, drying_time, its vertex range in `solid_points`, None where those are a
-        simplified copy's: such a solid stands still), the device vertices of every solid (followed
-        when they move); nothing is allocated when the list is empty."""
+        """`solids`: (solid, drying_time, its vertex range in `solid_points` when it moves, else None),
+        the device vertices of every solid (a moving solid's are its own: meniscus.solids); nothing is
+        allocated when the list is empty."""
         self.solids = [s for s, _, _ in solids]
         self.sources = [r for _, _, r in solids]
         self.solid_points = solid_points
@@ -71,9 +71,9 @@ class WetTraces:
         return bool(self.solids)
 
     def follow(self) -> None:
-        """Take the solids' vertices where they are now (moving solids) and refit the BVH."""
+        """Take the moving solids' vertices where they are now and refit the BVH."""
         for (a, b), source in zip(self.ranges, self.sources):
-            if source is None:  # simulated simplified: it stands still
+            if source is None:  # it stands still
                 continue
             wp.copy(self.points, self.solid_points, a, int(source[0]), b - a)
         self.mesh.refit()
