@@ -8,8 +8,8 @@ the curve: meniscus/data/contact_angle_calibration_colour_C.json holds the conta
 used: the cap-fit readings read back through the Young-Laplace shape of the sagging drop
 (meniscus.analysis.sessile), so a requested angle is the liquid's own, not what a sphere fit of
 that drop shows. The angle falls monotonically with the ratio, so it is inverted by linear
-interpolation. At other cohesions and spacings the ratio is kept (both terms scale alike), which
-is an approximation that VALIDATION.md quantifies where measured. Where the 2196-particle drop is
+interpolation. At other cohesions and spacings the ratio is kept (both terms scale alike): on 1 mm
+particles at water's surface tension requests of 30-150 degrees land within 2.8 (VALIDATION.md). Where the 2196-particle drop is
 only a few layers thick (at 0.625: below 45 degrees) the table holds a larger drop's angles
 (`large_drop`), and a request there warns that a smaller drop ends flatter. A table measured with
 the bulk term's resistance to expansion (`solver.expansion_stiffness`, needed above colour support
