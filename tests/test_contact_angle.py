@@ -175,3 +175,26 @@ def test_a_request_calibrated_on_the_larger_drop_warns():
 
     assert any("a drop of 6000 particles" in w and "contact_angle = 35" in w for w in warnings_for(35.0))
     assert not any("contact_angle" in w for w in warnings_for(90.0))
+
+
+@pytest.mark.parametrize("wetting, warned", [({"contact_angle": 90.0}, True), ({"adhesion": 0.03551}, False)])
+def test_a_drop_larger_than_the_calibrated_ones_warns(wetting: dict, warned: bool):
+    """A block of more particles than the calibration's drops, on a solid whose angle is requested in
+    degrees, gets a warning in the run's warnings (larger drops settle at larger angles); the same
+    block on a solid given its adhesion does not, nor does a block of the calibrated size."""
+    import warnings
+
+    from meniscus.scene import Scene
+    from meniscus.simulation import Simulation
+
+    def warnings_for(particles: int) -> list[str]:
+        scene = Scene.from_dict({"simulation": {"device": "cpu", "frames": 1},
+                                 "surface_tension": {"cohesion": 0.07102},
+                                 "fluid": [{"shape": "sphere", "particles": particles, "center": [0.0, 0.0, 0.2]}],
+                                 "solid": [{"shape": "plane", "size": [0.1, 0.1], **wetting}]})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return Simulation(scene).warnings
+
+    assert any("fluid[0]: 12,000 particles" in w and "larger angles" in w for w in warnings_for(12000)) == warned
+    assert not any("larger angles" in w for w in warnings_for(6000))
