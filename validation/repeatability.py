@@ -7,10 +7,11 @@ shifts of up to half a particle spacing) in the sweep's set-up
 (validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
-Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [--particles N] [RATIO ...]   (default
-ratios 0.25 0.5 0.75 1.0; 24 runs, two at a time: about 10-15 min on 2 cores at the sweep's 60 frames; with
---frames N the runs last N frames and the angle is taken over the last third; with --particles N the drop
-has N particles and starts as far above the plane; results then go to OUT/frames_F_particles_N)
+Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [--particles N] [--colour-support C] [RATIO ...]
+(default ratios 0.25 0.5 0.75 1.0; 24 runs, two at a time: about 2.5 min on 2 cores at the sweep's 60 frames
+(2026-12-24); with --frames N the runs last N frames and the angle is taken over the last third; with
+--particles N the drop has N particles and starts as far above the plane; results then go to
+OUT/frames_F_particles_N; with --colour-support C the sweep's settings at that support, into OUT/colour_C...)
 """
 
 from __future__ import annotations
@@ -42,12 +43,13 @@ def starts_for(particles: int) -> list[str]:
 
 
 def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, frames: int = 60,
-         particles: int = DROPLET_PARTICLES, starts: list[str] | tuple[str, ...] = STARTS) -> list[dict]:
+         particles: int = DROPLET_PARTICLES, starts: list[str] | tuple[str, ...] = STARTS,
+         colour_support: float = COLOUR_SUPPORT) -> list[dict]:
     """Every (ratio, start) run of the sweep's set-up, with its folder."""
     if reuse:
         rows = json.loads((out / "sweep.json").read_text())
     else:
-        settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1"]
+        settings = [*sweep_settings(colour_support), 'simulation.device="cpu"', "simulation.threads=1"]
         if particles != DROPLET_PARTICLES:
             settings.append(f"fluid[0].particles={particles}")
         rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
@@ -56,12 +58,13 @@ def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, fra
     return [{**r, "folder": str(out / r["run"])} for r in rows]
 
 
-def table(rows: list[dict], cohesion: float, starts: list[str] | tuple[str, ...] = STARTS) -> tuple[list[str], bool]:
+def table(rows: list[dict], cohesion: float, starts: list[str] | tuple[str, ...] = STARTS,
+          colour_support: float = COLOUR_SUPPORT) -> tuple[list[str], bool]:
     """The markdown table of true angles per ratio and start, the two means and their gap; and
     whether every gap is within REPEATABLE."""
     angles: dict[float, dict[str, float]] = {}
     for row in rows:
-        ratio, *_, true = angle_row(row, cohesion, COLOUR_SUPPORT)
+        ratio, *_, true = angle_row(row, cohesion, colour_support)
         angles.setdefault(round(ratio, 6), {})[row["fluid[0].center"]] = true
     head = "| kappa_s/kappa_f | " + " | ".join(f"start {k + 1}" for k in range(len(STARTS)))
     lines = [head + " | mean of 1-3 | mean of 4-6 | gap | range of single starts |",
@@ -80,16 +83,18 @@ def main(argv: list[str]) -> None:
     reuse = "--reuse" in argv
     frames = int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 60
     particles = int(argv[argv.index("--particles") + 1]) if "--particles" in argv else DROPLET_PARTICLES
-    out = OUT
+    colour = float(argv[argv.index("--colour-support") + 1]) if "--colour-support" in argv else COLOUR_SUPPORT
+    out = OUT if colour == COLOUR_SUPPORT else OUT / f"colour_{colour:g}"
     if particles != DROPLET_PARTICLES:
-        out = OUT / f"frames_{frames}_particles_{particles}"
+        out = out / f"frames_{frames}_particles_{particles}"
     elif frames != 60:
-        out = OUT / f"frames_{frames}"
-    numbers = [a for i, a in enumerate(argv) if not a.startswith("--") and (i == 0 or argv[i - 1] not in ("--frames", "--particles"))]
+        out = out / f"frames_{frames}"
+    valued = ("--frames", "--particles", "--colour-support")
+    numbers = [a for i, a in enumerate(argv) if not a.startswith("--") and (i == 0 or argv[i - 1] not in valued)]
     ratios = [float(a) for a in numbers] or [0.25, 0.5, 0.75, 1.0]
-    cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
+    cohesion = round(same_sigma_cohesion(colour), 5)
     starts = STARTS if particles == DROPLET_PARTICLES else starts_for(particles)
-    lines, ok = table(runs(ratios, cohesion, reuse, out, frames, particles, starts), cohesion, starts)
+    lines, ok = table(runs(ratios, cohesion, reuse, out, frames, particles, starts, colour), cohesion, starts, colour)
     lines += ["", f"Means of three starts within {REPEATABLE:g} degrees of each other at every ratio: {'yes' if ok else 'NO'}."]
     (out / "angles.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
