@@ -29,6 +29,7 @@ validate: $(STAMP)
 	$(BIN)/python -m validation.fig2_sweep
 	$(BIN)/python -m validation.surface_energy
 	$(BIN)/python -m validation.sessile_drop
+	$(BIN)/python -m validation.plane_triangles
 	$(BIN)/python -m validation.cube_to_sphere 60
 	$(BIN)/python -m validation.rayleigh 60
 

@@ -1,0 +1,47 @@
+"""The droplet's contact angle on a plane of 2 triangles and of 20,000 (issue 3: within 2 degrees).
+
+A plane of 20,000 triangles is simulated as 2 once its flat region is merged (meniscus.flat_patches),
+so the scene alone cannot tell whether the integrals themselves are mesh-independent: the third
+run keeps all 20,000 on the device (SolidSet's simplify=False, as the tests and benchmarks use it).
+Each run is scenes/droplet.toml at the Fig. 2 sweep's gravity (0.3), 60 frames, one thread; the
+angle is `meniscus contact-angle`'s over the last third.
+Run: .venv/bin/python -m validation.plane_triangles [OUT]   (default validation/out/plane_triangles; about 40 s)
+"""
+
+from __future__ import annotations
+
+import sys
+from contextlib import nullcontext
+from pathlib import Path
+from unittest import mock
+
+from meniscus import solids
+from meniscus.analysis.contact_angle import measure_run
+from meniscus.io.output import run_to_folder
+from meniscus.scene import Scene
+from meniscus.simulation import Simulation
+
+CASES = (("2 triangles", 1, True), ("20,000 triangles, merged", 100, True), ("20,000 triangles as given", 100, False))
+
+
+def run_case(out: Path, segments: int, merge: bool) -> dict:
+    scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.threads=1", "simulation.frames=60",
+                                               "simulation.gravity=[0.0,0.0,-0.3]", f"solid[0].segments={segments}"])
+    init = solids.SolidSet.__init__
+    as_given = mock.patch.object(solids.SolidSet, "__init__", lambda self, s, device, simplify=True: init(self, s, device, False))
+    with nullcontext() if merge else as_given:
+        sim = Simulation(scene)
+    run_to_folder(sim, out, 60)
+    return {"simulated_triangles": sim.solids.device_triangles, **measure_run(out)}
+
+
+def main(out: Path) -> None:
+    rows = ["| plane | triangles simulated | cap fit (deg) | true angle (deg) |", "|---|---|---|---|"]
+    for name, segments, merge in CASES:
+        r = run_case(out / f"segments_{segments}_{'merged' if merge else 'given'}", segments, merge)
+        rows.append(f"| {name} | {r['simulated_triangles']:,} | {r['contact_angle']:.2f} | {r['gravity_corrected']:.2f} |")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("validation/out/plane_triangles"))
