@@ -24,14 +24,15 @@ from meniscus.simulation import Simulation
 CASES = (("2 triangles", 1, True), ("20,000 triangles, merged", 100, True), ("20,000 triangles as given", 100, False))
 
 
-def run_case(out: Path, segments: int, merge: bool) -> dict:
-    scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.threads=1", "simulation.frames=60",
+def run_case(out: Path, segments: int, merge: bool, frames: int = 60, threads: int = 1) -> dict:
+    """One run into `out`: its angles (measure_run) and the triangles it simulated."""
+    scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', f"simulation.threads={threads}",
                                                "simulation.gravity=[0.0,0.0,-0.3]", f"solid[0].segments={segments}"])
     init = solids.SolidSet.__init__
     as_given = mock.patch.object(solids.SolidSet, "__init__", lambda self, s, device, simplify=True: init(self, s, device, False))
     with nullcontext() if merge else as_given:
         sim = Simulation(scene)
-    run_to_folder(sim, out, 60)
+    run_to_folder(sim, out, frames)
     return {"simulated_triangles": sim.solids.device_triangles, **measure_run(out)}
 
 
