@@ -281,3 +281,10 @@ class ParticleSources:
     def restore(self, state: np.ndarray) -> None:
         for nozzle, (layers, emitted) in zip(self.nozzles, state):
             nozzle.layers, nozzle.emitted = int(layers), int(emitted)
+
+    def state_dict(self, n: int) -> dict[str, np.ndarray]:
+        """Each nozzle's counters (meniscus.state.StatePart)."""
+        return {"emitters": self.state()}
+
+    def load_state_dict(self, state: dict[str, np.ndarray], n: int) -> None:
+        self.restore(state["emitters"])

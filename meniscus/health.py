@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from meniscus.parallel import Launcher, chunk_item
+from meniscus.backend.parallel import Launcher, chunk_item
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 

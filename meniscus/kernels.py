@@ -23,19 +23,32 @@ PI = math.pi
 SIGMA = 8.0 / PI  # normalisation of w(q) in 3D with support h
 
 
-@wp.func
+# The spline's two pieces, w(q) and dw/dq on [0, 1] (q = r/h; beyond 1 is the caller's test), as
+# C++ lambdas: the one source that both the Warp functions below (native snippets, CPU and CUDA)
+# and the CPU's vectorised pair loops (meniscus.backend.cpu_pair_loops) compile, as an SPH code
+# keeps its scalar and SIMD kernels side by side.
+SPLINE_CPP = """
+auto spline_w = [](float q) -> float {  // (6q - 6) q^2 + 1 = 6q^3 - 6q^2 + 1, then 2 (1 - q)^3
+    const float u = 1.0f - q;
+    return q <= 0.5f ? (6.0f * q - 6.0f) * q * q + 1.0f : 2.0f * u * u * u;
+};
+auto spline_dw = [](float q) -> float {  // (18q - 12) q, then -6 (1 - q)^2
+    const float u = 1.0f - q;
+    return q <= 0.5f ? (18.0f * q - 12.0f) * q : -6.0f * u * u;
+};
+"""
+
+
+@wp.func_native(SPLINE_CPP + "return q >= 1.0f ? 0.0f : spline_w(q);")
 def w_of_q(q: float) -> float:
     """Dimensionless cubic spline w(q); zero for q >= 1."""
-    u = wp.max(1.0 - q, 0.0)
-    inner = 6.0 * q * q * q - 6.0 * q * q + 1.0
-    return wp.where(q <= 0.5, inner, 2.0 * u * u * u)
+    ...
 
 
-@wp.func
+@wp.func_native(SPLINE_CPP + "return q >= 1.0f ? 0.0f : spline_dw(q);")
 def dw_of_q(q: float) -> float:
-    """dw/dq of the cubic spline."""
-    u = wp.max(1.0 - q, 0.0)
-    return wp.where(q <= 0.5, 18.0 * q * q - 12.0 * q, -6.0 * u * u)
+    """dw/dq of the cubic spline; zero for q >= 1."""
+    ...
 
 
 @wp.func

@@ -17,7 +17,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
-from meniscus.parallel import Launcher, chunk_item, default_threads
+from meniscus.backend.parallel import Launcher, chunk_item, default_threads
 from meniscus.scene import SceneError, SceneWarning
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)

@@ -19,10 +19,11 @@ import numpy as np
 import warp as wp
 from scipy.spatial.transform import Rotation, Slerp
 
-from meniscus.parallel import chunk_item
+from meniscus.backend.parallel import chunk_item
 from meniscus.scene import Scene, SceneError
 from meniscus.solids import SolidSet, load_mesh_file, place, rotation_matrix
-from meniscus.solver import SolidParams, face_normal
+from meniscus.collision import face_normal
+from meniscus.params import SolidParams
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 

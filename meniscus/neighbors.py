@@ -23,9 +23,10 @@ density pass and 26 of 54 for the gradient pass.
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
-from meniscus.parallel import Launcher, chunk_item
+from meniscus.backend.parallel import Launcher, chunk_item
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 
@@ -402,7 +403,7 @@ class NeighborLists:
     those within `inner_support` come first, then those within `support`, then the rest. Each
     step `trim` keeps in step_* the entries the step can need (the pair passes read those). With `half`, each pair is
     listed once, under one of its particles: pair loops then add each pair's mirror to the other
-    particle (meniscus.solver), half the kernel evaluations; CPU loops do so (threads summing into
+    particle (meniscus.objective.pair_sums), half the kernel evaluations; CPU loops do so (threads summing into
     their own rows: no two write the same value), CUDA keeps full lists and gathers.
 
     `refresh` keeps the lists while every particle is within `slack` of where they were built
@@ -478,17 +479,17 @@ class NeighborLists:
         """step_counts, step_counts_inner and step_indices: the lists' entries that can come within
         the supports while each particle i stays within reach[i] of x[i] (at most the trust region
         the lists were built for)."""
-        if self.trim_kernel is None:
-            return
         self.launch(self.trim_kernel, count,
                     [x, reach, self.counts, self.counts_inner, self.indices, self.max_neighbors, self.support,
                      self.inner_support, self.step_counts, self.step_counts_inner, self.step_indices])
 
-    def keep_whole(self) -> None:
-        """The step's lists are the built lists themselves, untrimmed: for radii that all equal the
-        largest (benchmarks compare the two)."""
-        self.step_counts, self.step_counts_inner, self.step_indices = self.counts, self.counts_inner, self.indices
-        self.trim_kernel = None
+    def state_dict(self, n: int) -> dict[str, np.ndarray]:
+        """Pairs dropped from a list since the start (meniscus.state.StatePart)."""
+        return {"overflow": self.overflow.numpy().sum(keepdims=True)}
+
+    def load_state_dict(self, state: dict[str, np.ndarray], n: int) -> None:
+        self.overflow.zero_()
+        self.overflow[:1].assign(state["overflow"])
 
     def _rebuild(self, x: wp.array, count: int) -> None:
         self._build(x, count)

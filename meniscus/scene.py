@@ -58,7 +58,7 @@ class SimulationSettings(_Table):
     device: str = "auto"
     threads: Annotated[int, Strict(), Field(ge=0, le=1024)] = 0  # CPU threads; 0: one per core
     deterministic: Annotated[bool, Strict()] = True  # CUDA: bit-identical repeated runs (the CPU always is)
-    graph: Literal["auto", "on", "off"] = "auto"  # steps captured as graphs and replayed: auto = on (meniscus.graphs)
+    graph: Literal["auto", "on", "off"] = "auto"  # steps captured as graphs and replayed: auto = on (meniscus.backend.graphs)
 
     @field_validator("device")
     @classmethod

@@ -10,7 +10,8 @@ import warp as wp
 from meniscus.scene import FluidBlock, Scene, SceneError, SceneWarning
 from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.solids import SolidSet, load_mesh_file
-from meniscus.solver import SolidParams, solid_integrals
+from meniscus.objective.solid_terms import solid_integrals
+from meniscus.params import SolidParams
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 

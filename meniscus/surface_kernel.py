@@ -88,18 +88,49 @@ def psi_kernel(support: float, device: str) -> PsiKernel:
     return k
 
 
+# (value, slope in the table's variable) of Hermite piece k = int(f) (within [0, n - 1]) of the n
+# pieces `tab` on [0, 1], at f = n t: the one source of psi's pieces for the Warp functions below
+# and the CPU's vectorised pair loop (meniscus.backend.cpu_pair_loops). One operation per
+# statement: clang may fuse a product and a sum written in one expression, which Warp's own
+# generated code never does, and the boundary integrals' bits rest on Warp's order.
+HERMITE_PIECE_CPP = """
+auto hermite_piece = [](const float* tab, int n, float f, float& value, float& slope) {
+    const int k = wp::min(wp::max((int)f, 0), n - 1);
+    const float t = f - (float)k;
+    const float* c = tab + 4 * k;
+    float a = c[3] * t;
+    a = a + c[2];
+    a = a * t;
+    a = a + c[1];
+    a = a * t;
+    value = a + c[0];
+    float b = 3.0f * c[3];
+    b = b * t;
+    const float c2 = 2.0f * c[2];
+    b = b + c2;
+    b = b * t;
+    b = b + c[1];
+    slope = b * (float)n;
+};
+"""
+
+
+@wp.func_native(HERMITE_PIECE_CPP + """
+float value, slope;
+hermite_piece((const float*)(table.data), intervals, f, value, slope);
+return wp::vec2(value, slope);
+""")
+def hermite_piece(table: wp.array(dtype=wp.vec4), intervals: int, f: float) -> wp.vec2:
+    """(value, d/df) of piece int(f) at f."""
+    ...
+
+
 @wp.func
 def hermite_with_slope_in(q: float, table: wp.array(dtype=wp.vec4), intervals: int) -> wp.vec2:
     """(value, d/dq) of the Hermite pieces `table` (`intervals` of them on [0, 1]) at q, clamped to
     [0, 1] (the slope holds for q < 1); a non-finite q reads piece 0 (a particle gone bad, which
     the health check stops the run for, stays inside the table)."""
-    x = wp.clamp(q, 0.0, 1.0) * float(intervals)
-    k = wp.min(wp.max(int(x), 0), intervals - 1)
-    t = x - float(k)
-    c = table[k]
-    value = ((c[3] * t + c[2]) * t + c[1]) * t + c[0]
-    slope = ((3.0 * c[3] * t + 2.0 * c[2]) * t + c[1]) * float(intervals)
-    return wp.vec2(value, slope)
+    return hermite_piece(table, intervals, wp.clamp(q, 0.0, 1.0) * float(intervals))
 
 
 @wp.func

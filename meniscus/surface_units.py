@@ -13,10 +13,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from meniscus.energies.bulk import expansion_energy
+from meniscus.objective.bulk import expansion_energy
 from meniscus.kernels import lattice_weights
 from meniscus.surface_tables import PSI
-from meniscus.warp_start import init_warp
+from meniscus.backend.warp_start import init_warp
 
 REFERENCE_STEP = 1.0e-3  # s: a coefficient kappa means K = kappa rho0 d0^4 / REFERENCE_STEP^2
 

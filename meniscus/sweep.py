@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
-from meniscus.parallel import default_threads
+from meniscus.backend.parallel import default_threads
 from meniscus.scene import Scene, SceneError, parse_override
 
 
@@ -96,7 +96,7 @@ def run_sweep(scene: str | Path, vary: list[str], out: str | Path, frames: int |
             results = client.gather([client.submit(run_one, *t, pure=False) for t in tasks])
     else:
         workers = min(jobs or default_threads(), len(tasks))
-        # the cores shared out between the processes (the bits do not depend on it, meniscus.parallel):
+        # the cores shared out between the processes (the bits do not depend on it, meniscus.backend.parallel):
         # more threads than cores would take turns, and spinning helper threads would take cores from them
         share = f"simulation.threads={max(1, default_threads() // workers)}"
         tasks = [(path, [share, *settings], folder, count) for path, settings, folder, count in tasks]

@@ -88,6 +88,16 @@ class WetTraces:
         """One step of drying."""
         wp.launch(dry, self.wetness.shape[0], [self.wetness, self.keep], device=self.device)
 
+    def state_dict(self, n: int) -> dict[str, np.ndarray]:
+        """The wetness of every tracked vertex (meniscus.state.StatePart)."""
+        return {"wetness": self.wetness.numpy().copy() if self else np.zeros(0, np.float32)}
+
+    def load_state_dict(self, state: dict[str, np.ndarray], n: int) -> None:
+        """The wetness back, on the solids where they are now (moved to the state's time first)."""
+        if self:
+            self.follow()
+            self.wetness.assign(state["wetness"])
+
     def per_solid(self) -> dict[str, np.ndarray]:
         """Each tracked solid's vertex wetness (one read from the device)."""
         values = self.wetness.numpy()

@@ -16,7 +16,7 @@ graphs are switched off with one warning and the step runs eagerly, as with `sim
 "off"`.
 
 On the CPU Warp replays a graph's launches in order, in native code, on the calling thread. A
-launch shared between threads (meniscus.parallel) is captured as the caller's share between two
+launch shared between threads (meniscus.backend.parallel) is captured as the caller's share between two
 native kernels: one gives each helper its share (`parallel.give`), the other, after the caller's
 own, waits for it, or runs it if the helper has not taken it (`parallel.finish`). So a replayed
 step shares its launches as an eager one does, with none of Python's cost per launch (about 1.2 ms
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from meniscus.parallel import Launcher
+from meniscus.backend.parallel import Launcher
 
 
 EAGER_STEPS_SHARED = 3  # eager steps with a key before its capture where launches are shared out
@@ -42,7 +42,7 @@ REPLAYS_SHARED = 240  # replays of such a graph before it is captured anew
 @dataclass
 class Captured:
     graph: wp.Graph
-    shares: list  # the helpers' shares it calls by address (meniscus.parallel.DirectCall), kept alive
+    shares: list  # the helpers' shares it calls by address (meniscus.backend.parallel.DirectCall), kept alive
     replays: int = 0
 
 
@@ -50,7 +50,7 @@ class StepGraphs:
     """Captured steps by key, for one device.
 
     Where the CPU's launches are shared between threads, each kernel's choice of sharing it or not
-    (meniscus.parallel.ShareChoice) is fixed in the graph, so a key is captured after
+    (meniscus.backend.parallel.ShareChoice) is fixed in the graph, so a key is captured after
     EAGER_STEPS_SHARED eager steps, in which every kernel has been timed both ways, and captured
     again after REPLAYS_SHARED replays, with eager steps between, so the choices follow costs that
     change as the liquid moves (the boundary integrals when it reaches a wall)."""
@@ -74,11 +74,11 @@ class StepGraphs:
         """Whether steps are captured."""
         return self.failure is None and self.mode != "off"
 
-    def run(self, key: tuple, body: Callable[[], None], undo: Callable[[], None], allowed: bool = True) -> None:
+    def run(self, key: tuple, body: Callable[[], None], undo: Callable[[], None]) -> None:
         """Run `body` (the step's device work) for `key`, whose first entry is the particle count:
         replayed from its graph, captured now and launched, or eagerly. `undo` resets the host state
         a failed capture may have left half-changed."""
-        use = allowed and self.enabled()
+        use = self.enabled()
         captured = self.graphs.get(key) if use else None
         if captured is not None and self.launch.crew is not None and captured.replays >= REPLAYS_SHARED:
             del self.graphs[key]  # eager steps again, then a capture with the choices they learn

@@ -26,7 +26,7 @@ about a millisecond without work. Even so a hand-off costs more than a cheap ker
 thousand particles takes on one thread, so each kernel's launches are timed, shared and unshared
 (`ShareChoice`), and the faster way is taken; the bits are the same either way, as above. Where
 there are more threads than cores, nothing spins (a spinning thread would take a core from one
-with work). A captured step (meniscus.graphs) hands out its shares from native kernels
+with work). A captured step (meniscus.backend.graphs) hands out its shares from native kernels
 (`give`, `finish`), with the choices ShareChoice had made when it was captured.
 """
 
@@ -414,7 +414,7 @@ class Launcher:
         self.spin(self.threads <= default_threads())  # more threads than cores: no spinning
         self.recorded: dict[tuple, tuple[wp.Launch | DirectCall, list]] = {}
         self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
-        self.serial = False  # True while a graph is captured (meniscus.graphs): Warp's launches, recorded
+        self.serial = False  # True while a graph is captured (meniscus.backend.graphs): Warp's launches, recorded
         self.captured_shares: list[DirectCall] = []  # the helpers' shares of the graph being captured
         self.choices: dict[tuple[wp.Kernel, str], ShareChoice] = {}
         self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
@@ -475,7 +475,7 @@ class Launcher:
         """A shared launch in a graph capture: the helpers' shares given and finished by native
         kernels around the caller's own, so that a replay shares it without Python."""
         shares = [self._recorded(kernel, chunk_size(n, c, parts), args, parts, c) for c in range(1, parts)]
-        self.captured_shares.extend(shares)  # the graph calls them by address: kept with it (meniscus.graphs)
+        self.captured_shares.extend(shares)  # the graph calls them by address: kept with it (meniscus.backend.graphs)
         for c, share in enumerate(shares, start=1):
             self.crew.record_give(c, share)
         self._command(kernel, chunk_size(n, 0, parts), args, parts, 0).launch()

@@ -79,3 +79,17 @@ def bulk_curvature(rho: float, rho_fluid: float, rho0: float, stiffness: float, 
     if d > 0.0 and d < EXPANSION_FREE:
         c += expansion
     return c / (rho0 * rho0)
+
+
+@wp.func
+def bulk_pair_force(grad_w: wp.vec3, fp_i: float, fp_j: float, volume_mass: float) -> wp.vec3:
+    """The pair (i, j)'s part of d/dx_i sum_k V0 f(rho_k) through the fluid's density sums,
+    V0 m (f'_i + f'_j) gradW_ij (volume_mass = V0 m): antisymmetric in (i, j)."""
+    return (volume_mass * (fp_i + fp_j)) * grad_w
+
+
+@wp.func
+def bulk_solid_force(fp_solid: float, rho0: float, volume: float, normal_integral: wp.vec3) -> wp.vec3:
+    """The part of d/dx_i V0 f(rho_i) through the solid's share rho0 Phi_i of the density, whose
+    gradient is -rho0 N_i (meniscus.boundary), with the sign left to the sum: V0 f'_solid rho0 N_i."""
+    return (volume * fp_solid * rho0) * normal_integral

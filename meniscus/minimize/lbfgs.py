@@ -5,9 +5,10 @@ The step is p = -H g, H the L-BFGS estimate of the inverse Hessian from the last
 Gauss-Newton preconditioner at x, gamma = s.y / y.D^-1 y of the newest pair: Nocedal & Wright,
 Numerical Optimization, 2nd ed., eqs. 7.19-7.20, with D^-1 for the identity). On CUDA the
 two-loop recursion is one per-particle kernel per stored pair and loop: each thread reads the dot
-product the previous kernel summed (in per-chunk rows, meniscus.parallel) and adds its share of
+product the previous kernel summed (in per-chunk rows, meniscus.backend.parallel) and adds its share of
 the next, so a captured step runs it without the host. On the CPU one launch takes the particles
-in turn (two_loops_in_turn, in C++: 2x Warp's loop) with the same bits; the bits do not depend on the thread count.
+in turn (meniscus.backend.cpu_recursion, in C++: 2x Warp's loop) with the same bits; the bits do
+not depend on the thread count.
 
 Pairs are kept from step to step within a frame: x* moves between steps, but the curvature the
 pairs sample (the bulk's stiffness, cohesion, the solids) barely changes, so a step starts with a
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from meniscus.parallel import BLOCK, chunk_item, chunk_row, slot_total
+from meniscus.backend.parallel import chunk_item, chunk_row, slot_total
 
 MEMORY = wp.constant(4)  # pairs kept
 SLOTS = wp.constant(5)  # their ring, with one slot more for a move waiting for its y (never a kept pair's)
@@ -229,123 +230,6 @@ def second_loop(
     share = second_loop_item(j, i, count, second_loop_coefficient(j, count, state, rho, dots), memory_s, memory_y,
                              state, r)
     wp.atomic_add(dots, chunk_row(wp.tid(), chunk, chunks, dots.shape[0]), DOT_UP + j + 1, share)
-
-
-# The CPU's recursion in C++ (two_loops_in_turn): per step of either loop, a block of BLOCK
-# particles' vector parts in a loop LLVM vectorises, their float64 shares then added in order to
-# the block's row (chunk_row of a one-chunk launch), as the per-particle launches add them: the
-# same bits. Every operation is one of Warp's (wp::dot's order, products and quotients as
-# written), the module compiled with Warp's strict rules.
-@wp.func_native("""
-#if !defined(__CUDA_ARCH__)
-const int* st = (const int*)(state.data);
-const int count = st[%(COUNT)d], head = st[%(HEAD)d];
-const float* d = (const float*)(diag.data);
-const double* rh = (const double*)(rho.data);
-float* v = (float*)(q.data);
-char* dot_base = (char*)(dots.data);
-const int rows = dots.shape[0];
-auto cell = [&](int row, int slot) -> double& { return *(double*)(dot_base + row * dots.strides[0] + slot * 8); };
-auto total = [&](int slot) { double t = 0.0; for (int r = 0; r < rows; ++r) t += cell(r, slot); return t; };
-auto slot_of = [&](int newest_first) { return (head - 1 - newest_first + 2 * %(SLOTS)d) %% %(SLOTS)d; };
-auto row_s = [&](int slot) { return (const float*)((const char*)(memory_s.data) + slot * memory_s.strides[0]); };
-auto row_y = [&](int slot) { return (const float*)((const char*)(memory_y.data) + slot * memory_y.strides[0]); };
-const float g = (float)(((const double*)(gamma.data))[0]);
-double share[%(BLOCK)d];
-// adds the block's shares, in order, to its row's `slot`
-auto add_block = [&](int start, int m, int slot) {
-    double& acc = cell((start / %(BLOCK)d) %% rows, slot);
-    double a = acc;
-    for (int k = 0; k < m; ++k) a += share[k];
-    acc = a;
-};
-for (int k = 0; k <= count; ++k) {
-    const int slot = k < count ? %(DOWN)d + k : %(UP)d;
-    const float a_prev = k == 0 ? 0.0f : (float)(rh[slot_of(k - 1)] * total(%(DOWN)d + k - 1));
-    const float* y_prev = k >= 1 ? row_y(slot_of(k - 1)) : nullptr;
-    const float* s_k = k < count ? row_s(slot_of(k)) : nullptr;
-    const float* y_old = k == count && count > 0 ? row_y(slot_of(count - 1)) : nullptr;
-    for (int start = 0; start < n; start += %(BLOCK)d) {
-        const int m = n - start < %(BLOCK)d ? n - start : %(BLOCK)d;
-        for (int kk = 0; kk < m; ++kk) {
-            const int i = start + kk;
-            float v0 = v[3 * i], v1 = v[3 * i + 1], v2 = v[3 * i + 2];
-            if (y_prev) {
-                const float t0 = a_prev * y_prev[3 * i], t1 = a_prev * y_prev[3 * i + 1], t2 = a_prev * y_prev[3 * i + 2];
-                v0 = v0 - t0; v1 = v1 - t1; v2 = v2 - t2;
-            }
-            double sh = 0.0;
-            if (s_k) {
-                const float p0 = s_k[3 * i] * v0, p1 = s_k[3 * i + 1] * v1, p2 = s_k[3 * i + 2] * v2;
-                const float q01 = p0 + p1;
-                sh = (double)(q01 + p2);
-            } else if (y_old) {
-                const float c = g / d[i];
-                v0 = v0 * c; v1 = v1 * c; v2 = v2 * c;
-                const float p0 = y_old[3 * i] * v0, p1 = y_old[3 * i + 1] * v1, p2 = y_old[3 * i + 2] * v2;
-                const float q01 = p0 + p1;
-                sh = (double)(q01 + p2);
-            } else {
-                const float di = d[i];
-                v0 = v0 / di; v1 = v1 / di; v2 = v2 / di;
-            }
-            v[3 * i] = v0; v[3 * i + 1] = v1; v[3 * i + 2] = v2;
-            share[kk] = sh;
-        }
-        add_block(start, m, slot);
-    }
-}
-for (int j = 0; j < count; ++j) {
-    const int newest_first = count - 1 - j;
-    const double r = rh[slot_of(newest_first)];
-    const float b = (float)(r * total(%(UP)d + j));
-    const float c = (float)(r * total(%(DOWN)d + newest_first)) - b;
-    const float* s_j = row_s(slot_of(newest_first));
-    const float* y_next = j + 1 < count ? row_y(slot_of(newest_first - 1)) : nullptr;
-    for (int start = 0; start < n; start += %(BLOCK)d) {
-        const int m = n - start < %(BLOCK)d ? n - start : %(BLOCK)d;
-        for (int kk = 0; kk < m; ++kk) {
-            const int i = start + kk;
-            const float t0 = c * s_j[3 * i], t1 = c * s_j[3 * i + 1], t2 = c * s_j[3 * i + 2];
-            const float v0 = v[3 * i] + t0, v1 = v[3 * i + 1] + t1, v2 = v[3 * i + 2] + t2;
-            v[3 * i] = v0; v[3 * i + 1] = v1; v[3 * i + 2] = v2;
-            double sh = 0.0;
-            if (y_next) {
-                const float p0 = y_next[3 * i] * v0, p1 = y_next[3 * i + 1] * v1, p2 = y_next[3 * i + 2] * v2;
-                const float q01 = p0 + p1;
-                sh = (double)(q01 + p2);
-            }
-            share[kk] = sh;
-        }
-        add_block(start, m, %(UP)d + j + 1);
-    }
-}
-#endif
-""" % {"COUNT": int(COUNT), "HEAD": int(HEAD), "SLOTS": int(SLOTS), "DOWN": int(DOT_DOWN), "UP": int(DOT_UP), "BLOCK": BLOCK})
-def two_loops_cpu(n: int, diag: wp.array(dtype=float), memory_s: wp.array2d(dtype=wp.vec3),
-                  memory_y: wp.array2d(dtype=wp.vec3), state: wp.array(dtype=wp.int32),
-                  rho: wp.array(dtype=wp.float64), gamma: wp.array(dtype=wp.float64),
-                  dots: wp.array2d(dtype=wp.float64), q: wp.array(dtype=wp.vec3)):
-    """Both loops over particles 0 ... n - 1 in turn: q becomes H q."""
-    ...
-
-
-@wp.kernel
-def two_loops_in_turn(
-    n: int,
-    diag: wp.array(dtype=float),
-    memory_s: wp.array2d(dtype=wp.vec3),
-    memory_y: wp.array2d(dtype=wp.vec3),
-    state: wp.array(dtype=wp.int32),
-    rho: wp.array(dtype=wp.float64),
-    gamma: wp.array(dtype=wp.float64),
-    dots: wp.array2d(dtype=wp.float64),
-    q: wp.array(dtype=wp.vec3),
-):
-    """Both loops on one thread (the CPU's way: there the per-particle launches above run on one
-    thread too, and cost more to launch than to run), adding each particle's share to the row
-    chunk_row gives it in a launch of one chunk, in the same order: the same bits (two_loops_cpu)."""
-    two_loops_cpu(n, diag, memory_s, memory_y, state, rho, gamma, dots, q)
 
 
 @wp.kernel

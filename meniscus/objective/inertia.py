@@ -17,3 +17,9 @@ def inertia_energy(x: wp.vec3, x_pred: wp.vec3, weight: float) -> float:
 @wp.func
 def inertia_gradient(x: wp.vec3, x_pred: wp.vec3, weight: float) -> wp.vec3:
     return weight * (x - x_pred)
+
+
+@wp.func
+def inertia_curvature(weight: float) -> float:
+    """d2/dx2 of the inertia term (the same in every direction): its part of the preconditioner."""
+    return weight
