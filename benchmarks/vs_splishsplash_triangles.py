@@ -49,7 +49,7 @@ def meniscus_over(triangles: int, surface: str, steps: int, folder: Path) -> dic
     setup = time.perf_counter() - t0
     row = time_steps(sim, steps, warmup=3)
     return {"setup_s": round(setup, 3), "ms_per_step": row["ms_per_step"],
-            "simulated_triangles": row["device_triangles"]}
+            "simulated_triangles": sim.solids.device_triangles}
 
 
 def drop_on_cheek() -> Scene:

@@ -244,34 +244,60 @@ def bench(
     device: str = typer.Option("cpu", "--device", help="cpu, cuda or auto."),
     max_particles: int = typer.Option(100_000, "--max-particles", help="Largest case of the particle scaling (up to 1e6)."),
     max_triangles: int = typer.Option(1_000_000, "--max-triangles", help="Largest case of the triangle scaling."),
-    steps: int = typer.Option(5, "--steps", help="Timed steps per case (after warm-up steps)."),
-    only: Optional[str] = typer.Option(None, "--only", help="Run only the cases whose name starts with this "
-                                                          "('droplet', 'teardrops', 'particles', 'triangles')."),
+    steps: int = typer.Option(5, "--steps", help="Timed steps per case (after warm-up steps); with --against, per round."),
+    only: Optional[str] = typer.Option(None, "--only", help="Run only the cases whose name starts with one of these "
+                                                          "comma-separated prefixes ('droplet', 'teardrops', "
+                                                          "'particles', 'triangles', 'teardrops when_moved', ...)."),
     graph: str = typer.Option("auto", "--graph", help="Steps captured as graphs: auto, on or off (simulation.graph)."),
+    threads: Optional[int] = typer.Option(None, "--threads", help="CPU threads (default: one per usable core)."),
+    against: Optional[Path] = typer.Option(None, "--against", help="Another checkout of meniscus: each case is run "
+                                                                   "in both, alternated in one run, and the ratio "
+                                                                   "of their times printed (other / this)."),
+    rounds: int = typer.Option(6, "--rounds", help="With --against: blocks of --steps steps per tree and case."),
     out: Optional[Path] = typer.Option(None, "--out", help="Also write the results to this JSON file."),
 ) -> None:
     """Time a step: the droplet, drops on the teardrops face, and the cost against particle count and
-    against triangle count."""
+    against triangle count; or compare with another checkout (--against)."""
     import json
 
-    from meniscus.bench import run as run_bench
+    from meniscus.bench import BenchError, check_tree, compare, run as run_bench, select, cases
     from meniscus.simulation import resolve_device
 
     if steps < 1:
         fail(f"--steps: expected a number >= 1, got {steps}")
+    if rounds < 1:
+        fail(f"--rounds: expected a number >= 1, got {rounds}")
+    if threads is not None and threads < 1:
+        fail(f"--threads: expected a number >= 1, got {threads}")
     if graph not in ("auto", "on", "off"):
         fail(f"--graph: expected auto, on or off, got {graph!r}")
+    if not select(cases(max_particles, max_triangles), only):
+        fail(f"--only {only!r}: no case's name starts with it (see `meniscus bench --help`)")
     try:
         resolved = resolve_device(device)
-    except SceneError as exc:
+        tree = None if against is None else check_tree(against)
+    except (SceneError, BenchError) as exc:
         fail(str(exc))
 
     def report(row: dict) -> None:
         typer.echo(f"{row['case']:<34} {row['particles']:>8} particles {row['triangles']:>8} triangles "
                    f"{row['ms_per_step']:>9.2f} ms/step {row['ms_per_frame']:>9.1f} ms/frame "
-                   f"{row['particle_steps_per_second']:>10} particle-steps/s  {row['peak_rss_mib']:.0f} MiB")
+                   f"{row['particle_steps_per_second']:>10} particle-steps/s  {row['iterations_per_step']:>5.2f} it/step "
+                   f"{row['peak_rss_mib']:.0f} MiB")
 
-    rows = run_bench(resolved, max_particles, max_triangles, steps, only, report, graph)
+    def report_ratio(row: dict) -> None:
+        typer.echo(f"{row['case']:<34} this {row['this_ms_per_step']:>9.2f} ms/step ({row['this_iterations_per_step']:.2f} it) "
+                   f"other {row['other_ms_per_step']:>9.2f} ms/step ({row['other_iterations_per_step']:.2f} it)  "
+                   f"other/this {row['ratio']:.3f} (rounds {row['round_ratio_min']:.3f}-{row['round_ratio_max']:.3f})")
+
+    if tree is None:
+        rows = run_bench(resolved, max_particles, max_triangles, steps, only, report, graph, threads=threads)
+    else:
+        try:
+            rows = compare(tree, resolved, max_particles, max_triangles, steps, only, report_ratio, graph,
+                           threads=threads, rounds=rounds)
+        except BenchError as exc:
+            fail(str(exc), 1)
     if out is not None:
         out.write_text(json.dumps(rows, indent=2))
 
