@@ -33,9 +33,13 @@ validate: $(STAMP)
 	$(BIN)/python -m validation.cube_to_sphere 60
 	$(BIN)/python -m validation.rayleigh 60
 
+# the suite (meniscus/bench.py); compare with another checkout: make bench AGAINST=/path/to/checkout
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.bench_droplet
+ifdef AGAINST
+	$(BIN)/meniscus bench --only droplet,teardrops --steps 17 --rounds 10 --against $(AGAINST)
+else
 	$(BIN)/meniscus bench --max-triangles 100000
+endif
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
