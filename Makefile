@@ -36,7 +36,7 @@ validate: $(STAMP)
 # the suite (meniscus/bench.py); compare with another checkout: make bench AGAINST=/path/to/checkout
 bench: $(STAMP)
 ifdef AGAINST
-	$(BIN)/meniscus bench --only droplet,teardrops --steps 17 --rounds 10 --against $(AGAINST)
+	$(BIN)/meniscus bench --only droplet,teardrops --steps 17 --rounds 20 --against $(AGAINST)
 else
 	$(BIN)/meniscus bench --max-triangles 100000
 endif
