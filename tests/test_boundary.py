@@ -18,6 +18,7 @@ from meniscus.surface_tables import PSI
 from tests.helpers import H, polynomial, quad_w, radial_mass_table, spline_w
 
 DISTANCES = np.array([1e-3, 0.1, 0.25, 0.5, 0.75, 0.95]) * H
+HALF, GAP = 0.004, 0.3 * H  # the closed pair of boxes of the winding test: half the slab's thickness, the cube's gap
 MAX_HITS = 8
 
 
@@ -82,13 +83,14 @@ def directions(n_mu: int = 240, n_phi: int = 480) -> tuple[np.ndarray, np.ndarra
     return dirs, weights
 
 
-def ray_reference(ss: SolidSet, x: np.ndarray, start_solid: bool = False) -> float:
-    """Volume integral of W over the solid by ray casting; each crossing toggles solid/fluid."""
+def ray_reference(ss: SolidSet, x: np.ndarray, start_solid: bool = False, table=None) -> float:
+    """Volume integral of W (or of the kernel whose radial mass `table` is) over the solid by ray
+    casting; each crossing toggles solid/fluid."""
     dirs, weights = directions()
     hits = wp.zeros((len(dirs), MAX_HITS), dtype=float)
     wp.launch(_ray_hits, len(dirs), [wp.vec3(*x), wp.array(dirs.astype(np.float32), dtype=wp.vec3), ss.mesh.id, H, hits])
     t = hits.numpy().astype(np.float64)
-    r_tab, m_tab = radial_mass_table()
+    r_tab, m_tab = radial_mass_table() if table is None else table
     mass = lambda r: np.interp(r, r_tab, m_tab)  # noqa: E731
     total = np.zeros(len(dirs))
     solid = np.full(len(dirs), start_solid)
@@ -398,3 +400,72 @@ def test_psi_integrals_with_a_wider_support_follow_the_scaling_law():
     np.testing.assert_allclose(psi_wide[:, 3], scale**2 * psi_small[:, 3], rtol=1e-4, atol=1e-4 * np.abs(psi_wide[:, 3]).max())
     np.testing.assert_allclose(psi_wide[:, :3], scale**3 * psi_small[:, :3], rtol=1e-4,
                                atol=1e-4 * np.abs(psi_wide[:, :3]).max())
+
+
+def closed_pair(winding: str) -> SolidSet:
+    """One closed mesh of two boxes, handed to the integrals exactly as wound (no loader in
+    between, so nothing is re-oriented): a slab 0.1 x 0.1 x 0.008 m, thinner than h, and a
+    0.02 m cube 0.3 h above it. "outward": normals out of the boxes (the boxes are the solid);
+    "inward": the same triangles reversed (the solid is everything outside them, as for a
+    container, here one with two cavities)."""
+    import trimesh
+
+    from meniscus.solids import SolidMesh
+
+    slab = trimesh.creation.box(extents=(0.1, 0.1, 2 * HALF))
+    cube = trimesh.creation.box(extents=(0.02, 0.02, 0.02))
+    cube.apply_translation([0.02, 0.02, HALF + GAP + 0.01])
+    both = trimesh.util.concatenate([slab, cube])
+    assert both.is_watertight and both.volume > 0.0  # trimesh winds its boxes outward
+    faces = np.asarray(both.faces) if winding == "outward" else np.asarray(both.faces)[:, ::-1]
+    return SolidSet([SolidMesh("pair", np.asarray(both.vertices), faces, closed=True)], "cpu", simplify=False)
+
+
+def psi_mass_table(n: int = 20001) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative int_0^r Psi(s) s^2 ds for Psi of support H (trapezoid rule), as radial_mass_table for W."""
+    r = np.linspace(0.0, H, n)
+    f = polynomial(PSI, r / H) / H**5 * r**2
+    return r, np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(r))])
+
+
+# Particles on the fluid side for each winding, all within h of a face they see from behind:
+# outside, over the middle of the slab (its far face within reach: the slab is thinner than h),
+# near an edge or a corner (a side face's plane passes beside the particle), in the gap under
+# the cube; inside the slab, near its middle, an edge, a corner, and under the cube (whose bottom
+# face, wound inward, faces away from the particle).
+OUTSIDE_SLAB = np.array([[0.003, -0.002, HALF + 0.1 * H], [0.003, -0.002, HALF + 0.3 * H], [0.003, -0.002, -HALF - 0.6 * H],
+                         [0.05 - 0.3 * H, 0.01, HALF + 0.2 * H], [0.05 + 0.25 * H, 0.01, 0.5 * HALF],
+                         [0.05 + 0.2 * H, 0.05 + 0.3 * H, HALF + 0.1 * H], [0.02, 0.02, HALF + 0.15 * H],
+                         [0.012, 0.027, HALF + 0.2 * H]])
+INSIDE_SLAB = np.array([[0.003, -0.002, 0.0], [0.003, -0.002, 0.6 * HALF], [0.003, -0.002, -0.9 * HALF],
+                        [0.05 - 0.2 * H, 0.01, 0.3 * HALF], [0.05 - 0.1 * H, 0.05 - 0.25 * H, -0.5 * HALF],
+                        [0.02, 0.02, 0.6 * HALF], [0.015, 0.026, 0.8 * HALF]])
+
+
+@pytest.mark.parametrize("winding", ["outward", "inward"])
+def test_closed_mesh_integrals_follow_the_winding_they_are_given(winding):
+    """The integrals themselves, on a closed mesh given with either winding (the loader, which
+    re-orients closed meshes, left out): the solid is the side the normals point away from.
+    Outward, particles outside the box read the share of the kernel inside it; inward, particles
+    inside the box read the share outside it. Phi and the adhesion integral Phi_Psi against the
+    ray-cast volume integrals of W and Psi over that solid (independent of the triangles'
+    orientation: each crossing toggles solid and fluid), and N, N_Psi against central differences
+    of Phi, Phi_Psi. A sign slip for triangles facing away from the particle (the slab's far face,
+    a side face seen from above, the cube's bottom seen from inside the slab) reads the solid on
+    the wrong side and fails here."""
+    ss = closed_pair(winding)
+    pts = OUTSIDE_SLAB if winding == "outward" else INSIDE_SLAB
+    (w, psi) = integrals(ss, pts)
+    phi_ref = np.array([ray_reference(ss, p) for p in pts])
+    psi_ref = np.array([ray_reference(ss, p, table=psi_mass_table()) for p in pts])
+    assert phi_ref.min() > 0.01 and np.abs(psi_ref).min() > 0.01 * np.abs(psi_ref).max()  # every particle in reach
+    assert np.abs(w[:, 3] - phi_ref).max() < 1e-3, (w[:, 3], phi_ref)
+    assert np.abs(psi[:, 3] - psi_ref).max() < 2e-3 * np.abs(psi_ref).max(), (psi[:, 3], psi_ref)
+    eps = 1e-3 * H
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = eps
+        (wp_, pp), (wm, pm) = integrals(ss, pts + e), integrals(ss, pts - e)
+        assert np.allclose(-w[:, k], (wp_[:, 3] - wm[:, 3]) / (2 * eps), atol=0.02 / H, rtol=2e-2), k
+        scale = np.abs(psi[:, :3]).max()
+        assert np.allclose(-psi[:, k], (pp[:, 3] - pm[:, 3]) / (2 * eps), atol=0.02 * scale, rtol=2e-2), k

@@ -52,6 +52,9 @@ def test_open_shell_holds_a_drop_on_either_side():
 
 
 def test_closed_mesh_orientation_does_not_matter(tmp_path):
+    """The loader re-orients a closed mesh stored inside-out, so both files give the same run. The
+    integrals' own handling of either winding is tests/test_boundary.py's
+    test_closed_mesh_integrals_follow_the_winding_they_are_given."""
     box = trimesh.creation.box(extents=(0.1, 0.1, 0.02))
     box.export(tmp_path / "out.stl")
     box.invert()
