@@ -88,12 +88,35 @@ class Solver:
 
     def _device_step(self) -> None:
         """Everything of a step after the host's part: launches only, the same ones for the same key."""
-        s, m, o = self._state, self.model, self.objective
+        s = self._state
+        self.predict(s)
+        self.pair_lists(s)
+        self.descend(s)
+        self.update(s)
+
+    def predict(self, s: State) -> None:
+        """x*, the descent's start and each particle's trust radius (time_step.predict)."""
+        m, o = self.model, self.objective
+        trust = m.params.trust
+        self.launch(time_step.predict, s.count,
+                    [s.x, s.v, self.x_start, o.x_pred, m.gravity, m.dt, m.solid_params, m.gap, s.correction, trust,
+                     m.trust_min, self.carry, trust + m.gap, self.clear, self.trust_radius, m.solid_reach,
+                     o.solid_far])
+
+    def pair_lists(self, s: State) -> None:
+        """The neighbour lists for x* (kept from the last step where they still hold), trimmed to the
+        pairs that can come within the supports while each particle stays in its trust radius."""
+        self.neighbors.refresh(self.objective.x_pred, s.count, self.trust_radius)
+        self.neighbors.trim(self.objective.x_pred, self.trust_radius, s.count)
+
+    def descend(self, s: State) -> None:
+        """x becomes the minimiser of the objective within the trust region, out of the solids."""
+        self.minimizer.descend(self.objective, s.x, self.objective.x_pred, self.trust_radius, self.clear)
+
+    def update(self, s: State) -> None:
+        """Velocities from the step's motion, viscosity, statistics, health and wetness."""
+        m, o = self.model, self.objective
         n = s.count
-        self._predict(s)
-        self.neighbors.refresh(o.x_pred, n, self.trust_radius)
-        self.neighbors.trim(o.x_pred, self.trust_radius, n)
-        self.minimizer.descend(o, s.x, o.x_pred, self.trust_radius, self.clear)
         self.launch(time_step.store_correction, n, [s.x, o.x_pred, s.correction], light=True)
         self.launch(time_step.update_velocity, n, [self.x_start, s.x, 1.0 / m.dt, s.v], light=True)
         self.launch(time_step.remove_momentum_residual, n, [s.v, self.minimizer.residual, m.dt / (n * m.particle_mass)],
@@ -109,15 +132,6 @@ class Solver:
         if self.wet:
             self.wet.dry()
             self.wet.touch(s.x, n)
-
-    def _predict(self, s: State) -> None:
-        """x*, the descent's start and each particle's trust radius (time_step.predict)."""
-        m, o = self.model, self.objective
-        trust = m.params.trust
-        self.launch(time_step.predict, s.count,
-                    [s.x, s.v, self.x_start, o.x_pred, m.gravity, m.dt, m.solid_params, m.gap, s.correction, trust,
-                     m.trust_min, self.carry, trust + m.gap, self.clear, self.trust_radius, m.solid_reach,
-                     o.solid_far])
 
     # --- between steps -------------------------------------------------------------------
     def end_frame(self, state: State) -> None:

@@ -5,7 +5,8 @@ import warp as wp
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
-from meniscus.solver import SolidParams, constrained_move
+from meniscus.collision import constrained_move
+from meniscus.params import SolidParams
 
 
 def test_fast_particles_stay_on_their_side_of_a_two_triangle_shell():
@@ -57,7 +58,7 @@ def test_moves_into_a_box_corner_stay_inside():
         "solid": [{"shape": "box", "size": [0.05, 0.05, 0.1], "translation": [0.0, 0.0, 0.05], "container": True}],
     })
     sim = Simulation(scene, threads=1)
-    gap = sim.gap
+    gap = sim.model.gap
     rng = np.random.default_rng(3)
     n = 20000
     starts = np.column_stack([-0.025 + rng.uniform(1e-8, 2 * gap, n), rng.uniform(-0.02, 0.02, n),
@@ -66,7 +67,7 @@ def test_moves_into_a_box_corner_stay_inside():
     # the move that escaped in a run: it hits the floor exactly on the edge with the wall
     starts[0], ends[0] = [-2.4999782e-02, 1.7010424e-02, 4.9999999e-06], [-2.4999965e-02, 1.7010411e-02, 8.1030794e-07]
     out = wp.zeros(n, dtype=wp.vec3, device="cpu")
-    wp.launch(_moves_in_corner, n, [sim.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
+    wp.launch(_moves_in_corner, n, [sim.model.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
                                     wp.array(ends, dtype=wp.vec3, device="cpu"), gap, out], device="cpu")
     x = out.numpy()
     assert np.all(x[:, 0] > -0.025) and np.all(x[:, 2] > 0.0), (x[:, 0].min(), x[:, 2].min())
@@ -92,7 +93,7 @@ def test_grazing_moves_keep_the_gap_and_a_steep_one_then_stays_out():
     scene = Scene.from_dict({"fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.02], "radius": 0.005}],
                              "solid": [{"shape": "plane", "size": [0.3, 0.3]}]})
     sim = Simulation(scene, threads=1)
-    gap = sim.gap
+    gap = sim.model.gap
     rng = np.random.default_rng(5)
     n, m = 200, 1000
     starts = np.column_stack([rng.uniform(-0.05, 0.05, (n, 2)), np.full(n, 2 * gap)]).astype(np.float32)
@@ -100,7 +101,7 @@ def test_grazing_moves_keep_the_gap_and_a_steep_one_then_stays_out():
     steps = np.stack([1e-5 * np.cos(angle), 1e-5 * np.sin(angle), np.full((n, m), -2e-8)], axis=-1)
     steps[:, -1] = [0.0, 0.0, -1e-6]  # then straight down by 0.2 gap
     lowest, out = wp.zeros(n, dtype=float, device="cpu"), wp.zeros(n, dtype=wp.vec3, device="cpu")
-    wp.launch(_grazing_walk, n, [sim.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
+    wp.launch(_grazing_walk, n, [sim.model.solid_params, wp.array(starts, dtype=wp.vec3, device="cpu"),
                                  wp.array(steps.astype(np.float32), dtype=wp.vec3, device="cpu"), gap, lowest, out],
               device="cpu")
     assert lowest.numpy().min() > 0.99 * gap, lowest.numpy().min() / gap
@@ -112,7 +113,7 @@ def _predict_by_collision_tests(solids: SolidParams, x: wp.array(dtype=wp.vec3),
                                 correction: wp.array(dtype=wp.vec3), dt: float, gap: float, trust: float,
                                 reach: float, x_pred: wp.array(dtype=wp.vec3), x_out: wp.array(dtype=wp.vec3),
                                 clear: wp.array(dtype=wp.int32)):
-    """What solver.predict gives with every move tested (no gravity, nothing carried)."""
+    """What time_step.predict gives with every move tested (no gravity, nothing carried)."""
     i = wp.tid()
     xp = constrained_move(x[i], x[i] + dt * v[i], solids, gap)
     x_pred[i] = xp
@@ -124,18 +125,18 @@ def _predict_by_collision_tests(solids: SolidParams, x: wp.array(dtype=wp.vec3),
 
 
 def test_prediction_skips_collision_tests_only_where_they_find_nothing():
-    """solver.predict takes a particle's moves untested where one query finds no triangle within
+    """time_step.predict takes a particle's moves untested where one query finds no triangle within
     their reach: the same bits as testing them, for particles from inside the gap of a sphere's
     surface to four trust radii off it, moving towards it, away and along, with corrections up to twice the
     trust radius."""
-    from meniscus import solver as K
+    from meniscus import time_step
 
     scene = Scene.from_dict({
         "fluid": [{"shape": "box", "center": [0.0, 0.0, 0.08], "size": [0.01, 0.01, 0.01]}],
         "solid": [{"shape": "sphere", "radius": 0.03}],
     })
     sim = Simulation(scene, threads=1)
-    gap, trust = sim.gap, sim.params.trust
+    gap, trust = sim.model.gap, sim.params.trust
     rng = np.random.default_rng(5)
     n = 4096
     direction = rng.normal(size=(n, 3))
@@ -150,13 +151,13 @@ def test_prediction_skips_collision_tests_only_where_they_find_nothing():
               for name, a in (("x", x), ("v", v), ("correction", correction))}
     x_pred, x_out = (wp.zeros(n, dtype=wp.vec3, device="cpu") for _ in range(2))
     clear = wp.zeros(n, dtype=wp.int32, device="cpu")
-    wp.launch(_predict_by_collision_tests, n, [sim.solid_params, arrays["x"], arrays["v"], arrays["correction"], sim.dt,
+    wp.launch(_predict_by_collision_tests, n, [sim.model.solid_params, arrays["x"], arrays["v"], arrays["correction"], sim.dt,
                                                gap, trust, reach, x_pred, x_out, clear], device="cpu")
     x_in = wp.clone(arrays["x"])
     got_pred, got_clear = wp.zeros_like(x_pred), wp.zeros_like(clear)
     radii = wp.zeros(n, dtype=float, device="cpu")
-    wp.launch(K.predict, n, [x_in, arrays["v"], wp.zeros_like(x_pred), got_pred, wp.vec3(0.0, 0.0, 0.0), sim.dt,
-                             sim.solid_params, gap, arrays["correction"], 1.0, trust, trust / 4.0, wp.zeros_like(x_pred),
+    wp.launch(time_step.predict, n, [x_in, arrays["v"], wp.zeros_like(x_pred), got_pred, wp.vec3(0.0, 0.0, 0.0), sim.dt,
+                             sim.model.solid_params, gap, arrays["correction"], trust, trust / 4.0, wp.zeros_like(x_pred),
                              reach, got_clear, radii, 0.0, wp.zeros_like(got_clear), 1, 0], device="cpu")
     untested = np.linalg.norm(x, axis=1) - 0.03 > 1.01 * (sim.dt * np.linalg.norm(v, axis=1) + reach) + 1e-6
     assert 0.2 < untested.mean() < 0.9  # both ways taken

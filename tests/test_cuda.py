@@ -14,7 +14,7 @@ import warp as wp
 
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
-from meniscus.warp_start import init_warp
+from meniscus.backend.warp_start import init_warp
 
 init_warp()
 GPU = "cuda:0"

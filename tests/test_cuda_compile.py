@@ -12,7 +12,7 @@ import pytest
 import warp as wp
 
 import meniscus
-from meniscus.warp_start import init_warp
+from meniscus.backend.warp_start import init_warp
 
 init_warp()
 NVRTC_ARCHS = getattr(getattr(wp._src.context, "runtime", None), "nvrtc_supported_archs", set())  # Warp 1.20
@@ -33,6 +33,7 @@ def test_every_module_compiles_for_cuda(tmp_path: Path):
     arch = 90 if 90 in NVRTC_ARCHS else max(NVRTC_ARCHS)
     modules = modules_with_kernels()
     names = {m.__name__ for m in modules}
-    assert {"meniscus.solver", "meniscus.pair_passes", "meniscus.neighbors", "meniscus.parallel"} <= names
+    assert {"meniscus.time_step", "meniscus.objective.total", "meniscus.objective.pair_sums", "meniscus.minimize.line_search",
+            "meniscus.minimize.lbfgs", "meniscus.backend.cpu_recursion", "meniscus.neighbors", "meniscus.backend.parallel"} <= names
     for module in modules:
         assert wp.compile_aot_module(module, arch=arch, module_dir=tmp_path, use_ptx=True), module.__name__

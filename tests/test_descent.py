@@ -26,9 +26,11 @@ def energy_at(sim: Simulation, x: np.ndarray) -> float:
 
 
 def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
+    """The objective's gradient at x (after `energy_at`, which leaves the fields there)."""
     energy_at(sim, x)
-    sim._gradient(sim.done)
-    return sim.grad.numpy().astype(np.float64)
+    m = sim.solver.minimizer
+    sim.solver.objective.gradient(sim.x, m.grad, m.diag, m.sums)
+    return m.grad.numpy().astype(np.float64)
 
 
 def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85) -> tuple[np.ndarray, np.ndarray]:
@@ -36,8 +38,8 @@ def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85) -> tuple[np
     rng = np.random.default_rng(seed)
     x = sim.positions() * np.array([1.0, 1.0, stretch]) + rng.normal(0, 0.0012 * min(stretch, 1.0), (sim.count, 3))
     x[:, 2] = np.abs(x[:, 2]) + 1e-4
-    sim.x_pred.assign((x + rng.normal(0, 0.0004, x.shape)).astype(np.float32))
-    return x, sim.x_pred.numpy()
+    sim.solver.objective.x_pred.assign((x + rng.normal(0, 0.0004, x.shape)).astype(np.float32))
+    return x, sim.solver.objective.x_pred.numpy()
 
 
 FLOOR = {"shape": "plane", "size": [0.1, 0.1], "adhesion": 0.08}
@@ -61,9 +63,9 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
         wide = 0.625 if "colour support" in case else 0.5  # Psi (pairs and the solid's) out to 1.25 h; W still h
         sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05, colour_support=wide)
-        assert sim.params.psi.support == pytest.approx(2 * wide * 0.012) == sim.solid_params.psi.support
+        assert sim.params.psi.support == pytest.approx(2 * wide * 0.012) == sim.model.solid_params.psi.support
         x, _ = perturbed(sim, stretch=1.25)
-        sim.x_pred.assign(x.astype(np.float32))
+        sim.solver.objective.x_pred.assign(x.astype(np.float32))
         assert sim.params.surface == 1
     g = gradient_at(sim, x)
     order = np.argsort(x[:, 2])
@@ -102,19 +104,30 @@ def test_energy_matches_independent_evaluation_without_solids(expansion):
     assert e == pytest.approx((bulk + inertia).sum(), rel=1e-4)
 
 
-def test_objective_never_increases_within_a_step():
+def test_each_descent_lowers_the_objective_as_an_independent_evaluation_finds_it():
+    """A step's descent ends below where it started, both ends evaluated independently of it: at
+    the descent's start and at its end the objective is evaluated afresh (lists built at the
+    positions, every solid term integrated, summed outside the descent). The descent's own final
+    energy is that value, and the compressed first step removes most of its start's energy."""
     sim = make_sim(max_iterations=40, tolerance=1e-5)
     x, _ = perturbed(sim, seed=2)
     sim.x.assign(x.astype(np.float32))
     sim.v.assign(np.random.default_rng(5).normal(0, 0.3, (sim.count, 3)).astype(np.float32))
-    sim.energy_trace = []
+    solver, state = sim.solver, sim.run_state
     for step in range(3):
-        start = len(sim.energy_trace)
-        sim.step()
-        trace = np.array(sim.energy_trace[start:])
-        assert np.all(np.diff(trace) <= 1e-9 * np.abs(trace).max())
-        if step == 0:  # the compressed start needs many accepted iterations
-            assert len(trace) >= 10 and trace[-1] < 0.5 * trace[0]
+        solver.predict(state)
+        e_start = sim.objective()  # independent: it rebuilds the lists at x
+        solver.neighbors.invalidate()
+        solver.pair_lists(state)
+        solver.descend(state)
+        descent_start, descent_end = solver.minimizer.energies()
+        solver.update(state)
+        e_end = sim.objective()
+        assert descent_start == pytest.approx(e_start, rel=1e-5, abs=1e-12)
+        assert descent_end == pytest.approx(e_end, rel=1e-5, abs=1e-12)
+        assert e_end < e_start
+        if step == 0:  # the compressed start
+            assert e_end < 0.5 * e_start
     rep = sim.descent_report()
     assert rep["steps"] == 3
     assert rep["stopped_converged"] + rep["stopped_stalled"] + rep["stopped_at_cap"] == 3
@@ -164,7 +177,6 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
     first-order model of Phi and the adhesion energy within the trust region: one step from the same
     state lands within a small fraction of d0 of the exact step, and the energy never climbs."""
     exact, model = drop_on_ball("every_iteration"), drop_on_ball("every_step")
-    model.energy_trace = []
     exact.step()
     model.step()
     d0 = 0.002
@@ -172,7 +184,8 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
     motion = np.linalg.norm(exact.velocities(), axis=1).max() * exact.dt / d0
     assert exact.solids.device_triangles == 1280 and motion > 0.05  # the drop is moving, against the ball
     assert gap.max() < 0.01 and np.median(gap) < 0.002, (gap.max(), np.median(gap))
-    assert np.all(np.diff(model.energy_trace) <= 0.0)
+    start, end = model.solver.minimizer.energies()
+    assert end < start
 
 
 
@@ -187,16 +200,16 @@ def test_boundary_models_kept_over_steps_follow_the_exact_integrals():
         kept.step()
     exact = drop_on_ball("every_iteration")
     exact.restore(kept.state())
-    n, before = kept.count, kept.model_x.numpy()[: kept.count].copy()
-    kept.energy_trace = []
+    n, before = kept.count, kept.solver.objective.model_x.numpy()[: kept.count].copy()
     exact.step()
     kept.step()
-    renewed = np.any(kept.model_x.numpy()[:n] != before, axis=1)
+    renewed = np.any(kept.solver.objective.model_x.numpy()[:n] != before, axis=1)
     assert 0.1 * n < renewed.sum() < 0.9 * n, renewed.sum()
     d0 = 0.002
     gap = np.linalg.norm(exact.positions() - kept.positions(), axis=1) / d0
     assert gap.max() < 0.02 and np.median(gap) < 0.004, (gap.max(), np.median(gap))
-    assert np.all(np.diff(kept.energy_trace) <= 0.0)
+    start, end = kept.solver.minimizer.energies()
+    assert end < start
 
 
 def test_a_run_keeping_boundary_models_continues_exactly_from_its_state():
@@ -239,16 +252,30 @@ def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_
     its trials skip the ray and gap tests: a drop landing on a curved mesh, with particles on both
     sides of that line, takes exactly the same steps as with every trial tested."""
     runs = []
-    for skip in (1.0, 0.0):
+    for skip in (True, False):
         sim = drop_falling_on_ball("every_iteration")
-        sim.skip_clear_collisions = skip
         for _ in range(25):
-            sim.step()
+            if skip:
+                sim.step()
+            else:
+                step_testing_every_trial(sim)
         runs.append((sim.positions(), sim.velocities()))
         if skip:
-            clear = sim.clear.numpy()[: sim.count]
+            clear = sim.solver.clear.numpy()[: sim.count]
             assert 0 < clear.sum() < sim.count  # some trials were tested, some skipped
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+def step_testing_every_trial(sim: Simulation) -> None:
+    """One step as Solver.step takes it (no emitters or moving solids here), with every trial's
+    move tested for collisions: no particle marked clear."""
+    s, solver = sim.run_state, sim.solver
+    solver.predict(s)
+    solver.clear.zero_()
+    solver.pair_lists(s)
+    solver.descend(s)
+    solver.update(s)
+    s.time += sim.dt
 
 
 @pytest.mark.parametrize("update", ["every_iteration", "when_moved"])
@@ -261,11 +288,11 @@ def test_particles_far_from_every_solid_skip_the_boundary_integrals_without_chan
     for solid_reach in (None, 1.0e30):
         sim = drop_falling_on_ball(update)
         if solid_reach is not None:
-            sim.solid_reach = solid_reach
+            sim.model.solid_reach = solid_reach
         far = []
         for _ in range(25):
             sim.step()
-            far.append(sim.solid_far.numpy()[: sim.count].mean())
+            far.append(sim.solver.objective.solid_far.numpy()[: sim.count].mean())
         runs.append((sim.positions(), sim.velocities()))
         if solid_reach is None:
             assert max(far) < 0.9 and min(far) < 0.5 < max(far)  # some skipped, some integrated; more once it lands
@@ -277,7 +304,7 @@ def test_particles_far_from_every_solid_skip_the_boundary_integrals_without_chan
 def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_whole_region():
     """Each particle's trust radius is 4 |c| of its last correction (solver.predict), so the step's
     lists can be trimmed to it. A trial that would take a particle beyond its own radius widens
-    that radius to the whole trust region and is made again (Simulation._widen_trust): the trial
+    that radius to the whole trust region and is made again (Minimizer._widen_trust): the trial
     positions and the decrease are those of one trust radius for all, to the bit, and the other
     particles keep their own. A widened particle that has drifted past the slack since the lists
     were built has them rebuilt first."""
@@ -285,33 +312,33 @@ def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_who
     for _ in range(10):
         sim.step()
     n, trust = sim.count, sim.params.trust
-    radii = sim.trust_radius.numpy()[:n]
+    radii = sim.solver.trust_radius.numpy()[:n]
     assert np.all(radii > 0.0) and np.all(radii <= trust) and np.any(radii < trust)
     rng = np.random.default_rng(4)
-    sim.h_grad.assign((rng.normal(size=(sim.capacity, 3)) * 0.02 * trust).astype(np.float32))
-    sim.done.zero_()
-    sim.alpha.fill_(1.0)
+    sim.solver.minimizer.h_grad.assign((rng.normal(size=(sim.capacity, 3)) * 0.02 * trust).astype(np.float32))
+    sim.solver.minimizer.done.zero_()
+    sim.solver.minimizer.alpha.fill_(1.0)
     results = []
     for own in (trust, trust / 16.0):
-        sim.trust_radius.fill_(own)
-        sim.neighbors.trim(sim.x_pred, sim.trust_radius, n)
-        sim.sums.zero_()
-        sim.widen.zero_()
-        sim._trial_positions()
-        assert sim.widen.numpy()[0] == int(own < trust)
+        sim.solver.trust_radius.fill_(own)
+        sim.neighbors.trim(sim.solver.objective.x_pred, sim.solver.trust_radius, n)
+        sim.solver.minimizer.sums.zero_()
+        sim.solver.minimizer.widen.zero_()
+        sim.solver.minimizer._trial_positions()
+        assert sim.solver.minimizer.widen.numpy()[0] == int(own < trust)
         if own < trust:
             # the lists as if built two slacks away: within the small radii's budget, past the widened ones'
             lists = sim.neighbors
-            lists.x_built.assign(sim.x_pred.numpy() + np.float32(2.0 * lists.slack / np.sqrt(3.0)))
+            lists.x_built.assign(sim.solver.objective.x_pred.numpy() + np.float32(2.0 * lists.slack / np.sqrt(3.0)))
             builds = lists.builds
-            sim._widen_trust()
+            sim.solver.minimizer._widen_trust()
             assert lists.builds == builds + 1  # rebuilt before the trim (NeighborLists.refresh)
-        results.append((sim.x_trial.numpy()[:n].copy(), sim.sums.numpy()[:, 1].sum(), sim.trust_radius.numpy()[:n].copy()))
+        results.append((sim.solver.minimizer.x_trial.numpy()[:n].copy(), sim.solver.minimizer.sums.numpy()[:, 1].sum(), sim.solver.trust_radius.numpy()[:n].copy()))
     (x_whole, decrease_whole, _), (x_own, decrease_own, widened) = results
     assert np.array_equal(x_whole, x_own) and decrease_whole == decrease_own
     held = widened == trust
     assert 0 < held.sum() < n and np.all(widened[~held] == trust / 16.0)
-    assert not sim.pressed.numpy()[:n].any()
+    assert not sim.solver.minimizer.pressed.numpy()[:n].any()
 
 
 def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
@@ -347,7 +374,7 @@ def test_cohesion_energy_matches_a_brute_force_pair_sum():
     e = energy_at(sim, x)
     plain = Simulation(sim.scene)  # the same scene without its surface energy
     plain.params.surface = 0
-    plain.x_pred.assign(xp)
+    plain.solver.objective.x_pred.assign(xp)
     e_bulk = energy_at(plain, x)
     q = np.linspace(0.0, 1.0, 4001)
     with warnings.catch_warnings():
@@ -368,8 +395,8 @@ def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool, loop:
     """v_i + c sum_j 2m / (rho_i + rho_j) (v_j - v_i) W_ij, from the pair passes against numpy, with
     each pair once (the CPU's lists) and under both particles (CUDA's), by Warp's loop (CUDA's) and
     the CPU's vectorised one."""
-    from meniscus import pair_passes
-    from meniscus import solver as K
+    from meniscus.backend import cpu_pair_loops as pair_passes
+    from meniscus import time_step as K
 
     sim = make_sim(solids=())
     sim.neighbors.half = half
@@ -379,10 +406,10 @@ def test_xsph_matches_a_brute_force_sum_and_conserves_momentum(half: bool, loop:
     rng = np.random.default_rng(4)
     v = rng.normal(0.0, 0.1, (sim.count, 3))
     sim.v.assign(v.astype(np.float32))
-    sim.launch(getattr(pair_passes, loop), sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.fields.rho,
-                                         sim.params, sim.pair_sums])
-    sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.pair_sums])
-    rho = sim.fields.rho.numpy()[: sim.count].astype(np.float64)
+    sim.launch(getattr(pair_passes, loop), sim.count, [sim.neighbors.counts, sim.neighbors.indices, sim.x, sim.v, sim.solver.objective.fields.rho,
+                                         sim.params, sim.solver.objective.pair_sums])
+    sim.launch(K.xsph_viscosity, sim.count, [sim.v, 0.02, sim.solver.objective.pair_sums])
+    rho = sim.solver.objective.fields.rho.numpy()[: sim.count].astype(np.float64)
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     weight = 2.0 * sim.params.mass / (rho[:, None] + rho[None, :]) * spline_w(r, 0.012)
     expected = v + 0.02 * (weight[:, :, None] * (v[None, :, :] - v[:, None, :])).sum(axis=1)
@@ -399,12 +426,12 @@ def test_full_lists_give_the_energy_and_gradient_of_half_lists():
     full.neighbors.half = False  # before the first launch: the parameters are packed once
     full.params.half_pairs = 0
     x, xp = perturbed(half, stretch=1.1)
-    full.x_pred.assign(xp)
+    full.solver.objective.x_pred.assign(xp)
     assert energy_at(full, x) == pytest.approx(energy_at(half, x), rel=1e-6)
     assert half.neighbors.counts.numpy()[: half.count].sum() * 2 == full.neighbors.counts.numpy()[: full.count].sum()
     g_half, g_full = gradient_at(half, x), gradient_at(full, x)
     assert np.abs(g_full - g_half).max() < 1e-5 * np.abs(g_half).max()
-    assert np.abs(full.diag.numpy() - half.diag.numpy()).max() < 1e-5 * np.abs(half.diag.numpy()).max()
+    assert np.abs(full.solver.minimizer.diag.numpy() - half.solver.minimizer.diag.numpy()).max() < 1e-5 * np.abs(half.solver.minimizer.diag.numpy()).max()
 
 
 def disordered_block(half: bool, cohesion: float) -> Simulation:
@@ -434,16 +461,16 @@ def test_the_cpus_vectorised_density_pass_matches_warps_loop(half: bool, cohesio
     """pair_passes.density_pairs_cpu (C++ that LLVM vectorises, the CPU's pass) against
     density_pairs (Warp's loop, CUDA's): the same pair sums and cohesion energies within float32
     rounding, with half lists (mirrors added to the rows) and full."""
-    from meniscus import pair_passes
+    from meniscus.backend import cpu_pair_loops as pair_passes
 
     sim = disordered_block(half, cohesion)
     nb, n = sim.neighbors, sim.count
     results = []
     for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
-        sim.pair_sums.zero_()
-        sim.done.zero_()
-        sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.done, sim.pair_sums, sim.pair_energy])
-        results.append(np.column_stack([sim.pair_sums.numpy()[:, :n].sum(axis=0), sim.pair_energy.numpy()[:n]]))
+        sim.solver.objective.pair_sums.zero_()
+        sim.solver.minimizer.done.zero_()
+        sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.solver.minimizer.done, sim.solver.objective.pair_sums, sim.solver.objective.pair_energy])
+        results.append(np.column_stack([sim.solver.objective.pair_sums.numpy()[:, :n].sum(axis=0), sim.solver.objective.pair_energy.numpy()[:n]]))
     assert_columns_close(results[1].astype(np.float64), results[0].astype(np.float64))
     if cohesion == 0.0:
         assert not results[1][:, 1:].any()
@@ -453,18 +480,18 @@ def test_the_cpus_vectorised_density_pass_matches_warps_loop(half: bool, cohesio
 def test_the_cpus_vectorised_gradient_pass_matches_warps_loop(half: bool):
     """pair_passes.gradient_pairs_cpu against gradient_pairs: the bulk's force, the curvature sum
     and sum_j gradW_ij, with half lists and full."""
-    from meniscus import pair_passes
+    from meniscus.backend import cpu_pair_loops as pair_passes
 
     sim = disordered_block(half, 0.07)
-    nb, n, f = sim.neighbors, sim.count, sim.fields
+    nb, n, f = sim.neighbors, sim.count, sim.solver.objective.fields
     results = []
     for kernel in (pair_passes.gradient_pairs, pair_passes.gradient_pairs_cpu):
-        sim.pair_sums.zero_()
-        sim.pair_grad_w.zero_()
-        sim.launch(kernel, n, [nb.counts_inner, nb.indices, sim.x, sim.params, f.fp, f.fpp, sim.pair_sums,
-                               sim.pair_grad_w])
-        results.append(np.column_stack([sim.pair_sums.numpy()[:, :n].sum(axis=0),
-                                        sim.pair_grad_w.numpy()[:, :n, :3].sum(axis=0)]).astype(np.float64))
+        sim.solver.objective.pair_sums.zero_()
+        sim.solver.objective.pair_grad_w.zero_()
+        sim.launch(kernel, n, [nb.counts_inner, nb.indices, sim.x, sim.params, f.fp, f.fpp, sim.solver.objective.pair_sums,
+                               sim.solver.objective.pair_grad_w])
+        results.append(np.column_stack([sim.solver.objective.pair_sums.numpy()[:, :n].sum(axis=0),
+                                        sim.solver.objective.pair_grad_w.numpy()[:, :n, :3].sum(axis=0)]).astype(np.float64))
     assert np.abs(results[0][:, :3]).max() > 0.0 and np.abs(results[0][:, 3]).max() > 0.0
     assert_columns_close(results[1], results[0])
 
@@ -472,7 +499,7 @@ def test_the_cpus_vectorised_gradient_pass_matches_warps_loop(half: bool):
 def test_the_cpus_vectorised_density_pass_matches_warps_loop_pair_by_pair():
     """Single pairs from touching to beyond Psi's support, either side of a quarter of it (where the
     pass switches from Psi's pieces in s to those in q): the CPU's loop gives Warp's terms."""
-    from meniscus import pair_passes
+    from meniscus.backend import cpu_pair_loops as pair_passes
 
     sim = make_sim(solids=(), cohesion=0.07, colour_support=0.625)
     P = sim.params

@@ -10,7 +10,8 @@ import pytest
 from meniscus.emitters import OVERLAP, disc_lattice
 from meniscus.io.ply import read_mesh
 from meniscus.scene import Scene, SceneError
-from meniscus.simulation import FAR, Simulation
+from meniscus.objective.evaluate import FAR
+from meniscus.simulation import Simulation
 
 D0 = 0.002
 
@@ -147,25 +148,25 @@ def test_boundary_models_kept_over_steps_stay_each_particles_own():
     by an emitter has no model until its first step records one, and a sink's packing of the
     survivors into other slots makes every model be recorded anew. So each particle's model lies
     within MODEL_REACH of the trust radius of its step's start, and so within that plus the trust
-    region both ways of where the particle ends the step; particles far from the plane (solver.predict's
+    region both ways of where the particle ends the step; particles far from the plane (time_step.predict's
     solid_far) have no boundary terms and record none."""
     plane = {"shape": "plane", "size": [0.04, 0.04], "translation": [0.0, 0.0, 0.03], "contact_angle": 90.0}
     strip = {"shape": "box", "center": [0.005, 0.0, 0.03], "size": [0.006, 0.1, 0.02], "remove": "inside"}
     sim = Simulation(scene({"speed": 0.5}, solid=[plane], sink=[strip],
                            solver={"boundary_update": "when_moved"}))
-    trust, reach = sim.params.trust, sim.solid_params.model_reach
+    trust, reach = sim.params.trust, sim.model.solid_params.model_reach
     drains = 0
     seen = np.zeros(2, int)  # particles near the plane, and far
     for _ in range(8):
         removed = sim.sources.nozzles[0].emitted - sim.count
         sim.advance(1)
-        records = sim.model_x.numpy()[: sim.count]
+        records = sim.solver.objective.model_x.numpy()[: sim.count]
         if sim.sources.nozzles[0].emitted - sim.count > removed:  # the frame ended with the sink packing
             drains += 1
             assert np.all(records == FAR)
             sim.step()
-            records = sim.model_x.numpy()[: sim.count]
-        near = sim.solid_far.numpy()[: sim.count] == 0  # the others have no boundary terms: nothing recorded
+            records = sim.solver.objective.model_x.numpy()[: sim.count]
+        near = sim.solver.objective.solid_far.numpy()[: sim.count] == 0  # the others have no boundary terms: nothing recorded
         seen += near.sum(), (~near).sum()
         records = records[near]
         assert np.all(records != FAR)

@@ -18,7 +18,7 @@ def slab_energy(side: int, layers: int, expansion: float) -> tuple[float, int]:
     sim = Simulation(Scene.from_dict({"simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
                                       "solver": {"expansion_stiffness": expansion},
                                       "fluid": [{"shape": "box", "size": size}]}))
-    sim.x_pred.assign(sim.x)
+    sim.solver.objective.x_pred.assign(sim.x)
     return sim.objective(), sim.count
 
 

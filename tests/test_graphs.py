@@ -1,4 +1,4 @@
-"""Captured steps (meniscus.graphs): a replayed graph gives the same bits as the eager step.
+"""Captured steps (meniscus.backend.graphs): a replayed graph gives the same bits as the eager step.
 
 Warp captures and replays graphs on the CPU too, through the same capture_while / capture_if
 calls that become conditional nodes on CUDA, so these run the code path CUDA uses."""
@@ -71,12 +71,14 @@ def test_a_replay_whose_helper_sleeps_or_is_captured_again_gives_the_same_bits(m
     """A helper that sleeps when the graph gives it a share leaves the share to the caller
     (parallel.finish_share), and graphs captured anew with the choices learned meanwhile
     (graphs.REPLAYS_SHARED) change no bit."""
-    from meniscus import graphs as graph_module
+    from meniscus.backend import graphs as graph_module
+    from meniscus.backend import parallel
 
     monkeypatch.setattr(graph_module, "REPLAYS_SHARED", 5)
     eager = run(busy_scene("off"), 4)
+    monkeypatch.setattr(parallel, "default_threads", lambda: 1)  # more threads than cores: helpers never spin
     sim = Simulation(busy_scene("auto"))
-    sim.launch.spin(False)  # the helper sleeps as soon as it has no share
+    assert sim.launch.crew.turns == 0  # the helper sleeps as soon as it has no share
     monkeypatch.setattr(type(sim.launch.crew), "rouse", lambda self: None)  # and nothing wakes it for a replay
     sim.advance(4)
     assert sim.graphs.captures > 2

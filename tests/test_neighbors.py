@@ -7,7 +7,7 @@ import pytest
 import warp as wp
 
 from meniscus.neighbors import NeighborLists
-from meniscus.parallel import Launcher
+from meniscus.backend.parallel import Launcher
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 

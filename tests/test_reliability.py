@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import warp as wp
 
+from meniscus.backend.parallel import chunk_item
 from meniscus.health import SimulationUnstable
 from meniscus.io.ply import read_particles
 from meniscus.scene import Scene
@@ -134,7 +136,7 @@ def test_resolving_a_resolved_scene_changes_nothing(drop: Path):
 
 
 def test_threads_split_the_work_and_repeat_exactly():
-    """On the CPU, particles are split over threads (meniscus.parallel): the same thread count repeats
+    """On the CPU, particles are split over threads (meniscus.backend.parallel): the same thread count repeats
     bit for bit, and so do 1, 2 and 4 threads, whose sums are kept in the same rows (chunk_row);
     3 threads keep 6 rows, so they round differently, and the descent may stop one iteration
     earlier or later (measured: 11 against 12 in the first step): they agree to within the
@@ -159,10 +161,10 @@ def test_threads_split_the_work_and_repeat_exactly():
 
 
 def test_a_kernel_is_shared_between_threads_only_where_that_is_faster():
-    """meniscus.parallel.ShareChoice on made-up timings (seconds per particle): both ways tried,
+    """meniscus.backend.parallel.ShareChoice on made-up timings (seconds per particle): both ways tried,
     the faster kept, the other tried every EXPLORE_EVERY launches; one slow launch (the machine
     took the thread away) moves the estimate by DRIFT only, a lasting rise within a few launches."""
-    from meniscus.parallel import DRIFT, EXPLORE_EVERY, ShareChoice
+    from meniscus.backend.parallel import DRIFT, EXPLORE_EVERY, ShareChoice
 
     choice = ShareChoice()
     cost = {True: 3.0, False: 2.0}  # alone is faster
@@ -187,37 +189,42 @@ def test_a_modelled_density_pass_learns_its_own_choice_of_threads():
     """With boundary models (solver.boundary_update other than every_iteration) the density pass
     integrates the triangles at a step's start and reads the models in its trials, a hundredth of
     the cost: the two learn their ways apart (parallel.Launcher's roles); exact throughout, one."""
-    from meniscus import solver as K
+    from meniscus.objective import total
 
     def roles(update: str) -> set[str]:
         sim = Simulation(Scene.load("scenes/droplet.toml", [f'solver.boundary_update="{update}"']), threads=2)
         sim.advance(1)
-        return {role for kernel, role in sim.launch.choices if kernel is K.density_energy}
+        return {role for kernel, role in sim.launch.choices if kernel is total.density_energy}
 
     assert roles("every_step") == {"", "modelled"}
     assert roles("every_iteration") == {""}
 
 
+@wp.kernel
+def touch(a: wp.array(dtype=float), chunks: int, chunk: int):
+    """Adds 1 to every particle's entry: a share run twice or not at all shows."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    a[i] = a[i] + 1.0
+
+
 @pytest.mark.parametrize("spin", [True, False], ids=["spinning", "sleeping"])
 @pytest.mark.parametrize("threads", [2, 4])
-def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads):
-    """meniscus.parallel.Crew: every share handed to a helper's native loop runs exactly once, also
+def test_helper_threads_run_every_share_once_also_after_sleeping(spin, threads, monkeypatch):
+    """meniscus.backend.parallel.Crew: every share handed to a helper's native loop runs exactly once, also
     after the helper spun out and slept (a pause longer than its spin), and the launcher's helpers
     end when it is collected."""
     import gc
 
-    import warp as wp
+    from meniscus.backend import parallel
 
-    from benchmarks.bench_thread_handoff import touch
-    from meniscus.parallel import Launcher
-
-    launch = Launcher("cpu", threads)
-    launch.spin(spin)
-    launch.choose = False  # every launch shared
+    # helpers spin where there is a core for each thread, else they sleep as soon as they are idle
+    monkeypatch.setattr(parallel, "default_threads", lambda: threads if spin else 1)
+    launch = parallel.Launcher("cpu", threads)
+    assert (launch.crew.turns > 0) == spin
     n = 2196
     a = wp.zeros(n, dtype=float, device="cpu")
     for k in range(60):
-        launch(touch, n, [a])
+        launch._shared(touch, n, [a], launch.chunks(n))  # every launch shared
         if k % 20 == 19:
             time.sleep(0.05)  # a spinning helper spins about 1 ms, then sleeps
     assert np.all(a.numpy() == 60.0)
@@ -235,10 +242,8 @@ def test_a_launch_that_wakes_a_helper_teaches_the_share_choice_nothing():
     that had to wake one is not timed (else a kernel launched alone for a while, whose helper then
     sleeps, would find sharing slow whenever it tried it again, and never share), and the next
     launch, with the helper spinning again, is."""
-    import warp as wp
 
-    from benchmarks.bench_thread_handoff import touch
-    from meniscus.parallel import SPINNING, Launcher
+    from meniscus.backend.parallel import SPINNING, Launcher
 
     launch = Launcher("cpu", 2)
     n = 2196
@@ -262,10 +267,8 @@ def test_an_unchecked_warp_version_runs_on_one_thread_with_a_warning(monkeypatch
     """Helper threads call kernels at their entry points, whose layout is checked for some Warp
     versions only (parallel.DIRECT_CALL_VERSIONS): with another, one warning, one thread, and
     launches through Warp's own replay."""
-    import warp as wp
 
-    from benchmarks.bench_thread_handoff import touch
-    from meniscus import parallel
+    from meniscus.backend import parallel
 
     monkeypatch.setattr(parallel, "DIRECT_CALL_VERSIONS", ())
     with pytest.warns(RuntimeWarning, match="simulation.threads: helper threads need warp-lang"):
@@ -277,7 +280,7 @@ def test_an_unchecked_warp_version_runs_on_one_thread_with_a_warning(monkeypatch
 
 
 def test_chunks_cover_every_particle_once():
-    from meniscus.parallel import BLOCK, chunk_size
+    from meniscus.backend.parallel import BLOCK, chunk_size
 
     for n in (1, BLOCK - 1, BLOCK, 3 * BLOCK + 5, 1000, 4097):
         for chunks in (1, 2, 3, 8):

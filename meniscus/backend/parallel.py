@@ -15,7 +15,7 @@ chunks: runs on 1, 2 and 4 threads (any count dividing ROWS) give the same bits,
 on thread timing. On CUDA there is one chunk and one row.
 
 Handing a share to a thread that sleeps on a lock and waiting for it costs 100-130 us on a 2-core
-virtual machine (benchmarks/bench_thread_handoff.py): the operating system takes that long to wake
+virtual machine (measured with a kernel that touches every particle): the operating system takes that long to wake
 a thread. A helper that spins in Python's world still pays for Python's lock: it must take the lock
 to launch its share and again to report it done, 80-100 us a shared launch measured. So the helper
 threads (`Crew`) never touch Python while they work: each waits in a native loop, without the lock,
@@ -411,21 +411,13 @@ class Launcher:
             self.threads = 1
         self.rows = self.threads * -(-ROWS // self.threads) if device == "cpu" else 1  # rows of every sum
         self.crew: Crew | None = None
-        self.spin(self.threads <= default_threads())  # more threads than cores: no spinning
+        if self.threads > 1:  # more threads than cores: no spinning
+            self.crew = Crew(self.threads, SPIN_SECONDS if self.threads <= default_threads() else 0.0)
+            weakref.finalize(self, self.crew.stop)  # the helpers end with the launcher
         self.recorded: dict[tuple, tuple[wp.Launch | DirectCall, list]] = {}
-        self.reuse = True  # False packs every launch afresh (benchmarks/bench_recorded_launches.py)
         self.serial = False  # True while a graph is captured (meniscus.backend.graphs): Warp's launches, recorded
         self.captured_shares: list[DirectCall] = []  # the helpers' shares of the graph being captured
         self.choices: dict[tuple[wp.Kernel, str], ShareChoice] = {}
-        self.choose = True  # False shares every launch that can be shared (benchmarks/bench_share_choice.py)
-
-    def spin(self, on: bool) -> None:
-        """(Re)start the helper threads, waiting by spinning or by sleeping (benchmarks compare the two)."""
-        if self.crew is not None:
-            self.crew.stop()
-        if self.threads > 1:
-            self.crew = Crew(self.threads, SPIN_SECONDS if on else 0.0)
-            weakref.finalize(self, self.crew.stop)  # the helpers end with the launcher
 
     def chunks(self, n: int) -> int:
         """How many ranges n particles are split into: at most one per thread and at least
@@ -446,12 +438,12 @@ class Launcher:
             return
         choice = self.choices.setdefault((kernel, role), ShareChoice())
         if self.serial:  # captured as a graph: the way found faster so far, recorded
-            if choice.preferred() or not self.choose:
+            if choice.preferred():
                 self._record_shared(kernel, n, args, parts)
             else:
                 self._command(kernel, n, args, 1, 0).launch()
             return
-        shared = choice.shared() or not self.choose
+        shared = choice.shared()
         t0 = time.perf_counter()
         typical = True
         if shared:
@@ -505,11 +497,10 @@ class Launcher:
     def _recorded(self, kernel: wp.Kernel, dim: int, args: list, chunks: int | None,
                   chunk: int | None) -> wp.Launch | DirectCall:
         key = (kernel, dim, chunks, chunk, tuple(a if isinstance(a, (int, float)) else id(a) for a in args))
-        entry = self.recorded.get(key) if self.reuse else None
+        entry = self.recorded.get(key)
         if entry is None:
             full = list(args) if chunks is None else [*args, chunks, chunk]
             cmd = wp.launch(kernel, dim, full, device=self.device, record_cmd=True)
             entry = (DirectCall(cmd) if self.direct else cmd, list(args))
-            if self.reuse:
-                self.recorded[key] = entry
+            self.recorded[key] = entry
         return entry[0]

@@ -95,6 +95,7 @@ class Minimizer:
         self.energy_trial = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.sums = wp.zeros(per_chunk, dtype=wp.float64, device=dev)
         self.residual = wp.zeros(3, dtype=wp.float64, device=dev)  # the net force left at the final x
+        self.energy_start = wp.zeros(1, dtype=wp.float64, device=dev)  # E where the descent started
         self.alpha = wp.ones(1, dtype=float, device=dev)
         self.accept, self.done, self.status, self.iterations = i32(), i32(), i32(), i32()
         self.loop, self.running, self.anchor_now = i32(), i32(), i32()  # the loop (line_search.next_iteration)
@@ -107,8 +108,9 @@ class Minimizer:
                 clear: wp.array) -> None:
         """Minimise the objective from x (in place), each particle within trust_radius of its
         centre; clear = 1 marks particles whose whole trust region is free of solids (their
-        trials skip the collision test). Leaves the status and iterations on the device and the
-        net force at the final x in `residual`."""
+        trials skip the collision test). Leaves the status and iterations on the device, the
+        net force at the final x in `residual`, and the energies it started from and ended at
+        (`energies`)."""
         self._objective, self._x, self._centre, self._trust_radius, self._clear = objective, x, centre, trust_radius, clear
         self.done.zero_()
         self.status.zero_()
@@ -119,12 +121,18 @@ class Minimizer:
         self.alpha.fill_(1.0)
         self._drop_waiting_move()  # the previous descent's last move and this one's gradients belong to two objectives
         objective.start(x, self.energy, self.done)
+        self.launch.single(line_search.keep_start_energy, [self.energy, self.energy_start])
         self.loop.zero_()
         self.running.fill_(1)
         self.anchor_now.zero_()
         wp.capture_while(self.running, self._iteration)
         self._final_residual()
         objective.finish()
+
+    def energies(self) -> tuple[float, float]:
+        """(E at the start, E at the end) of the latest descent, as it evaluated them (read from the
+        device: outside a step)."""
+        return float(self.energy_start.numpy()[0]), float(self.energy.numpy()[:, 0].sum())
 
     def forget_curvature(self) -> None:
         """Empty the quasi-Newton memory (kept over consecutive descents: meniscus.minimize.lbfgs)."""

@@ -193,6 +193,12 @@ def line_search_decide(
 
 
 @wp.kernel
+def keep_start_energy(energy: wp.array2d(dtype=wp.float64), start: wp.array(dtype=wp.float64)):
+    """The energy a descent starts from (with `energy`, its final one: what it achieved)."""
+    start[0] = slot_total(energy, 0)
+
+
+@wp.kernel
 def gradient_is_current(status: wp.array(dtype=wp.int32), current: wp.array(dtype=wp.int32)):
     """current = 1 when the descent converged (its last gradient is at the final x), else 0."""
     current[0] = wp.where(status[0] == CONVERGED, 1, 0)
