@@ -73,8 +73,8 @@ def test_closed_mesh_orientation_does_not_matter(tmp_path):
 def test_a_plane_of_2_triangles_and_one_of_20000_give_the_same_contact_angle(tmp_path):
     """The droplet on a plane of 20,000 triangles kept as given (not merged into 2, as a scene's
     plane would be) takes the angle it takes on 2 triangles, within 2 degrees (issue 3; measured
-    0.6 over 60 frames, validation/plane_triangles.py). Over 45 frames here, the last 15 read."""
-    from validation.plane_triangles import run_case
+    0.6 over 60 frames, validation/checks/plane_triangles.py). Over 45 frames here, the last 15 read."""
+    from validation.checks.plane_triangles import run_case
 
     coarse = run_case(tmp_path / "coarse", 1, merge=True, frames=45, threads=2)
     fine = run_case(tmp_path / "fine", 100, merge=False, frames=45, threads=2)

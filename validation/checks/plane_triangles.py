@@ -1,11 +1,14 @@
-"""The droplet's contact angle on a plane of 2 triangles and of 20,000 (issue 3: within 2 degrees).
+"""The droplet's contact angle on a plane of 2 triangles and of 20,000: within 2 degrees of each other.
 
 A plane of 20,000 triangles is simulated as 2 once its flat region is merged (meniscus.flat_patches),
 so the scene alone cannot tell whether the integrals themselves are mesh-independent: the third
 run keeps all 20,000 on the device (SolidSet's simplify=False, as the tests and benchmarks use it).
 Each run is scenes/droplet.toml at the Fig. 2 sweep's gravity (0.3), 60 frames, one thread; the
-angle is `meniscus contact-angle`'s over the last third.
-Run: .venv/bin/python -m validation.plane_triangles [OUT]   (default validation/out/plane_triangles; about 40 s)
+angle is `meniscus contact-angle`'s true angle (the cap fit read through gravity) over the last
+third. Goal: the three true angles within 2 degrees of each other (mesh independence of the boundary
+integrals; the scene has no key for keeping a flat mesh unmerged, so the third run patches
+SolidSet's `simplify` flag).
+Run: python -m validation.checks.plane_triangles [OUT]   (default validation/out/plane_triangles; about 40 s)
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from meniscus.analysis.contact_angle import measure_run
 from meniscus.io.output import run_to_folder
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
+from validation.checks.verdict import Verdict
 
+TOLERANCE = 2.0  # degrees
 CASES = (("2 triangles", 1, True), ("20,000 triangles, merged", 100, True), ("20,000 triangles as given", 100, False))
 
 
@@ -37,11 +42,16 @@ def run_case(out: Path, segments: int, merge: bool, frames: int = 60, threads: i
 
 
 def main(out: Path) -> None:
+    verdict = Verdict("plane_triangles")
     rows = ["| plane | triangles simulated | cap fit (deg) | true angle (deg) |", "|---|---|---|---|"]
+    true = []
     for name, segments, merge in CASES:
         r = run_case(out / f"segments_{segments}_{'merged' if merge else 'given'}", segments, merge)
+        true.append(r["gravity_corrected"])
         rows.append(f"| {name} | {r['simulated_triangles']:,} | {r['contact_angle']:.2f} | {r['gravity_corrected']:.2f} |")
     print("\n".join(rows))
+    verdict.expect("range of the three true angles", max(true) - min(true), at_most=TOLERANCE, unit=" deg", digits=2)
+    verdict.finish()
 
 
 if __name__ == "__main__":
