@@ -1,20 +1,20 @@
-"""Cube to sphere in zero gravity: the radial spread of the surface particles, and the objective.
+"""Cube to sphere in zero gravity: how round the drop is after FRAMES frames (goal: radial spread under 3%).
 
-Run: .venv/bin/python -m validation.cube_to_sphere [frames] [KEY=VALUE ...]
-(KEY=VALUE as `meniscus run --set`, e.g. surface_tension.colour_support=0.625
-surface_tension.cohesion=0.07102: the wider colour kernel at the same sigma, VALIDATION.md).
-Prints, every 10 frames, the radial spread (std/mean of the surface radius) measured two ways:
-the outermost particle in each of 48 equal solid-angle bins (sensitive to the particles' own
-disorder at the surface, about d0/3, which alone is 4% of this drop's radius), and the vertices of
-the liquid surface reconstructed from the particles (meniscus.render.surface, what a renderer
-shows; its smoothing length is 2 d0); then the largest increase of the objective within any step's
-descent (0 means it never increased). For reference both are also given for the ideal: a lattice
-ball of the same particle count.
+scenes/cube_to_sphere.toml: a cube of 1728 particles, zero gravity, surface tension only. The radial
+spread is std/mean of the surface radius, measured two ways: the outermost free-surface particle in
+each of 48 equal solid-angle bins (sensitive to the particles' own disorder at the surface, about
+d0/3, which alone is 4% of this drop's radius), and the vertices of the liquid surface reconstructed
+from the particles (meniscus.render.surface, what a renderer shows; smoothing length 2 d0). Both
+are held under 3% at the last frame; the spread every 10 frames and that of the ideal, a lattice
+ball of the same particle count, are printed for reference. (The objective's monotonicity within a
+step is a unit test: tests/test_descent.py.)
+
+Run: python -m validation.checks.cube_to_sphere [FRAMES] [KEY=VALUE ...]   (default 60 frames, about 30 s;
+KEY=VALUE as `meniscus run --set`, e.g. surface_tension.colour_support=0.5 surface_tension.cohesion=0.05)
 """
 
 from __future__ import annotations
 
-import json
 import sys
 
 import numpy as np
@@ -23,6 +23,9 @@ from meniscus.analysis.contact_angle import free_surface
 from meniscus.render.surface import reconstruct_surface
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
+from validation.checks.verdict import Verdict
+
+TOLERANCE = 0.03  # std/mean of the surface radius
 
 
 def fibonacci_directions(n: int) -> np.ndarray:
@@ -57,27 +60,27 @@ def lattice_ball(count: int, spacing: float) -> np.ndarray:
     return pts[np.argsort(np.linalg.norm(pts, axis=1), kind="stable")[:count]]
 
 
-def main(frames: int = 60, settings: tuple[str, ...] = ()) -> dict:
+def main(frames: int = 60, settings: tuple[str, ...] = ()) -> None:
+    verdict = Verdict("cube_to_sphere")
     scene = Scene.load("scenes/cube_to_sphere.toml", ['simulation.device="cpu"', *settings])
     sim = Simulation(scene)
     d0 = scene.spacing
     measure = lambda x: (round(spread(x, scene.support), 4), round(surface_spread(x, d0), 4))  # noqa: E731
     history = [(0, *measure(sim.positions()))]
-    worst_increase = 0.0
     for f in range(1, frames + 1):
-        for _ in range(sim.steps_per_frame):
-            sim.energy_trace = []
-            sim.step()
-            trace = np.array(sim.energy_trace)
-            if len(trace) > 1:
-                worst_increase = max(worst_increase, float(np.max(np.diff(trace)) / np.abs(trace).max()))
-        if f % 10 == 0:
+        sim.advance(1)
+        if f % 10 == 0 or f == frames:
             history.append((f, *measure(sim.positions())))
-            print(f"frame {f}: radial spread {history[-1][1]:.4f} (particles), {history[-1][2]:.4f} (surface)", flush=True)
-    return {"particles": sim.count, "spread_by_frame [frame, particles, surface]": history,
-            "lattice_ball": measure(lattice_ball(sim.count, d0)), "largest_relative_increase_in_a_step": worst_increase}
+            print(f"  cube_to_sphere: frame {f}: radial spread {history[-1][1]:.4f} (particles), "
+                  f"{history[-1][2]:.4f} (surface)", flush=True)
+    _, particles, surface = history[-1]
+    verdict.expect(f"radial spread at frame {frames}, outermost particles", particles, at_most=TOLERANCE, digits=3)
+    verdict.expect(f"radial spread at frame {frames}, reconstructed surface", surface, at_most=TOLERANCE, digits=3)
+    verdict.details = {"particles": sim.count, "spread_by_frame [frame, particles, surface]": history,
+                       "lattice_ball": measure(lattice_ball(sim.count, d0)), "settings": list(settings)}
+    verdict.finish()
 
 
 if __name__ == "__main__":
     numbers = [a for a in sys.argv[1:] if "=" not in a]
-    print(json.dumps(main(int(numbers[0]) if numbers else 60, tuple(a for a in sys.argv[1:] if "=" in a))))
+    main(int(numbers[0]) if numbers else 60, tuple(a for a in sys.argv[1:] if "=" in a))

@@ -3,7 +3,7 @@
 On the CPU every kernel runs in a fixed order and the frames are identical (tests/test_reliability.py).
 On a GPU the order of floating-point atomic additions (the objective's sums, the net residual)
 varies between runs, so a line-search decision can flip and the runs part; this measures by how
-much. Run: .venv/bin/python validation/determinism.py [device] [frames]   (prints one JSON line)
+much. Run: .venv/bin/python -m validation.studies.determinism [device] [frames]   (prints one JSON line)
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-SCENE = Path(__file__).resolve().parents[1] / "scenes" / "droplet.toml"
+SCENE = Path(__file__).resolve().parents[2] / "scenes" / "droplet.toml"
 
 
 def trajectory(device: str, frames: int) -> list[np.ndarray]:

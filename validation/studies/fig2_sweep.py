@@ -11,8 +11,8 @@ Each run's cap-fit angle is also read back as its true angle through the Young-L
 drop sagging at the sweep's gravity (meniscus.analysis.sessile; drops too flat for a cap keep
 their reading), and the table maps kappa_s/kappa_f to that true angle. At the default colour support each ratio of
 the main sweep runs from MAIN_STARTS starts (the drop's centre shifted) and the table takes their
-mean: one start is repeatable to 5.1 degrees, the mean of three to 2.2 (validation/repeatability.py, 2026-12-18).
-Run: .venv/bin/python -m validation.fig2_sweep [--reuse] [--colour-support C]
+mean: one start is repeatable to 5.1 degrees, the mean of three to 2.2 (validation/studies/repeatability.py, 2026-12-18).
+Run: .venv/bin/python -m validation.studies.fig2_sweep [--reuse] [--colour-support C]
 """
 
 from __future__ import annotations
@@ -34,24 +34,19 @@ from meniscus.calibration import table_path  # noqa: E402
 from meniscus.scene import COLOUR_SUPPORT, Scene  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
-from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma  # noqa: E402
+from validation.common import (EXPANSION, GRAVITY, STARTS, adhesion_energy, same_sigma_cohesion,  # noqa: E402
+                               sigma, sweep_drop, sweep_settings)
 
 BETWEEN_RATIOS = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25]  # 0.6625 and 0.675
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],
           0.625: [0.0, 0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0, 1.25, 1.5, 2.0],
           0.6625: BETWEEN_RATIOS, 0.675: BETWEEN_RATIOS,
           0.6875: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25]}
-EXPANSION = {0.6625: 2.0e5, 0.675: 2.0e5, 0.6875: 2.0e5}  # solver.expansion_stiffness, Pa, of a colour support that needs it (README "A liquid drop")
 SETTLED_STD = 5.0  # degrees: a run whose angle still moves more than this over its last frames is not
 # a static angle (the edge of the wetting transition) and stays out of the calibration
 FLOOR_DEGREES = {0.5: 80.0, 0.625: 0.0, 0.6625: 0.0, 0.675: 0.0, 0.6875: 0.0}  # below this, requests were measured far off (VALIDATION.md)
-GRAVITY = 0.3  # the sweep's gravity, m/s^2 (Bond number 0.12)
-# the drop's centre at the start: the scene's, and five shifts of up to half a spacing, which change
-# where the lattice meets the plane (a beading drop's contact line stops where its start leads it)
-STARTS = ("[0.0,0.0,0.045]", "[0.0013,0.0007,0.045]", "[-0.001,0.0021,0.046]",
-          "[0.0021,-0.0012,0.045]", "[-0.0017,-0.0009,0.0455]", "[0.0005,0.0025,0.0445]")
 # starts per ratio of the main sweep, averaged: one start is repeatable to 5.1 degrees, the mean of
-# three to 2.2 (validation/repeatability.py)
+# three to 2.2 (validation/studies/repeatability.py)
 MAIN_STARTS = {0.5: 1, 0.625: 3, 0.6625: 1, 0.675: 1, 0.6875: 1}
 PICTURED = {0.625: (0.0, 0.25, 0.5, 0.75, 0.9, 1.0, 1.25)}  # the ratios of the side-by-side picture (default: all)
 SAGS = {0.5: False, 0.625: True, 0.6625: True, 0.675: True, 0.6875: True}  # does the drop sag as a liquid? At 0.5 it is a soft solid (with no adhesion
@@ -92,19 +87,6 @@ REFINEMENTS = {
     0.675: BETWEEN_REFINEMENTS,
     0.6875: (large_drop_runs((0.7, 0.8, 0.85, 0.875, 0.9, 0.925, 0.95, 0.975, 1.0, 1.05), (0.85, 1.05)), LOW_GRAVITY),
 }
-
-
-def sweep_settings(colour_support: float) -> list[str]:
-    """The scene settings of the sweep at this colour support (the kappa_f of a cohesive sigma of
-    4.268 N/m, GRAVITY, and the expansion stiffness it needs)."""
-    expansion = [f"solver.expansion_stiffness={EXPANSION[colour_support]}"] if colour_support in EXPANSION else []
-    return [f"surface_tension.cohesion={round(same_sigma_cohesion(colour_support), 5)}",
-            f"surface_tension.colour_support={colour_support}", f"simulation.gravity=[0.0,0.0,-{GRAVITY}]", *expansion]
-
-
-def sweep_drop(colour_support: float) -> SessileDrop:
-    """The sweep's drop for the gravity correction, as `meniscus contact-angle` builds it for a run."""
-    return sessile_drop(Scene.load("scenes/droplet.toml", sweep_settings(colour_support)), 2196)
 
 
 def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: float, settings: list[str],
@@ -243,7 +225,7 @@ def main(reuse: bool, colour_support: float = COLOUR_SUPPORT) -> None:
                            + "".join(f"; {ref.what} from ratio {ref.span[0]:g} to {ref.span[1]:g}" for ref in refined)
                            + "; angle_degrees as the "
                            "cap fit reads them, true_angle_degrees read back through gravity (meniscus.analysis.sessile); "
-                           f"regenerate with validation/fig2_sweep.py --colour-support {colour_support}",
+                           f"regenerate with validation/studies/fig2_sweep.py --colour-support {colour_support}",
                    "ratio": ratios[settled].tolist(), "angle_degrees": angles[settled].tolist(),
                    **({"true_angle_degrees": true[settled].tolist()} if SAGS[colour_support] else {})}
     large = [t for t in table if t[4] != 2196]

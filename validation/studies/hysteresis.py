@@ -1,18 +1,18 @@
 """Advancing and receding contact angles: does the drop's start decide where it stops?
 
-The calibration (validation/fig2_sweep.py) drops a sphere onto the plane, so its contact line only
+The calibration (validation/studies/fig2_sweep.py) drops a sphere onto the plane, so its contact line only
 ever advances. Here the same drop (scenes/droplet.toml's volume, 2196 particles, gravity 0.3,
 the kappa_f of sigma = 4.268 N/m at the colour support given) starts as a spherical cap already on the plane, at START_ANGLES, for each
 kappa_s/kappa_f in RATIOS. A drop that starts flatter than its equilibrium must recede; one that
 starts steeper must advance. If the final angle depends on the start, the contact line is pinned
 (contact-angle hysteresis), and the equilibrium (Young) angle lies between the two. The table
 puts beside them the sphere-start angle of the shipped calibration and the Young-Dupre
-prediction acos(W_adh/sigma - 1) from the slab energies of validation/surface_energy.py. Where the
+prediction acos(W_adh/sigma - 1) from the slab energies of validation/common.py. Where the
 study's drops sag as a liquid (fig2_sweep.SAGS), every angle is the true one, read through the run's
 own drop and gravity as the calibration's `true_angle_degrees` are (fig2_sweep.angle_row), so all
 columns compare with Young-Dupre alike.
 
-Run: .venv/bin/python -m validation.hysteresis [--reuse] [--jobs N] [--colour-support C]
+Run: .venv/bin/python -m validation.studies.hysteresis [--reuse] [--jobs N] [--colour-support C]
 Writes validation/out/hysteresis_colour_C/{angles.md, angles.json} and prints the table.
 """
 
@@ -29,8 +29,8 @@ import trimesh
 from meniscus.calibration import table_path
 from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
-from validation.fig2_sweep import angle_row, sweep_settings
-from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma
+from validation.common import adhesion_energy, same_sigma_cohesion, sigma, sweep_settings
+from validation.studies.fig2_sweep import angle_row
 
 RATIOS = [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0]
 START_ANGLES = [30.0, 90.0]
@@ -50,7 +50,7 @@ class Study:
 
 
 def young_dupre(ratio: float, slab_sigma: float, study: Study) -> float | None:
-    """acos(W_adh/sigma - 1) in degrees from the slab energies of validation/surface_energy.py; None
+    """acos(W_adh/sigma - 1) in degrees from the slab energies of validation/common.py; None
     beyond complete wetting."""
     c = adhesion_energy(ratio * study.cohesion, study.colour_support) / slab_sigma - 1.0
     return math.degrees(math.acos(c)) if c <= 1.0 else None

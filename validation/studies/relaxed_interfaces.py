@@ -1,6 +1,6 @@
 """Young-Dupre with relaxed interfaces: the face energies of periodic slabs at a local energy minimum.
 
-validation/surface_energy.py reads sigma and W_adh on lattice slabs whose particles stay where the
+validation/common.py reads sigma and W_adh on lattice slabs whose particles stay where the
 lattice put them. A settled drop is not a lattice (`drop_faces` below reads its first layer's
 height and count), so the energies its contact angle answers to are those of relaxed faces. Here a slab periodic in x and y (L = 10 d0,
 14 layers of 100 particles) is relaxed to a local minimum of the model's energy (docs/method.md,
@@ -21,7 +21,7 @@ Starts: the lattice (which by symmetry relaxes in z only) and random positions (
 packing, the nearest a local minimisation comes to a liquid; several seeds).
 Checks first: the gradient against central differences, and the unrelaxed lattice against the
 solver's own slab readings (sigma 4.268 N/m, W_adh 6.923 N/m per unit kappa_s/kappa_f).
-Run: .venv/bin/python -m validation.relaxed_interfaces [--quick]   (JSON on stdout; 110 min on 2 cores, --quick
+Run: .venv/bin/python -m validation.studies.relaxed_interfaces [--quick]   (JSON on stdout; 110 min on 2 cores, --quick
 15 min: half the ratios, one seed)
 """
 
@@ -46,10 +46,10 @@ from meniscus.scene import COLOUR_SUPPORT
 from meniscus.scene import Scene
 from meniscus.simulation import COLLISION_GAP, Simulation
 from meniscus.surface_units import REFERENCE_STEP, psi_numpy, sigma_per_kappa
-from validation.surface_energy import adhesion_energy, slab_scene
-from validation.shear_rigidity import bulk_f, dpsi_table, dw_q, w_q, STIFFNESS
+from validation.common import adhesion_energy, slab_scene
+from validation.studies.shear_rigidity import bulk_f, dpsi_table, dw_q, w_q, STIFFNESS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 D0 = 0.005
 H = 2.4 * D0
 HP = 2.0 * COLOUR_SUPPORT * H  # Psi's support
@@ -61,7 +61,7 @@ KAPPA_F = tomllib.loads((ROOT / "scenes" / "droplet.toml").read_text())["surface
 SIDE, LAYERS = 10, 14
 RATIOS = (0.0, 0.25, 0.5, 0.75, 0.8, 0.85, 0.9, 1.0)
 SEEDS = (1, 2, 3)
-# settled drops of validation/fig2_sweep.py thick enough for a bulk between their faces (kappa_s/kappa_f
+# settled drops of validation/studies/fig2_sweep.py thick enough for a bulk between their faces (kappa_s/kappa_f
 # 0.1, 0.25, 0.5 of the 2196-particle sweep's first start; 0.5 and 0.75 of the 6000-particle drop)
 SWEEP_OUT = ROOT / "validation" / "out"
 DROPS = [SWEEP_OUT / "fig2_colour_0.625" / f"run_{k:03d}" for k in (3, 9, 18)] + \

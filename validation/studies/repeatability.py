@@ -4,10 +4,10 @@ A beading drop's contact line stops where its start leads it (a degree or two ei
 pinning of VALIDATION.md, "Advancing and receding"), so one start per ratio is not repeatable to 3
 degrees at every ratio. This runs each ratio from fig2_sweep's STARTS (the scene's centre and five
 shifts of up to half a particle spacing) in the sweep's set-up
-(validation/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
+(validation/studies/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
-Run: .venv/bin/python -m validation.repeatability [--reuse] [--frames N] [--particles N] [--colour-support C] [RATIO ...]
+Run: .venv/bin/python -m validation.studies.repeatability [--reuse] [--frames N] [--particles N] [--colour-support C] [RATIO ...]
 (default ratios 0.25 0.5 0.75 1.0; 24 runs, two at a time: about 2.5 min on 2 cores at the sweep's 60 frames
 (2026-12-24); with --frames N the runs last N frames and the angle is taken over the last third; with
 --particles N the drop has N particles and starts as far above the plane; results then go to
@@ -24,8 +24,8 @@ import numpy as np
 
 from meniscus.scene import COLOUR_SUPPORT
 from meniscus.sweep import run_sweep
-from validation.fig2_sweep import STARTS, angle_row, sweep_settings
-from validation.surface_energy import same_sigma_cohesion
+from validation.common import STARTS, same_sigma_cohesion, sweep_settings
+from validation.studies.fig2_sweep import angle_row
 
 GROUP = 3  # starts per mean: the first GROUP against the rest
 DROPLET_PARTICLES = 2196  # scenes/droplet.toml's drop, which STARTS place

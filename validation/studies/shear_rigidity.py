@@ -30,9 +30,9 @@ What is computed (numpy, float64, one thread; about five minutes on one core, si
    elastic sphere with surface tension (Lamb 1882, with the capillary normal stress added),
    against the measured 0.148 s and Rayleigh's period; the G that the measured period implies.
 5. If validation/out/fig2/run_000/particles/00060.ply exists (a settled 2196-particle droplet from
-   validation/fig2_sweep.py), the local bond order (Steinhardt q4, q6) of its interior.
+   validation/studies/fig2_sweep.py), the local bond order (Steinhardt q4, q6) of its interior.
 
-Run: .venv/bin/python validation/shear_rigidity.py   (prints the tables; --json for all numbers,
+Run: .venv/bin/python -m validation.studies.shear_rigidity   (prints the tables; --json for all numbers,
 --quick for one disordered packing instead of four, --large to add one of 512 particles)
 """
 
@@ -63,7 +63,7 @@ KAPPA_F = 0.05
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
-MEASURED_PERIOD = 0.148  # s, validation/rayleigh.py (VALIDATION.md)
+MEASURED_PERIOD = 0.148  # s, validation/checks/rayleigh.py (VALIDATION.md)
 DROPLET_PARTICLES = 2196
 CUBE_PARTICLES = 1728
 

@@ -1,6 +1,6 @@
 """Do the tears follow the skin? Reads a finished run of scenes/teardrops.toml and reports per frame.
 
-Usage: python -m validation.teardrops RUN_DIR [EVERY]
+Usage: python -m validation.studies.teardrops RUN_DIR [EVERY]
 (RUN_DIR from `meniscus run scenes/teardrops.toml --out RUN_DIR`; EVERY: report every n-th frame.)
 
 Per frame: particles alive, the share of them attached to the skin (in a connected body of liquid,
