@@ -1,46 +1,51 @@
-"""What the cap fit reads for a drop sagging under gravity, and the Fig. 2 sweep read back as true angles.
+"""A drop that does not wet, against the Young-Laplace sessile drop: what the cap fit reads under gravity.
 
-The sweep's drops rest at gravity 0.3 m/s^2 (Bond number 0.12). meniscus.analysis.sessile puts a
-Young-Laplace sessile drop of the sweep's volume (2196 d0^3), sigma and gravity through the same
-sphere fit as `meniscus contact-angle` (the drop built as it builds it, validation.fig2_sweep.sweep_drop); this prints the reading of each true angle, and each
-settled run of the shipped calibration table (meniscus/data: its cap-fit readings, and the true angles
-validation/fig2_sweep.py read back through each run's own drop) beside the Young-Dupre prediction from
-the slab energies of validation/surface_energy.py.
-Run: .venv/bin/python -m validation.sessile_drop [colour_support]   (default: the scene default)
+The Fig. 2 sweep's drops rest at gravity 0.3 m/s^2 (Bond number 0.12), and the spherical-cap fit of
+a sagging drop reads less than its true angle. meniscus.analysis.sessile integrates the
+Young-Laplace profile of a drop of the sweep's volume, sigma and gravity, puts the particle centres
+d0/2 inside its surface and fits the sphere as `meniscus contact-angle` does; for a true angle of
+180 degrees (no wetting at all) it predicts a reading of about 144.5. Here the sweep's drop with no
+adhesion settles from the first STARTS of validation.common for 60 frames, and the mean of their
+readings must lie within TOLERANCE of that prediction: an independent test of the gravity
+correction that every `true angle` in the project goes through. The prediction's readings of other
+true angles are printed.
+
+Run: python -m validation.checks.sessile_drop [colour_support]   (default the scene's; about 20 s)
 """
 
 from __future__ import annotations
 
-import json
-import math
 import sys
 
-from meniscus.calibration import table_path
+import numpy as np
+
 from meniscus.scene import COLOUR_SUPPORT
-from validation.fig2_sweep import GRAVITY, sweep_drop
-from validation.surface_energy import adhesion_energy, same_sigma_cohesion, sigma
+from validation.checks.verdict import Verdict
+from validation.common import STARTS, settled_angle, sweep_drop, sweep_settings
+
+TOLERANCE = 5.0  # degrees
+RUNS = 3  # starts
 
 
-def main(colour_support: float = COLOUR_SUPPORT) -> dict:
-    cohesion = same_sigma_cohesion(colour_support)
-    st = sigma(cohesion, colour_support)  # the slab energies' sigma, for Young-Dupre
+def main(colour_support: float = COLOUR_SUPPORT) -> None:
+    verdict = Verdict("sessile_drop")
     drop = sweep_drop(colour_support)
-    readings = {f"{t:g}": drop.reading(t) for t in range(35, 181, 5)}
-    per_ratio = adhesion_energy(cohesion, colour_support)  # W_adh at kappa_s/kappa_f = 1
-    table = json.loads(table_path(colour_support).read_text())
-    # the table's true angles were read back through each run's own drop and gravity (fig2_sweep's
-    # refinements differ in both); a table of readings only is read back through the sweep's drop
-    true = table.get("true_angle_degrees") or [drop.true_angle(a) for a in table["angle_degrees"]]
-    rows = [{"ratio": r, "measured": a, "true": t,
-             "young_dupre": math.degrees(math.acos(max(-1.0, min(1.0, r * per_ratio / st - 1.0))))}
-            for r, a, t in zip(table["ratio"], table["angle_degrees"], true)]
-    return {"gravity": GRAVITY, "sigma": st, "reading_of_true_angle": readings, "sweep": rows}
+    predicted = drop.reading(180.0)
+    readings = []
+    for start in STARTS[:RUNS]:
+        r = settled_angle("scenes/droplet.toml", [*sweep_settings(colour_support), "solid[0].adhesion=0.0",
+                                                  f"fluid[0].center={start}"])
+        readings.append(r["reading"])
+        print(f"  sessile_drop: no adhesion, start {start}: cap fit {r['reading']:.1f} deg", flush=True)
+    mean = float(np.mean(readings))
+    print(f"  sessile_drop: mean reading {mean:.1f} deg, Young-Laplace's reading of a true 180: {predicted:.1f} deg")
+    verdict.expect("|mean reading - Young-Laplace's reading of a drop that does not wet|", abs(mean - predicted),
+                   at_most=TOLERANCE, unit=" deg", digits=2)
+    verdict.details = {"readings": readings, "predicted_reading_of_180": predicted,
+                       "reading_of_true_angle": {t: None if (v := drop.reading(t)) is None else round(v, 1)
+                                                 for t in range(60, 181, 20)}}
+    verdict.finish()
 
 
 if __name__ == "__main__":
-    result = main(float(sys.argv[1]) if len(sys.argv) > 1 else COLOUR_SUPPORT)
-    print(json.dumps({t: None if r is None else round(r, 1) for t, r in result["reading_of_true_angle"].items()}))
-    fmt = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
-    print("| kappa_s/kappa_f | measured (cap fit) | true angle | Young-Dupre |\n|---|---|---|---|")
-    for row in result["sweep"]:
-        print(f"| {row['ratio']:.6g} | {row['measured']:.1f} | {fmt(row['true'])} | {row['young_dupre']:.1f} |")
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else COLOUR_SUPPORT)
