@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo validate bench clean
+.PHONY: install test demo validate studies bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,15 +23,13 @@ demo: $(STAMP)
 	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
 	cp out/droplet/render/00040.png docs/images/droplet_render.png
 
+# every check runs, each reports its figure against its threshold; fails at the end if one fell short
 validate: $(STAMP)
-	$(BIN)/python -m validation.resting_column 2.0
-	$(BIN)/python -m validation.dam_break
-	$(BIN)/python -m validation.fig2_sweep
-	$(BIN)/python -m validation.surface_energy
-	$(BIN)/python -m validation.sessile_drop
-	$(BIN)/python -m validation.plane_triangles
-	$(BIN)/python -m validation.cube_to_sphere 60
-	$(BIN)/python -m validation.rayleigh 60
+	$(BIN)/python -m validation.checks
+
+# the studies are run one at a time, with their own arguments: this lists them and how
+studies: $(STAMP)
+	$(BIN)/python -m validation.studies
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.bench_droplet

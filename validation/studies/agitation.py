@@ -9,7 +9,7 @@ moves towards the equilibrium angle; one that was already there comes back. The 
 spherical-cap fit read through gravity (`meniscus contact-angle`'s true angle), averaged over the
 last 20 frames before the kicks and the last 20 of the run.
 
-Run: .venv/bin/python -m validation.studies.agitation RATIO AMPLITUDE [PARTICLES [SEED [START]]]   (kappa_s/kappa_f,
+Run: python -m validation.studies.agitation RATIO AMPLITUDE [PARTICLES [SEED [START]]]   (kappa_s/kappa_f,
 m/s; default 2196 particles, the droplet's, about 1 min; 6000 take about 7; SEED of the kicks, 1;
 START, for the 2196-particle drop, the index of its centre in fig2_sweep's STARTS, 0)
 Prints one JSON line: the angles before and after (cap reading, true angle) and every fifth frame's reading.

@@ -3,7 +3,7 @@
 On the CPU every kernel runs in a fixed order and the frames are identical (tests/test_reliability.py).
 On a GPU the order of floating-point atomic additions (the objective's sums, the net residual)
 varies between runs, so a line-search decision can flip and the runs part; this measures by how
-much. Run: .venv/bin/python -m validation.studies.determinism [device] [frames]   (prints one JSON line)
+much. Run: python -m validation.studies.determinism [device] [frames]   (prints one JSON line)
 """
 
 from __future__ import annotations

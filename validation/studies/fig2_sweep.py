@@ -12,7 +12,7 @@ drop sagging at the sweep's gravity (meniscus.analysis.sessile; drops too flat f
 their reading), and the table maps kappa_s/kappa_f to that true angle. At the default colour support each ratio of
 the main sweep runs from MAIN_STARTS starts (the drop's centre shifted) and the table takes their
 mean: one start is repeatable to 5.1 degrees, the mean of three to 2.2 (validation/studies/repeatability.py, 2026-12-18).
-Run: .venv/bin/python -m validation.studies.fig2_sweep [--reuse] [--colour-support C]
+Run: python -m validation.studies.fig2_sweep [--reuse] [--colour-support C]
 """
 
 from __future__ import annotations

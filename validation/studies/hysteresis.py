@@ -12,7 +12,7 @@ study's drops sag as a liquid (fig2_sweep.SAGS), every angle is the true one, re
 own drop and gravity as the calibration's `true_angle_degrees` are (fig2_sweep.angle_row), so all
 columns compare with Young-Dupre alike.
 
-Run: .venv/bin/python -m validation.studies.hysteresis [--reuse] [--jobs N] [--colour-support C]
+Run: python -m validation.studies.hysteresis [--reuse] [--jobs N] [--colour-support C]
 Writes validation/out/hysteresis_colour_C/{angles.md, angles.json} and prints the table.
 """
 

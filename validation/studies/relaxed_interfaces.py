@@ -21,7 +21,7 @@ Starts: the lattice (which by symmetry relaxes in z only) and random positions (
 packing, the nearest a local minimisation comes to a liquid; several seeds).
 Checks first: the gradient against central differences, and the unrelaxed lattice against the
 solver's own slab readings (sigma 4.268 N/m, W_adh 6.923 N/m per unit kappa_s/kappa_f).
-Run: .venv/bin/python -m validation.studies.relaxed_interfaces [--quick]   (JSON on stdout; 110 min on 2 cores, --quick
+Run: python -m validation.studies.relaxed_interfaces [--quick]   (JSON on stdout; 110 min on 2 cores, --quick
 15 min: half the ratios, one seed)
 """
 

@@ -7,7 +7,7 @@ shifts of up to half a particle spacing) in the sweep's set-up
 (validation/studies/fig2_sweep.py: colour support 0.625 h, gravity 0.3, 60 frames, the angle over the last
 20), and compares the mean of the first three starts with that of the other three.
 Writes validation/out/repeatability/angles.md.
-Run: .venv/bin/python -m validation.studies.repeatability [--reuse] [--frames N] [--particles N] [--colour-support C] [RATIO ...]
+Run: python -m validation.studies.repeatability [--reuse] [--frames N] [--particles N] [--colour-support C] [RATIO ...]
 (default ratios 0.25 0.5 0.75 1.0; 24 runs, two at a time: about 2.5 min on 2 cores at the sweep's 60 frames
 (2026-12-24); with --frames N the runs last N frames and the angle is taken over the last third; with
 --particles N the drop has N particles and starts as far above the plane; results then go to

@@ -32,7 +32,7 @@ What is computed (numpy, float64, one thread; about five minutes on one core, si
 5. If validation/out/fig2/run_000/particles/00060.ply exists (a settled 2196-particle droplet from
    validation/studies/fig2_sweep.py), the local bond order (Steinhardt q4, q6) of its interior.
 
-Run: .venv/bin/python -m validation.studies.shear_rigidity   (prints the tables; --json for all numbers,
+Run: python -m validation.studies.shear_rigidity   (prints the tables; --json for all numbers,
 --quick for one disordered packing instead of four, --large to add one of 512 particles)
 """
 

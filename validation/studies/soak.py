@@ -3,8 +3,8 @@
 Checks what a long run must not do: drift (centre of mass, after the drop has settled), lose
 particles (non-finite, under the plate or flung away), gain energy (kinetic + gravitational), or
 grow in memory. One JSON line per sample on stdout, the verdict last.
-Run: .venv/bin/python -m validation.studies.soak [steps] [settle_steps]   (defaults 20000 and 2040)
-     .venv/bin/python -m validation.studies.soak --log FILE [settle_steps]  (the verdict of a saved run's lines)
+Run: python -m validation.studies.soak [steps] [settle_steps]   (defaults 20000 and 2040)
+     python -m validation.studies.soak --log FILE [settle_steps]  (the verdict of a saved run's lines)
 
 Energy: the drop trades surface energy for potential energy as its shape relaxes, so kinetic +
 gravitational energy is not conserved; what must not happen is motion being fed: the kinetic

@@ -12,7 +12,7 @@ shed. The wall is put d0/2 below the drop's lowest particle layer, where it is i
 times. meniscus is not re-run: its angle against kappa_s/kappa_f is its calibration table for each
 colour support (meniscus/data/contact_angle_calibration_colour_*.json).
 Writes validation/out/vs_splishsplash_angles.json.
-Run: .venv/bin/python -m validation.studies.vs_splishsplash_angles [boundary tension adhesion,adhesion,...]
+Run: python -m validation.studies.vs_splishsplash_angles [boundary tension adhesion,adhesion,...]
 """
 
 from __future__ import annotations
