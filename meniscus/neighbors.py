@@ -10,14 +10,14 @@ cells is searched from one of the two only; of those, only cells whose box comes
 radius of the particle. A droplet's build is 1.3x faster than with Warp's hash grid, whose
 query visits all 27 cells (BENCHMARKS.md). The lists stay exact for a step because
 the descent keeps every particle within skin/2 of its predicted position (a trust region,
-`meniscus.solver.trial_positions`) and the predicted position lies within `slack` of where the
+`meniscus.minimize.line_search.trial_positions`) and the predicted position lies within `slack` of where the
 lists were built, or further where the particle's own trust radius is smaller than the region's
 (`NeighborLists.refresh`): on the CPU they are rebuilt only when some particle has drifted past
 that, and at the start of every frame (`Simulation.advance`, so that a resumed run rounds as an
 unbroken one). The droplet's first 30 frames build 86 times in 510 steps (195 with the slack alone).
 Most particles move far less than the trust region allows, so each step the lists are trimmed
 (`NeighborLists.trim`) to the pairs that can come within the supports given each particle's own
-trust radius (`meniscus.solver.predict`): on the droplet 47 of 82 entries per particle for the
+trust radius (`meniscus.time_step.predict`): on the droplet 47 of 82 entries per particle for the
 density pass and 26 of 54 for the gradient pass.
 """
 

@@ -21,7 +21,7 @@ class FluidParams:
     rho0: float
     volume: float  # V0 = d0^3
     stiffness: float  # lambda of the bulk energy, Pa
-    expansion: float  # mu, its resistance to expansion, Pa (meniscus.energies.bulk)
+    expansion: float  # mu, its resistance to expansion, Pa (meniscus.objective.bulk)
     inertia_weight: float  # m / dt^2
     half_pairs: int  # 1: each pair is listed once, under one of its particles (meniscus.neighbors), and both sides are summed
 

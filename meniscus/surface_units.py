@@ -56,7 +56,7 @@ def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float)
 
 @lru_cache(maxsize=16)
 def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
-    """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.energies.bulk)
+    """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.objective.bulk)
     on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
     if expansion == 0.0:
         return 0.0

@@ -8,7 +8,7 @@ centre outwards, and cost differs between the inside, the surface and the walls)
 per-particle kernel takes two last parameters, `chunks` and `chunk`, and finds its particle with
 `chunk_item`. Floating-point sums that many particles add to (the objective, the descent's sums,
 and the pair passes' per-particle sums: each pair is listed once and adds to both of its
-particles, meniscus.solver) are kept in `rows` rows, one per block modulo `rows` (`chunk_row`), and added up
+particles, meniscus.objective.pair_sums) are kept in `rows` rows, one per block modulo `rows` (`chunk_row`), and added up
 in a fixed order by the kernel that reads them. The number of chunks always divides `rows`, so
 each row is written by one thread only, in the order of its blocks, whatever the number of
 chunks: runs on 1, 2 and 4 threads (any count dividing ROWS) give the same bits, and never depend

@@ -41,7 +41,7 @@ def trial_positions(
     chunks: int,
     chunk: int,
 ):
-    """x_t = x + alpha p, p = -H g (h_grad, meniscus.quasi_newton), within each particle's trust
+    """x_t = x + alpha p, p = -H g (h_grad, meniscus.minimize.lbfgs), within each particle's trust
     region around x* (trust_radius, set by predict), out of the solids.
 
     The limits are projections; Armijo checks that the step still descends. x and x_t both lie in
@@ -130,7 +130,7 @@ def check_converged(
 def next_iteration(done: wp.array(dtype=wp.int32), loop: wp.array(dtype=wp.int32), max_iterations: int,
                    anchor_every: int, running: wp.array(dtype=wp.int32), anchor: wp.array(dtype=wp.int32)):
     """After an iteration: running = 1 while the descent is not done and below max_iterations
-    iterations; anchor = 1 before every anchor_every-th (> 1) iteration (Simulation._descend)."""
+    iterations; anchor = 1 before every anchor_every-th (> 1) iteration (Minimizer._iteration)."""
     k = loop[0] + 1
     loop[0] = k
     go = int(1)

@@ -65,7 +65,7 @@ def density_energy(
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
     part (what the solid's term sees), f'', the adhesion and cohesion gradients, and the energy
-    sum, from the pair sums of `meniscus.pair_passes.density_pairs`. Where solid_far (predict)
+    sum, from the pair sums of `meniscus.objective.pair_sums.density_pairs`. Where solid_far (predict)
     the boundary terms are zero without a query."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:

@@ -35,7 +35,7 @@ from meniscus.scene import COLOUR_SUPPORT, Scene  # noqa: E402
 from meniscus.io.ply import read_particles  # noqa: E402
 from meniscus.sweep import run_sweep  # noqa: E402
 from validation.common import (EXPANSION, GRAVITY, STARTS, adhesion_energy, same_sigma_cohesion,  # noqa: E402
-                               sigma, sweep_drop, sweep_settings)
+                               sigma, sweep_settings)
 
 BETWEEN_RATIOS = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0, 1.25]  # 0.6625 and 0.675
 RATIOS = {0.5: [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0],

@@ -36,7 +36,7 @@ def resident_mib() -> float:
 
 def sample(sim: Simulation, step: int) -> dict:
     x, v = sim.positions(), sim.velocities()
-    m = sim.particle_mass
+    m = sim.model.particle_mass
     finite = np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1)
     com = x[finite].mean(axis=0)
     g = np.asarray(sim.scene.model.simulation.gravity)

@@ -30,7 +30,7 @@ from meniscus.io.ply import read_mesh, read_positions
 from meniscus.io.run_folder import load_run
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation, _distance_to_mesh
-from meniscus.warp_start import init_warp
+from meniscus.backend.warp_start import init_warp
 
 
 def skin_distance(mesh: wp.Mesh, x: np.ndarray) -> np.ndarray:
