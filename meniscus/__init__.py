@@ -1,8 +1,8 @@
 """meniscus: liquids with surface tension and wetting on triangle-mesh solids.
 
-The fluid is advanced by minimising a total energy over particle positions (inertia, a one-sided
-bulk term and, in later modules, surface energies); solids enter only through exact surface
-integrals over their triangles.
+Each time step advances the fluid by minimising one objective over the particles' positions
+(paper Eq. 8: inertia, a bulk term, cohesion and adhesion; meniscus.objective); solids enter only
+through exact integrals over their triangles (meniscus.boundary). docs/layout.md maps the package.
 """
 
 __version__ = "0.1.0"
