@@ -165,8 +165,13 @@ def sweep(
     except (SceneError, SweepError) as exc:
         fail(str(exc))
     for row in rows:
-        typer.echo("  ".join(f"{k}={v}" for k, v in row.items() if k in row.get("varied", []) or k in
-                             ("run", "status", "contact_angle")))
+        typer.echo("  ".join(f"{k}={_rounded(v)}" for k, v in row.items() if k in row.get("varied", []) or k in
+                             ("run", "status", "contact_angle", "settled")))
+
+
+def _rounded(value: object) -> object:
+    """Floats as people read them (4 significant digits); the files keep every digit."""
+    return f"{value:.4g}" if isinstance(value, float) else value
 
 
 @app.command("contact-angle")
@@ -193,6 +198,12 @@ def contact_angle(
     gravity_text = f"; {corrected:.1f} deg corrected for gravity (Young-Laplace)" if corrected is not None else ""
     typer.echo(f"{cap_text}, 2 atan(height/base) {hb['mean']:.1f} +- {hb['std']:.1f} deg "
                f"over {len(result['frames'])} frames{gravity_text}", err=True)
+    if result["settled"] is False:
+        typer.echo(f"warning: the drop has not settled over these frames (angle {result['angle_drift']:+.1f} deg, "
+                   f"base radius {100 * result['base_drift']:+.1f}% from their first half to their second): the "
+                   "angle is not a resting one; run more frames", err=True)
+    elif result["settled"] is None:
+        typer.echo("warning: fewer than 4 frames read: whether the drop has settled cannot be told", err=True)
 
 
 @app.command()

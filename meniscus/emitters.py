@@ -15,6 +15,7 @@ a frame), never per particle.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import warp as wp
@@ -197,6 +198,9 @@ class ParticleSources:
         self.nozzles = [Nozzle(spec, d0, end) for spec in scene.model.emitter]
         self.velocities = [wp.vec3(*(n.normal * n.speed)) for n in self.nozzles]
         self.sinks: list[Sink] = list(scene.model.sink)
+        self.domain: tuple[np.ndarray, np.ndarray] | None = None  # (min, max): see `keep_within`
+        self.left_domain = 0  # particles removed for leaving it
+        self.warned_domain = False
         layer_most = max((len(n.offsets) * (1 + math.ceil(scene.model.simulation.time_step / n.period))
                           for n in self.nozzles), default=1)
         self.layer_most = layer_most
@@ -247,13 +251,36 @@ class ParticleSources:
             count += added
         return count
 
-    def drain(self, count: int, arrays: list[wp.array], scratch: wp.array) -> int:
-        """Remove what the sinks catch from [0, count) of every array (the first is the positions),
-        packing the survivors in their old order through `scratch`; returns the new count."""
-        if not self.sinks or count == 0:
+    def keep_within(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """The simulation domain: `drain` removes the particles outside [lower, upper] and counts them."""
+        self.domain = (np.asarray(lower, np.float64), np.asarray(upper, np.float64))
+
+    @property
+    def changes_count(self) -> bool:
+        """Whether the live count can change during a run."""
+        return bool(self.nozzles or self.sinks or self.domain is not None)
+
+    def drain(self, count: int, arrays: list[wp.array], scratch: wp.array, time: float = 0.0) -> int:
+        """Remove what leaves the domain and what the sinks catch from [0, count) of every array
+        (the first is the positions), packing the survivors in their old order through `scratch`;
+        returns the new count. The first particles to leave the domain get one warning."""
+        if count == 0 or not (self.sinks or self.domain is not None):
             return count
         keep = self.keep[:count]
         keep.fill_(1)
+        if self.domain is not None:
+            lower, upper = self.domain
+            wp.launch(sink_keep, count, [arrays[0], 0, wp.vec3(*((lower + upper) / 2.0)), wp.vec3(*((upper - lower) / 2.0)),
+                                         0, keep], device=self.device)
+            left = count - self._scan(keep, count)
+            if left:
+                self.left_domain += left
+                if not self.warned_domain:
+                    self.warned_domain = True
+                    warnings.warn(f"{left} particle(s) left the simulation domain (min {lower.round(4).tolist()}, max "
+                                  f"{upper.round(4).tolist()}) by t = {time:.4f} s and were removed; later ones are "
+                                  "counted in summary.json (left_domain); [domain] sets the box", RuntimeWarning,
+                                  stacklevel=2)
         for sink in self.sinks:
             kind = 0 if sink.shape == "box" else 1
             extent = wp.vec3(*(np.asarray(sink.size) / 2.0)) if kind == 0 else wp.vec3(*sink.normal)
@@ -283,8 +310,9 @@ class ParticleSources:
             nozzle.layers, nozzle.emitted = int(layers), int(emitted)
 
     def state_dict(self, n: int) -> dict[str, np.ndarray]:
-        """Each nozzle's counters (meniscus.state.StatePart)."""
-        return {"emitters": self.state()}
+        """Each nozzle's counters and the particles that left the domain (meniscus.state.StatePart)."""
+        return {"emitters": self.state(), "left_domain": np.int64(self.left_domain)}
 
     def load_state_dict(self, state: dict[str, np.ndarray], n: int) -> None:
         self.restore(state["emitters"])
+        self.left_domain = int(state.get("left_domain", 0))

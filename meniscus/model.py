@@ -33,8 +33,11 @@ class Model:
         self.scene, self.device = scene, backend.device
         sim = scene.model.simulation
         self.spacing, self.support = scene.spacing, scene.support  # d0, h
-        self.steps_per_frame = scene.substeps
+        self.frame_dt = scene.frame_dt
+        self.steps_per_frame = scene.substeps  # at the largest step, simulation.time_step
         self.dt = scene.frame_dt / self.steps_per_frame
+        solver = scene.model.solver
+        self.cfl, self.min_time_step = solver.cfl, solver.min_time_step
         self.gravity = wp.vec3(*sim.gravity)
         self.gap = COLLISION_GAP * scene.spacing
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
@@ -80,6 +83,15 @@ class Model:
         p.cohesion_weight = 0.5 * cohesion * d0**6
         p.surface = int(cohesion > 0.0 or self.solids.has_adhesion)
         self.particle_mass = mass
+        return p
+
+    def params_for(self, dt: float) -> FluidParams:
+        """The fluid's parameters for a step of dt (the inertia term's weight m / dt^2; the rest as
+        `params`, which holds the largest step's)."""
+        p = FluidParams()
+        for name in FluidParams.vars:
+            setattr(p, name, getattr(self.params, name))
+        p.inertia_weight = self.particle_mass / dt**2
         return p
 
     def neighbor_reach(self, cpu_slack: bool) -> tuple[float, float, float]:

@@ -54,7 +54,7 @@ class SimulationSettings(_Table):
     gravity: FiniteVec3 = (0.0, 0.0, -9.81)
     frame_rate: Positive = 60.0
     frames: Annotated[int, Strict(), Field(ge=0)] = 120
-    time_step: Positive = 0.001
+    time_step: Positive = 0.001  # the largest step; smaller ones where the liquid is fast (solver.cfl)
     device: str = "auto"
     threads: Annotated[int, Strict(), Field(ge=0, le=1024)] = 0  # CPU threads; 0: one per core
     deterministic: Annotated[bool, Strict()] = True  # CUDA: bit-identical repeated runs (the CPU always is)
@@ -77,6 +77,11 @@ class SolverSettings(_Table):
     # mu: resistance of the interior to expanding below rho0, in Pa; 0 = compression only
     expansion_stiffness: NonNegative = 0.0
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
+    # the adaptive time step: each frame's steps are short enough that the fastest particle, at its
+    # speed by the frame's end under gravity, moves at most cfl kernel supports h per step; the
+    # longest step is simulation.time_step, and a run that would need one below min_time_step stops
+    cfl: Annotated[float, Strict(), Field(gt=0.0, le=1.0)] = 0.4
+    min_time_step: Positive = 1.0e-5
     # when the triangles are integrated: at every descent iteration (exact), once a step, once a step
     # only where a particle has moved (when_moved), or every K >= 2 iterations, with a first-order
     # model of them in between (far cheaper on fine curved meshes)
@@ -94,7 +99,7 @@ class SolverSettings(_Table):
 class HealthSettings(_Table):
     """When a run counts as unstable and stops (meniscus.health)."""
 
-    max_motion_per_step: Positive = 1.0  # largest |v| dt, in kernel supports h
+    max_motion_per_step: Positive = 1.0  # no longer used: the time step adapts instead (solver.cfl); kept so old scenes load
     max_compression: Positive = 1.0  # largest rho / rho0 - 1 (a block thrown at a wall at 7 m/s reaches 0.51)
 
 
@@ -257,6 +262,21 @@ class Sink(_Table):
         return self
 
 
+class Domain(_Table):
+    """The box the simulation keeps: a particle outside it at a frame's end is removed and counted.
+    Without a [domain] table: the box around every solid, fluid block and emitter, padded on each side
+    by its largest extent."""
+
+    min: FiniteVec3
+    max: FiniteVec3
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Domain":
+        if any(lo >= hi for lo, hi in zip(self.min, self.max)):
+            raise ValueError(f"expected min below max on every axis, got min {list(self.min)} and max {list(self.max)}")
+        return self
+
+
 class SceneModel(_Table):
     simulation: SimulationSettings = SimulationSettings()
     solver: SolverSettings = SolverSettings()
@@ -268,6 +288,7 @@ class SceneModel(_Table):
     solid: list[Solid] = Field(default_factory=list)
     emitter: list[Emitter] = Field(default_factory=list)
     sink: list[Sink] = Field(default_factory=list)
+    domain: Domain | None = None
 
     @model_validator(mode="after")
     def _has_fluid(self) -> "SceneModel":
@@ -418,9 +439,16 @@ class Scene:
         if check_files:
             scene._check_paths()
         scene._check_sigma()
+        scene._check_time_steps()
         scene._check_colour_support()
         scene._check_contact_angles()
         return scene
+
+    def _check_time_steps(self) -> None:
+        smallest, largest = self.model.solver.min_time_step, self.model.simulation.time_step
+        if smallest > largest:
+            raise SceneError(f"{self.source}: solver.min_time_step: expected at most simulation.time_step = "
+                             f"{largest:g} s (got {smallest:g})")
 
     def _check_colour_support(self) -> None:
         """Past COLOUR_SUPPORT nothing but the resistance to expansion keeps the liquid at rho0 against
@@ -455,6 +483,13 @@ class Scene:
                                       self.model.solver.expansion_stiffness)
         except ValueError as exc:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
+
+    def warn_about_unused_keys(self) -> None:
+        """A SceneWarning for a key that is accepted for old scene files but no longer has an effect."""
+        if self.model.health.max_motion_per_step != HealthSettings().max_motion_per_step:
+            warnings.warn(f"{self.source}: health.max_motion_per_step no longer has an effect: fast liquid no longer "
+                          "stops a run, the time step adapts to it (solver.cfl, solver.min_time_step)", SceneWarning,
+                          stacklevel=2)
 
     def warn_about_contact_angles(self) -> None:
         """A SceneWarning for each requested angle that the calibration took from a larger drop."""

@@ -118,11 +118,30 @@ def warn_if_larger_than_calibrated(scene: Scene, index: int, particles: int) -> 
                   stacklevel=2)
 
 
+def inside_closed_solids(scene: Scene, solids: SolidSet, pts: np.ndarray, index: int) -> np.ndarray:
+    """Which of fluid block `index`'s points lie inside a closed solid that is not a container.
+
+    The solid's triangles are felt within a kernel support of them only, so liquid deep inside a
+    closed solid would not feel the solid at all: a block lying wholly inside one is refused (the
+    user most likely meant a container), and the points of a block that overlaps one are left out."""
+    inside = np.zeros(len(pts), dtype=bool)
+    for j, (spec, solid) in enumerate(zip(scene.model.solid, solids.solids)):
+        if not solid.closed or spec.container or not len(pts):
+            continue
+        here = inside_closed_mesh(solid.vertices, solid.faces, pts)
+        if here.all():
+            raise SceneError(f"{scene.source}: fluid[{index}]: lies inside solid[{j}] ({solid.name!r}), a closed mesh "
+                             "whose inside is solid; to hold liquid inside it, set container = true on that solid")
+        inside |= here
+    return inside
+
+
 def seed_particles(scene: Scene, solids: SolidSet, solid_params: SolidParams) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities of every fluid block, without points inside or touching solids."""
     positions, velocities = [], []
     for i, block in enumerate(scene.model.fluid):
         pts = sample_block(block, scene, i)
+        pts = pts[~inside_closed_solids(scene, solids, pts, i)]
         warn_if_larger_than_calibrated(scene, i, len(pts))
         positions.append(pts)
         velocities.append(np.tile(np.asarray(block.velocity), (len(pts), 1)))

@@ -44,6 +44,7 @@ class Simulation:
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
             scene.warn_about_contact_angles()
+            scene.warn_about_unused_keys()
             self.model = Model(scene, self.backend)
             x, v = seed_particles(scene, self.model.solids, self.model.solid_params)
         self.warnings = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
@@ -51,17 +52,39 @@ class Simulation:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         m = self.model
         self.solids, self.motion, self.params = m.solids, m.motion, m.params
-        self.dt, self.steps_per_frame = m.dt, m.steps_per_frame
         self.sources = ParticleSources(scene, self.device)
         capacity = max(1, len(x) + self.sources.budget)  # every array holds this many; [0, count) live
         self.sources.reserve(capacity)
+        self.sources.keep_within(*self._domain(x))
         self.wet = WetTraces([(s, spec.drying_time, r if i in m.motion.moving_solids else None) for i, (s, spec, r) in
                               enumerate(zip(m.solids.solids, scene.model.solid, m.solids.vertex_ranges))
                               if spec.wetness],
-                             m.solids.points, scene.spacing, m.dt, self.device)
+                             m.solids.points, scene.spacing, self.device)
         self.run_state = State(x, v, capacity, len(STAT_KEYS), self.device)
         self.solver = Solver(m, self.backend, self.run_state, self.sources, self.wet)
         self.neighbors = self.solver.neighbors
+
+    def _domain(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The scene's [domain], or the box around every solid (as placed at the start), fluid block
+        and emitter, padded on each side by its largest extent (and at least a kernel support)."""
+        spec = self.scene.model.domain
+        if spec is not None:
+            return np.asarray(spec.min, np.float64), np.asarray(spec.max, np.float64)
+        points = [x.astype(np.float64)] + [s.vertices for s in self.solids.solids]
+        points += [self._stream(n) for n in self.sources.nozzles]
+        points = np.concatenate([p.reshape(-1, 3) for p in points if len(p)])
+        lower, upper = points.min(axis=0), points.max(axis=0)
+        pad = max(float((upper - lower).max()), self.scene.support)
+        return lower - pad, upper + pad
+
+    def _stream(self, nozzle) -> np.ndarray:  # noqa: ANN001 - meniscus.emitters.Nozzle
+        """Where a nozzle's liquid goes if nothing stops it: its disc, and the path of a particle
+        leaving it at its speed under gravity until the run's end (so an emitter's own stream stays
+        inside the default domain)."""
+        duration = self.scene.model.simulation.frames * self.scene.frame_dt
+        t = np.linspace(0.0, duration, 33)[:, None]
+        path = nozzle.center + nozzle.normal * nozzle.speed * t + 0.5 * np.asarray(self.model.scene.model.simulation.gravity) * t**2
+        return np.concatenate([nozzle.center + nozzle.offsets, path])
 
     # --- the run's clock and particles ---------------------------------------------------
     @property
@@ -82,6 +105,16 @@ class Simulation:
         return self.run_state.time
 
     @property
+    def dt(self) -> float:
+        """The current step's length (adaptive: meniscus.solver)."""
+        return self.solver.length.dt
+
+    @property
+    def steps_per_frame(self) -> int:
+        """Steps in the current frame (adaptive: meniscus.solver)."""
+        return self.solver.length.substeps
+
+    @property
     def x(self) -> wp.array:
         """The device positions (capacity entries, [0, count) live)."""
         return self.run_state.x
@@ -99,9 +132,11 @@ class Simulation:
         """Advance by whole frames (1 / frame_rate each); raises SimulationUnstable (meniscus.health)."""
         state = self.run_state
         for _ in range(frames):
-            for k in range(self.steps_per_frame):
+            self.solver.plan_frame(state)
+            steps = self.solver.length.substeps
+            for k in range(steps):
                 self.solver.step(state)
-                if self.device == "cpu" or k == self.steps_per_frame - 1:
+                if self.device == "cpu" or k == steps - 1:
                     self.solver.check_health(state)
             self.solver.end_frame(state)
             state.frame += 1
@@ -121,7 +156,7 @@ class Simulation:
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `state()` of a simulation of the same scene: the steps that follow are bit-identical."""
         n = len(state["x"])
-        if n > self.capacity or (not self.sources.nozzles and not self.sources.sinks and n != self.count):
+        if n > self.capacity or (not self.sources.changes_count and n != self.count):
             raise ValueError(f"the checkpoint holds {n} particles, the scene makes {self.count}")
         self.solver.restore(self.run_state, state)
 

@@ -9,9 +9,17 @@
 
 Before the device's part, the host's: emitters add particles, moving solids take their pose for
 the end of the step and carry the particles they push. The device's part is a fixed sequence of
-launches for a given particle count, so it is captured as a graph and replayed
+launches for a given particle count and step length, so it is captured as a graph and replayed
 (meniscus.backend.graphs). The step works on a State in place: a captured graph replays the
 launches it recorded, on the same arrays.
+
+The time step adapts to the liquid, frame by frame (`plan_frame`): a frame is split into
+steps_per_frame 2^k equal steps (steps_per_frame from simulation.time_step, the longest step), k
+the least for which the fastest particle, at its speed by the frame's end under gravity, moves at
+most solver.cfl kernel supports h per step. Steps are halved rather than set freely so that a run
+uses few distinct step lengths, each with its own captured graphs; the frames' steps add up to
+the frame's length. The choice depends on the state at the frame's start alone, so a run continued
+from a checkpoint repeats it. A run whose liquid would need a step below solver.min_time_step stops.
 """
 
 from __future__ import annotations
@@ -19,17 +27,30 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from dataclasses import dataclass
+
 from meniscus import time_step
 from meniscus.backend.device import Backend
 from meniscus.emitters import ParticleSources
-from meniscus.health import HealthMonitor
+from meniscus.health import HealthMonitor, too_fast
 from meniscus.minimize.descent import Minimizer
 from meniscus.model import Model
 from meniscus.motion import follow_solids
 from meniscus.neighbors import MAX_NEIGHBORS, NeighborLists
 from meniscus.objective.evaluate import Objective
+from meniscus.params import FluidParams
 from meniscus.state import State
 from meniscus.wetness import WetTraces
+
+
+@dataclass
+class StepLength:
+    """A frame split into `substeps` steps of dt, and the fluid's parameters for that dt."""
+
+    level: int  # substeps = steps_per_frame 2^level
+    substeps: int
+    dt: float
+    params: FluidParams
 
 
 class Solver:
@@ -56,11 +77,49 @@ class Solver:
         self.minimizer = Minimizer(self.launch, n, solver.tolerance * model.spacing, solver.max_iterations,
                                    model.params.trust, model.gap, model.solid_params, backend.recursion)
         self.xsph_sums = self.objective.pair_sums  # free after the descent: the XSPH pass reuses it
-        hs = model.scene.model.health
-        self.health_monitor = HealthMonitor(self.launch, model.params.h, model.dt, model.params.rho0,
-                                            hs.max_motion_per_step, hs.max_compression)
+        self.health_monitor = HealthMonitor(self.launch, model.params.rho0, model.scene.model.health.max_compression)
         state.parts += [sources, wet, self.objective, self.minimizer, self.neighbors]
         self.objective.count = state.count
+        self.fastest = wp.zeros(1, dtype=float, device=dev)  # the largest speed at a frame's start
+        self.lengths: dict[int, StepLength] = {}
+        self.use_level(0)
+        self.shortest_dt = self.length.dt  # the shortest step taken so far
+
+    # --- the step's length ----------------------------------------------------------------
+    def use_level(self, level: int) -> None:
+        """Steps of frame_dt / (steps_per_frame 2^level) from now on."""
+        length = self.lengths.get(level)
+        if length is None:
+            m = self.model
+            substeps = m.steps_per_frame * 2**level
+            dt = m.frame_dt / substeps
+            length = StepLength(level, substeps, dt, m.params if level == 0 else m.params_for(dt))
+            self.lengths[level] = length
+        self.length = length
+        self.objective.params = length.params
+
+    def plan_frame(self, state: State) -> None:
+        """The step length for the frame about to be computed (see the module's docstring);
+        raises SimulationUnstable if it would fall below solver.min_time_step."""
+        m = self.model
+        speed = 0.0
+        if state.count:
+            self.fastest.zero_()
+            self.launch(time_step.fastest_speed, state.count, [state.v, self.fastest], light=True)
+            speed = float(self.fastest.numpy()[0])
+        gravity = float(np.linalg.norm(np.asarray(m.scene.model.simulation.gravity)))
+        reach = speed + gravity * m.frame_dt  # the speed it may have by the frame's end
+        level = 0
+        while reach * m.frame_dt / (m.steps_per_frame * 2**level) > m.cfl * m.support:
+            level += 1
+            dt = m.frame_dt / (m.steps_per_frame * 2**level)
+            if dt < m.min_time_step:
+                v = np.linalg.norm(state.v[: state.count].numpy(), axis=1)
+                raise too_fast(state.frame + 1, int(state.stats.numpy()[time_step.STAT_STEPS]), state.time,
+                               int(np.argmax(v)), speed, m.cfl * m.support / reach, m.min_time_step)
+        self.use_level(level)
+        self.shortest_dt = min(self.shortest_dt, self.length.dt)
+
 
     # --- the step ------------------------------------------------------------------------
     def step(self, state: State) -> None:
@@ -69,22 +128,23 @@ class Solver:
         m = self.model
         if self.sources.nozzles:
             self.set_count(state, self.sources.emit(state.time, state.count, state.x, state.v, state.correction))
-        n = state.count
+        n, dt = state.count, self.length.dt
         if m.motion.moving:
-            m.motion.move_to(state.time + m.dt, state.time)
+            m.motion.move_to(state.time + dt, state.time)
             if self.wet:
                 self.wet.follow()
         if n == 0:
-            state.time += m.dt
+            state.time += dt
             return
         if m.motion.active:  # its reach changes from step to step: launched outside the graph
             d0 = m.spacing
             self.launch(follow_solids, n, [state.x, state.v, m.solid_params, m.motion.largest_move + d0 + 2 * m.gap,
-                                           d0, m.gap, 1.0 / m.dt, self.carry])  # mesh queries: shared if faster
+                                           d0, m.gap, 1.0 / dt, self.carry])  # mesh queries: shared if faster
         self._state = state
-        self.graphs.run((n, self.neighbors.current), self._device_step, undo=self.neighbors.invalidate)
+        self.graphs.run((n, self.neighbors.current, self.length.level), self._device_step,
+                        undo=self.neighbors.invalidate)
         self.neighbors.current = True  # as the step's refresh leaves it, replayed or not
-        state.time += m.dt
+        state.time += dt
 
     def _device_step(self) -> None:
         """Everything of a step after the host's part: launches only, the same ones for the same key."""
@@ -99,7 +159,7 @@ class Solver:
         m, o = self.model, self.objective
         trust = m.params.trust
         self.launch(time_step.predict, s.count,
-                    [s.x, s.v, self.x_start, o.x_pred, m.gravity, m.dt, m.solid_params, m.gap, s.correction, trust,
+                    [s.x, s.v, self.x_start, o.x_pred, m.gravity, self.length.dt, m.solid_params, m.gap, s.correction, trust,
                      m.trust_min, self.carry, trust + m.gap, self.clear, self.trust_radius, m.solid_reach,
                      o.solid_far])
 
@@ -115,22 +175,22 @@ class Solver:
 
     def update(self, s: State) -> None:
         """Velocities from the step's motion, viscosity, statistics, health and wetness."""
-        m, o = self.model, self.objective
+        m, o, dt = self.model, self.objective, self.length.dt
         n = s.count
         self.launch(time_step.store_correction, n, [s.x, o.x_pred, s.correction], light=True)
-        self.launch(time_step.update_velocity, n, [self.x_start, s.x, 1.0 / m.dt, s.v], light=True)
-        self.launch(time_step.remove_momentum_residual, n, [s.v, self.minimizer.residual, m.dt / (n * m.particle_mass)],
+        self.launch(time_step.update_velocity, n, [self.x_start, s.x, 1.0 / dt, s.v], light=True)
+        self.launch(time_step.remove_momentum_residual, n, [s.v, self.minimizer.residual, dt / (n * m.particle_mass)],
                     light=True)
         visc = m.scene.model.solver.viscosity
         if visc > 0.0:
             nb = self.neighbors
             self.launch(self.backend.xsph_pairs, n, [nb.step_counts_inner, nb.step_indices, s.x, s.v, o.fields.rho,
-                                                     m.params, self.xsph_sums])
+                                                     o.params, self.xsph_sums])
             self.launch(time_step.xsph_viscosity, n, [s.v, visc, self.xsph_sums])
         self.launch.single(time_step.accumulate_stats, [self.minimizer.iterations, self.minimizer.status, s.stats])
         self.health_monitor.check(n, s.x, s.v, o.fields.rho, s.stats)
         if self.wet:
-            self.wet.dry()
+            self.wet.dry(dt)
             self.wet.touch(s.x, n)
 
     # --- between steps -------------------------------------------------------------------
@@ -139,7 +199,7 @@ class Solver:
         fresh lists and an empty quasi-Newton memory, as one continued from a checkpoint does (the
         lists' order decides the rounding, so both step alike)."""
         self.set_count(state, self.sources.drain(state.count, [state.x, state.v, state.correction],
-                                                 self.minimizer.x_trial))
+                                                 self.minimizer.x_trial, state.time))
         self.neighbors.invalidate()
         self.minimizer.forget_curvature()
 
@@ -156,7 +216,7 @@ class Solver:
 
     def check_health(self, state: State) -> None:
         """Raises SimulationUnstable (meniscus.health) if a step so far has gone bad."""
-        self.health_monitor.raise_if_unstable(state.frame + 1, state.x, state.v, self.objective.fields.rho)
+        self.health_monitor.raise_if_unstable(state.frame + 1, state.time, state.x, state.v, self.objective.fields.rho)
 
     def restore(self, state: State, saved: dict[str, np.ndarray]) -> None:
         """`state` as `saved` (State.to_dict of a run of the same scene), the lists and the memory

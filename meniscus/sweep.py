@@ -70,7 +70,7 @@ def run_one(scene_path: str, overrides: list[str], folder: str, frames: int | No
             spread = (angle["spherical_cap"] or angle["height_base"])["std"]
             row.update(contact_angle=angle["contact_angle"], contact_angle_std=spread,
                        contact_angle_height_base=angle["height_base"]["mean"],
-                       contact_angle_gravity_corrected=angle["gravity_corrected"])
+                       contact_angle_gravity_corrected=angle["gravity_corrected"], settled=angle["settled"])
             Path(folder, "contact_angle.json").write_text(json.dumps(angle, indent=2))
         except ValueError:
             pass  # not a resting drop on a flat solid

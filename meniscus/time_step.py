@@ -104,6 +104,13 @@ def store_correction(x: wp.array(dtype=wp.vec3), x_pred: wp.array(dtype=wp.vec3)
 
 
 @wp.kernel
+def fastest_speed(v: wp.array(dtype=wp.vec3), out: wp.array(dtype=float), chunks: int, chunk: int):
+    """out[0] = the largest |v| (a maximum: the same whatever the order)."""
+    i = chunk_item(wp.tid(), chunk, chunks)
+    wp.atomic_max(out, 0, wp.length(v[i]))
+
+
+@wp.kernel
 def update_velocity(
     x_start: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3), inv_dt: float, v: wp.array(dtype=wp.vec3),
     chunks: int, chunk: int,

@@ -42,7 +42,7 @@ class WetTraces:
     """The wetness of every vertex of the solids with `wetness = true`, on the device."""
 
     def __init__(self, solids: list[tuple[SolidMesh, float, tuple[int, int] | None]], solid_points: wp.array,
-                 spacing: float, dt: float, device: str) -> None:
+                 spacing: float, device: str) -> None:
         """`solids`: (solid, drying_time, its vertex range in `solid_points` when it moves, else None),
         the device vertices of every solid (a moving solid's are its own: meniscus.solids); nothing is
         allocated when the list is empty."""
@@ -54,17 +54,18 @@ class WetTraces:
         self.ranges: list[tuple[int, int]] = []
         if not solids:
             return
-        start, verts, faces, keep = 0, [], [], []
+        start, verts, faces, drying_times = 0, [], [], []
         for solid, drying, _ in solids:
             verts.append(solid.vertices)
             faces.append(solid.faces + start)
-            keep.append(np.full(len(solid.vertices), math.exp(-dt / drying)))
+            drying_times.append((drying, len(solid.vertices)))
             self.ranges.append((start, start + len(solid.vertices)))
             start += len(solid.vertices)
         self.points = wp.array(np.concatenate(verts).astype(np.float32), dtype=wp.vec3, device=device)
         self.indices = wp.array(np.concatenate(faces).astype(np.int32).ravel(), dtype=wp.int32, device=device)
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
-        self.keep = wp.array(np.concatenate(keep).astype(np.float32), dtype=float, device=device)
+        self.drying_times = drying_times  # (drying time, vertices) of each solid
+        self.keep: dict[float, wp.array] = {}  # per step length: what a step of drying keeps of the wetness
         self.wetness = wp.zeros(start, dtype=float, device=device)
 
     def __bool__(self) -> bool:
@@ -84,9 +85,14 @@ class WetTraces:
             wp.launch(wet_nearest_triangle, count, [x, self.mesh.id, self.indices, self.reach, self.wetness],
                       device=self.device)
 
-    def dry(self) -> None:
-        """One step of drying."""
-        wp.launch(dry, self.wetness.shape[0], [self.wetness, self.keep], device=self.device)
+    def dry(self, dt: float) -> None:
+        """One step of drying: the wetness times exp(-dt / drying_time)."""
+        keep = self.keep.get(dt)
+        if keep is None:
+            keep = np.concatenate([np.full(count, math.exp(-dt / drying)) for drying, count in self.drying_times])
+            keep = wp.array(keep.astype(np.float32), dtype=float, device=self.device)
+            self.keep[dt] = keep
+        wp.launch(dry, self.wetness.shape[0], [self.wetness, keep], device=self.device)
 
     def state_dict(self, n: int) -> dict[str, np.ndarray]:
         """The wetness of every tracked vertex (meniscus.state.StatePart)."""

@@ -51,22 +51,74 @@ def frame_bytes(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted((folder / "particles").glob("*"))}
 
 
-def test_a_free_fall_too_fast_for_the_step_stops_with_exit_3_and_keeps_its_frames(drop: Path, tmp_path: Path):
+def test_a_free_fall_faster_than_the_longest_step_runs_on_shorter_steps(drop: Path, tmp_path: Path):
+    """A drop falling at 300 m/s^2 moves more than a kernel support per step of 1/1020 s after 0.04 s:
+    the step adapts (solver.cfl), the run completes with finite frames and lands them on the frame
+    times, and each frame's steps are halved just as often as the fall's speed needs."""
     out = tmp_path / "fast"
-    # v dt > h after 0.04 s at 300 m/s^2: frames 1 and 2 finish, frame 3 fails
     res = meniscus("run", str(drop), "--out", str(out), "--set", "simulation.gravity=[0.0, 0.0, -300.0]",
-                   "--set", "solid=[]", "--frames", "6")
-    assert res.returncode == 3, res.stderr
-    assert res.stderr.count("\n") == 1 and "too fast" in res.stderr and "time_step" in res.stderr
+                   "--set", "solid=[]", "--set", "domain={min = [-1.0, -1.0, -3.0], max = [1.0, 1.0, 1.0]}",
+                   "--frames", "6")
+    assert res.returncode == 0, res.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "unstable" and summary["problem"]["problem"] == "too fast"
-    assert summary["frames"] == 2 and summary["problem"]["frame"] == 3
-    dt = summary["time_step"]
-    first_too_fast = int(np.floor(0.012 / (300.0 * dt * dt))) + 1  # v = g k dt: first k with v dt > h
-    assert abs(summary["problem"]["step"] - first_too_fast) <= 1
-    assert sorted(frame_bytes(out)) == ["00000.ply", "00001.ply", "00002.ply"]
+    assert summary["status"] == "completed" and summary["frames"] == 6 and summary["left_domain"] == 0
+    h, dt = 0.012, summary["time_step"]
+    assert summary["shortest_time_step"] < dt
+    steps = 0
+    for frame in range(6):  # the speed a frame may reach: 300 m/s^2 (frame + 1) / 60; cfl 0.4 h a step
+        reach = 300.0 * (frame + 1) / 60.0
+        level = 0
+        while reach * dt / 2**level > 0.4 * h:
+            level += 1
+        steps += 17 * 2**level
+    assert summary["steps"] == steps
+    assert summary["shortest_time_step"] == pytest.approx(dt / 2**level)
     for name in frame_bytes(out):
         assert np.isfinite(read_particles(out / "particles" / name)["z"]).all()
+
+
+def test_liquid_too_fast_for_the_smallest_step_stops_with_exit_3_and_keeps_its_frames(drop: Path, tmp_path: Path):
+    out = tmp_path / "fast"
+    res = meniscus("run", str(drop), "--out", str(out), "--set", "simulation.gravity=[0.0, 0.0, -300.0]",
+                   "--set", "solid=[]", "--set", "solver.min_time_step=0.0004", "--frames", "6",
+                   "--set", "domain={min = [-1.0, -1.0, -3.0], max = [1.0, 1.0, 1.0]}")
+    assert res.returncode == 3, res.stderr
+    assert res.stderr.count("\n") == 1 and "solver.min_time_step" in res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "unstable" and summary["problem"]["problem"] == "too fast for the smallest time step"
+    # the second frame, reaching 10 m/s, needs steps of 0.245 ms (a quarter of 1/1020 s), below 0.4 ms
+    assert summary["frames"] == 1 and summary["problem"]["frame"] == 2
+    assert sorted(frame_bytes(out)) == ["00000.ply", "00001.ply"]
+
+
+def test_a_run_whose_step_length_changes_resumes_to_the_same_frames(drop: Path, tmp_path: Path):
+    """Frames computed on halved steps, continued from a checkpoint, repeat bit for bit."""
+    fast = ["--set", "simulation.gravity=[0.0, 0.0, -300.0]", "--set", "solid=[]",
+            "--set", "domain={min = [-1.0, -1.0, -3.0], max = [1.0, 1.0, 1.0]}"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert meniscus("run", str(drop), "--out", str(whole), *fast, "--frames", "5").returncode == 0
+    assert meniscus("run", str(drop), "--out", str(cut), *fast, "--frames", "2").returncode == 0
+    assert meniscus("run", "--resume", str(cut), "--frames", "5").returncode == 0
+    assert frame_bytes(cut) == frame_bytes(whole)
+    assert json.loads((whole / "summary.json").read_text())["shortest_time_step"] < 0.0005
+
+
+def test_particles_that_leave_the_domain_are_removed_counted_and_warned_of_once(drop: Path, tmp_path: Path):
+    """A drop falling off a plate leaves the default domain (the box round the solids and the fluid,
+    padded by its largest extent) through its floor: those particles are removed at a frame's end,
+    counted in summary.json, one warning line says so, and [domain] sets the box."""
+    out = tmp_path / "off"
+    res = meniscus("run", str(drop), "--out", str(out), "--set", "fluid[0].center=[0.2, 0.0, 0.02]", "--frames", "20")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert -0.3 < summary["domain"]["min"][2] < -0.2  # the plate at z = 0, less the box's largest extent
+    assert summary["left_domain"] == 150 and summary["particles"] == 0
+    assert res.stderr.count("left the simulation domain") == 1
+    kept = tmp_path / "kept"
+    res = meniscus("run", str(drop), "--out", str(kept), "--set", "fluid[0].center=[0.2, 0.0, 0.02]", "--frames", "20",
+                   "--set", "domain={min = [-1.0, -1.0, -10.0], max = [1.0, 1.0, 1.0]}")
+    assert res.returncode == 0 and "left the simulation domain" not in res.stderr
+    assert json.loads((kept / "summary.json").read_text())["left_domain"] == 0
 
 
 def test_non_finite_and_compressed_states_are_caught_within_one_step(drop: Path):
@@ -241,26 +293,29 @@ def test_a_launch_that_wakes_a_helper_teaches_the_share_choice_nothing():
     """Waking a sleeping helper costs more than most shares take (parallel.Crew): a shared launch
     that had to wake one is not timed (else a kernel launched alone for a while, whose helper then
     sleeps, would find sharing slow whenever it tried it again, and never share), and the next
-    launch, with the helper spinning again, is."""
-
+    launch, with the helper spinning again, is. Whether a helper is still spinning when a launch
+    comes depends on the machine's load, so outside the one launch after a long pause (when it has
+    surely gone to sleep) the crew is made to report it spinning; every share runs on the real
+    helper all the same."""
     from meniscus.backend.parallel import SPINNING, Launcher
 
     launch = Launcher("cpu", 2)
+    hand, report = launch.crew.hand, {"awake": True}
+    launch.crew.hand = lambda w, share: hand(w, share) if report["awake"] is None else (hand(w, share), True)[1]
     n = 2196
     a = wp.zeros(n, dtype=float, device="cpu")
-    launch(touch, n, [a])
+    launch(touch, n, [a])  # the first launch packs the arguments: counted, not timed
     choice = next(iter(launch.choices.values()))
-    calls = 1
-    while choice.launches[True] < 1 and calls < 20:  # the first typical launch packs the arguments: not timed
-        launch(touch, n, [a])
-        calls += 1
+    assert choice.launches[True] == 1 and True not in choice.seconds
     time.sleep(0.05)  # the helper spins about 1 ms, then sleeps
     assert not launch.crew.view[16 + SPINNING]
+    report["awake"] = None  # the crew's own answer: asleep
     launch(touch, n, [a])
     assert choice.launches[True] == 1  # woken: not learned
+    report["awake"] = True
     launch(touch, n, [a])
     assert choice.launches[True] == 2 and True in choice.seconds
-    assert np.all(a.numpy() == calls + 2)
+    assert np.all(a.numpy() == 3.0)
 
 
 def test_an_unchecked_warp_version_runs_on_one_thread_with_a_warning(monkeypatch):

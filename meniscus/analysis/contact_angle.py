@@ -85,8 +85,28 @@ def wall_height(run_dir: Path, x: np.ndarray, spacing: float) -> float:
     return best if best is not None else float(lowest - 0.5 * spacing)
 
 
+SETTLED_DEGREES = 2.0  # the angle may drift this much between the halves of the frames read
+SETTLED_BASE = 0.02  # and the base radius this share of itself
+
+
+def settling(angles: list[float], bases: list[float]) -> dict:
+    """Whether the drop has settled over the frames read: the mean angle and base radius of their
+    second half against their first (a spreading or receding drop still changes both). With fewer
+    than 4 frames it cannot be told (settled None)."""
+    if len(angles) < 4:
+        return {"settled": None, "angle_drift": None, "base_drift": None}
+    half = len(angles) // 2
+    angle_drift = float(np.mean(angles[half:]) - np.mean(angles[:half]))
+    first_base = float(np.mean(bases[:half]))
+    base_drift = float(np.mean(bases[half:]) / first_base - 1.0) if first_base > 0 else float("inf")
+    settled = abs(angle_drift) <= SETTLED_DEGREES and abs(base_drift) <= SETTLED_BASE
+    return {"settled": bool(settled), "angle_drift": angle_drift, "base_drift": base_drift}
+
+
 def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
-    """Mean and spread of both estimates over the settled frames of a run (default: its last third)."""
+    """Mean and spread of both estimates over the frames read (default: the run's last third),
+    and whether the drop had settled over them (`settling`): the true angle of a drop still moving
+    is not given (gravity_corrected None)."""
     run_dir = Path(run_dir)
     scene = Scene.load(run_dir / "scene.toml", check_files=False)  # defaults filled in; SceneError is a ValueError
     spacing, h = scene.spacing, scene.support
@@ -94,13 +114,14 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     if len(frames) < 2:
         raise ValueError(f"{run_dir}: needs at least 2 frames")
     start = len(frames) - max(1, len(frames) // 3) if first_frame is None else first_frame
-    caps, heights, used = [], [], []
+    caps, heights, bases, used = [], [], [], []
     for path in frames[start:]:
         x = read_positions(path).astype(np.float64)
         est = drop_angle(x, wall_height(run_dir, x, spacing), spacing, h)
         if est.cap_degrees is not None:
             caps.append(est.cap_degrees)
         heights.append(est.height_degrees)
+        bases.append(est.base_radius)
         used.append(int(path.stem))
     result = {"height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))}, "frames": used}
     if len(caps) == len(heights):
@@ -109,9 +130,11 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     else:  # too flat for a cap in some frames: the height/base estimate is the measurement
         result["spherical_cap"] = None
         result["contact_angle"] = result["height_base"]["mean"]
+    result.update(settling(caps if len(caps) == len(heights) else heights, bases))
     drop = sessile_drop(scene, len(x))
     cap = result["spherical_cap"]
-    result["gravity_corrected"] = drop.true_angle(cap["mean"]) if drop is not None and cap else None
+    correct = drop is not None and cap and result["settled"] is not False
+    result["gravity_corrected"] = drop.true_angle(cap["mean"]) if correct else None
     return result
 
 

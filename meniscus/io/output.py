@@ -140,8 +140,11 @@ class RunOutput:
             "particles": sim.count,
             "frames": sim.frame,
             "frame_dt": sim.scene.frame_dt,
-            "time_step": sim.dt,
+            "time_step": sim.model.dt,  # the longest step (simulation.time_step's split of a frame)
+            "shortest_time_step": sim.solver.shortest_dt,
             "steps": descent["steps"],
+            "left_domain": sim.sources.left_domain,  # particles removed for leaving the simulation domain
+            "domain": {"min": sim.sources.domain[0].tolist(), "max": sim.sources.domain[1].tolist()},
             "device": sim.device,
             "threads": sim.launch.threads,
             "version": __version__,

@@ -48,6 +48,7 @@ class Objective:
         dev, n = backend.device, capacity
         self.model, self.backend, self.launch, self.neighbors = model, backend, backend.launch, neighbors
         self.count = 0
+        self.params = model.params  # the fluid's parameters for the current step's length (meniscus.solver)
         self.x_pred = wp.zeros(n, dtype=wp.vec3, device=dev)  # x*, the inertia term's centre
         self.solid_far = wp.zeros(n, dtype=wp.int32, device=dev)  # 1: no solid within reach of the step
         self.fields, self.trial = ParticleFields(n, dev), ParticleFields(n, dev)
@@ -77,9 +78,9 @@ class Objective:
         cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb, m = self.neighbors, self.model
         self.launch(self.backend.density_pairs, self.count,
-                    [nb.step_counts, nb.step_indices, x, m.params, done, self.pair_sums, self.pair_energy])
+                    [nb.step_counts, nb.step_indices, x, self.params, done, self.pair_sums, self.pair_energy])
         self.launch(total.density_energy, self.count,
-                    [x, self.x_pred, m.params, m.solid_params, done, self.pair_sums, self.pair_energy,
+                    [x, self.x_pred, self.params, m.solid_params, done, self.pair_sums, self.pair_energy,
                      *fields.arrays(), energy, self.boundary_mode, self.model_x, self.models, self.solid_far],
                     role="" if integrates else "modelled")
 
@@ -90,7 +91,7 @@ class Objective:
     def gradient(self, x: wp.array, grad: wp.array, diag: wp.array, sums: wp.array) -> None:
         """g = dE/dx and the preconditioner D at x, from the fields `evaluate` left there, and the
         stopping rule's sums (meniscus.minimize.sums)."""
-        nb, f, p = self.neighbors, self.fields, self.model.params
+        nb, f, p = self.neighbors, self.fields, self.params
         self.launch(self.backend.gradient_pairs, self.count,
                     [nb.step_counts_inner, nb.step_indices, x, p, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
         self.launch(total.energy_gradient, self.count,
