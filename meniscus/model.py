@@ -94,6 +94,17 @@ class Model:
         p.inertia_weight = self.particle_mass / dt**2
         return p
 
+    def solid_params_for(self, steps: int) -> SolidParams:
+        """The solids' parameters for a frame split into `steps` times as many steps as at the
+        longest one: `friction` is the share of the slip a step of the longest length removes, so a
+        step 1/steps as long removes 1 - (1 - friction)^(1/steps), the same share per unit time."""
+        s = SolidParams()
+        for name in SolidParams.vars:
+            setattr(s, name, getattr(self.solid_params, name))
+        keep = 1.0 - self.solids.friction.numpy().astype(np.float64)
+        s.friction = wp.array((1.0 - keep ** (1.0 / steps)).astype(np.float32), dtype=float, device=self.device)
+        return s
+
     def neighbor_reach(self, cpu_slack: bool) -> tuple[float, float, float]:
         """(list radius, the supports' reach, slack): pair distances stay within 2 (0.5 SKIN h +
         slack) of the lists': the trust region around x*, and x* within the slack of where the

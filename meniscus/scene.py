@@ -194,7 +194,9 @@ class Solid(_Table):
     pivot: FiniteVec3 | None = None  # centre of the keyframed rotations; default: the placed mesh's centre
     mesh_sequence: str | None = None  # a deforming mesh: file pattern with {frame}, e.g. "wave/{frame:04d}.obj"
     sequence_rate: Positive | None = None  # mesh_sequence files per second; default: simulation.frame_rate
-    friction: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.0  # tangential drag: 0 slip, 1 no-slip
+    # tangential drag: the share of the slip along the solid that a step of simulation.time_step removes
+    # within d0 of it (shorter steps remove less each, the same per unit time): 0 slip, 1 no-slip
+    friction: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.0
     # particle spacings by which the simulated surface may depart from the mesh: flat regions merged, curved
     # ones simplified (fewer triangles; meniscus.flat_patches, meniscus.simplification)
     flat_tolerance: Annotated[float, Strict(), Field(ge=0.0, le=0.1)] = 0.001

@@ -38,7 +38,7 @@ from meniscus.model import Model
 from meniscus.motion import follow_solids
 from meniscus.neighbors import MAX_NEIGHBORS, NeighborLists
 from meniscus.objective.evaluate import Objective
-from meniscus.params import FluidParams
+from meniscus.params import FluidParams, SolidParams
 from meniscus.state import State
 from meniscus.wetness import WetTraces
 
@@ -51,6 +51,7 @@ class StepLength:
     substeps: int
     dt: float
     params: FluidParams
+    solids: SolidParams  # for the friction of follow_solids (the rest as the model's)
 
 
 class Solver:
@@ -93,7 +94,8 @@ class Solver:
             m = self.model
             substeps = m.steps_per_frame * 2**level
             dt = m.frame_dt / substeps
-            length = StepLength(level, substeps, dt, m.params if level == 0 else m.params_for(dt))
+            length = StepLength(level, substeps, dt, m.params if level == 0 else m.params_for(dt),
+                                m.solid_params if level == 0 or not m.motion.friction else m.solid_params_for(2**level))
             self.lengths[level] = length
         self.length = length
         self.objective.params = length.params
@@ -138,7 +140,7 @@ class Solver:
             return
         if m.motion.active:  # its reach changes from step to step: launched outside the graph
             d0 = m.spacing
-            self.launch(follow_solids, n, [state.x, state.v, m.solid_params, m.motion.largest_move + d0 + 2 * m.gap,
+            self.launch(follow_solids, n, [state.x, state.v, self.length.solids, m.motion.largest_move + d0 + 2 * m.gap,
                                            d0, m.gap, 1.0 / dt, self.carry])  # mesh queries: shared if faster
         self._state = state
         self.graphs.run((n, self.neighbors.current, self.length.level), self._device_step,

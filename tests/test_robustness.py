@@ -116,3 +116,21 @@ def test_a_key_kept_for_old_scenes_warns_that_it_no_longer_has_an_effect():
 def test_the_smallest_step_may_not_exceed_the_largest():
     with pytest.raises(SceneError, match="solver.min_time_step: expected at most simulation.time_step"):
         Scene.from_dict({"fluid": [{"shape": "sphere", "particles": 10}], "solver": {"min_time_step": 0.01}})
+
+
+def test_friction_takes_the_same_share_of_the_slip_per_second_on_shorter_steps():
+    """A step 1/2^k as long as the longest removes 1 - (1 - friction)^(1/2^k) of the slip: over a
+    frame, the same share whatever the step (checked on the arrays the moving solids' kernel reads)."""
+    sim = Simulation(Scene.from_dict({"fluid": [{"shape": "sphere", "particles": 50, "center": [0.0, 0.0, 0.02]}],
+                                      "simulation": {"device": "cpu"},
+                                      "solid": [{"shape": "plane", "size": [0.1, 0.1], "friction": 0.3},
+                                                {"shape": "plane", "size": [0.1, 0.1], "translation": [0.0, 0.0, -0.05],
+                                                 "friction": 0.05}]}))
+    longest = sim.model.solid_params.friction.numpy().astype(np.float64)
+    assert sorted(set(np.round(longest, 6))) == [0.05, 0.3]
+    for level in (1, 3):
+        sim.solver.use_level(level)
+        shorter = sim.solver.length.solids.friction.numpy().astype(np.float64)
+        np.testing.assert_allclose((1.0 - shorter) ** (2**level), 1.0 - longest, rtol=1e-6)
+    sim.solver.use_level(0)
+    assert sim.solver.length.solids is sim.model.solid_params

@@ -4,7 +4,7 @@ A check that fails or crashes does not stop the others: all run, and the verdict
 A check in KNOWN_FAILURES is reported as a known failure with its issue and does not fail the
 run; if it passes, the run fails, so that the entry is removed once the issue is done.
 
-Run: python -m validation.checks [NAME ...]   (default: all, in the order of CHECKS; about 4 min on 2 cores)
+Run: python -m validation.checks [NAME ...]   (default: all, in the order of CHECKS; about 15 min on 2 cores)
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ CHECKS = (
     ("sessile_drop", ()),
     ("contact_angles", ()),
     ("rayleigh", ("60",)),
+    ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
     "rayleigh": "issue 31: at the defaults the drop rings at about 0.6 of Rayleigh's period "
