@@ -109,7 +109,7 @@ def test_each_descent_lowers_the_objective_as_an_independent_evaluation_finds_it
     the descent's start and at its end the objective is evaluated afresh (lists built at the
     positions, every solid term integrated, summed outside the descent). The descent's own final
     energy is that value, and the compressed first step removes most of its start's energy."""
-    sim = make_sim(max_iterations=40, tolerance=1e-5)
+    sim = make_sim(max_iterations=40, tolerance=1e-5, boundary_update="every_iteration")  # the exact objective
     x, _ = perturbed(sim, seed=2)
     sim.x.assign(x.astype(np.float32))
     sim.v.assign(np.random.default_rng(5).normal(0, 0.3, (sim.count, 3)).astype(np.float32))
