@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo validate studies bench clean
+.PHONY: install test demo images validate studies bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -17,10 +17,15 @@ install: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# a run, a snapshot and a render, all in out/ (nothing tracked is touched)
 demo: $(STAMP)
 	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet --frames 40
-	$(BIN)/python -m meniscus.analysis.snapshot out/droplet docs/images/droplet.png
+	$(BIN)/python -m meniscus.analysis.snapshot out/droplet out/droplet/snapshot.png
 	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
+
+# the README's pictures, made anew from the demo
+images: demo
+	cp out/droplet/snapshot.png docs/images/droplet.png
 	cp out/droplet/render/00040.png docs/images/droplet_render.png
 
 # every check runs, each reports its figure against its threshold; fails at the end if one fell short

@@ -13,15 +13,26 @@ import typer
 
 from meniscus.scene import Scene, SceneError, parse_override
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Liquids with surface tension on triangle-mesh solids.")
+# plain help text: "[render]" and "[solver]" are names of scene tables, not markup
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Liquids with surface tension on triangle-mesh solids.")
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
     typer.echo(f"warning: {message}", err=True)
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from meniscus import __version__
+
+        typer.echo(f"meniscus {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(version: bool = typer.Option(False, "--version", callback=_print_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
     """meniscus: simulate liquids with surface tension and wetting on triangle-mesh solids."""
     warnings.showwarning = _one_line_warning
 
@@ -46,8 +57,8 @@ class Progress:
         if self.bar is not None:
             self.bar.set_postfix_str(f"t={sim_time:.3f}s {ms:.0f} ms/frame {particles} particles")
             self.bar.update(1)
-        else:
-            typer.echo(f"frame {frame}/{self.total} t={sim_time:.4f}s {ms:.1f} ms/frame particles={particles}")
+        else:  # progress is not output: stderr, so that stdout can be piped
+            typer.echo(f"frame {frame}/{self.total} t={sim_time:.4f}s {ms:.1f} ms/frame particles={particles}", err=True)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -75,6 +86,7 @@ def run(
 
     if frames is not None and frames < 0:
         fail(f"--frames: expected a number >= 0, got {frames}")
+    _check_device(device)
     _check_formats(formats)
     report = lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count)  # noqa: E731
     if resume is not None:
@@ -111,9 +123,31 @@ def run(
     if summary["status"] == "interrupted":
         fail(f"{summary['message']}; continue with: meniscus run --resume {folder}", 130)
     typer.echo(
-        f"wrote {summary['frames']} frames of {summary['particles']} particles to {folder} "
+        f"wrote {_count(summary['frames'], 'frame')} of {_count(summary['particles'], 'particle')} to {folder} "
         f"(max density error {summary['max_density_error']:.4f})"
     )
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _known_render_key(key: str) -> None:
+    """One line for a key the [render] table does not have, with the nearest one it has."""
+    import difflib
+
+    from meniscus.scene import RenderSettings
+
+    if key not in RenderSettings.model_fields:
+        close = difflib.get_close_matches(key, list(RenderSettings.model_fields), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        fail(f"--set {key}: the [render] table has no key {key!r}{hint}")
+
+
+def _check_device(device: str | None) -> None:
+    """--device is the command line's: its error names the option, not the scene file."""
+    if device is not None and device not in ("auto", "cpu", "cuda") and not device.startswith("cuda:"):
+        fail(f"--device: expected 'cpu', 'cuda', 'cuda:N' or 'auto', got {device!r}")
 
 
 def _check_formats(formats: list[str]) -> None:
@@ -233,6 +267,7 @@ def render(
             path, value = parse_override(text)
             if len(path) != 1:
                 raise RenderError(f"--set {text!r}: expected a key of the [render] table, e.g. fov=40")
+            _known_render_key(str(path[0]))
             keys[str(path[0])] = value
         given = {k: v for k, v in (("width", width), ("height", height), ("spp", spp)) if v is not None}
         job = plan(run_dir, frames, out, video, sheet, **{**keys, **given})

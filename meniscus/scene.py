@@ -352,7 +352,7 @@ def format_validation_error(source: str, err: ValidationError) -> str:
         if rest and model is not None and key in model.model_fields:
             where, msg = f"{where}.{key}" if loc else key, rest
     got = first.get("input")
-    got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
+    got_txt = "" if isinstance(got, dict) or f"got {got!r}" in msg else f" (got {got!r})"
     return f"{source}: {where}: {msg}{got_txt}"
 
 

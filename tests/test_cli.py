@@ -132,3 +132,30 @@ def test_bench_reports_each_case(tmp_path: Path):
     for key in ("ms_per_step", "ms_per_frame", "particle_steps_per_second", "peak_rss_mib", "iterations_per_step"):
         assert rows[0][key] > 0
     assert rows[0]["particles"] == 1000 and rows[0]["triangles"] == 12
+
+
+def test_version_and_python_dash_m():
+    import subprocess
+    import sys
+
+    from meniscus import __version__
+
+    res = subprocess.run([sys.executable, "-m", "meniscus", "--version"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout == f"meniscus {__version__}\n"
+    assert meniscus("--version").stdout == f"meniscus {__version__}\n"
+
+
+def test_progress_goes_to_stderr_and_stdout_holds_the_result(scene: Path, tmp_path: Path):
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "out"), "--frames", "1")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith("wrote 1 frame of 64 particles to ") and res.stdout.count("\n") == 1
+    assert "frame 1/1" in res.stderr
+
+
+def test_option_errors_name_the_option_not_the_scene(scene: Path, tmp_path: Path):
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "out"), "--device", "gpu")
+    assert res.returncode == 2 and res.stderr == "error: --device: expected 'cpu', 'cuda', 'cuda:N' or 'auto', got 'gpu'\n"
+    assert meniscus("run", str(scene), "--out", str(tmp_path / "out"), "--frames", "1").returncode == 0
+    res = meniscus("render", str(tmp_path / "out"), "--set", "fovv=3")
+    assert res.returncode == 2 and res.stderr == "error: --set fovv: the [render] table has no key 'fovv' (did you mean 'fov'?)\n"
+    assert "[render]" in meniscus("render", "--help").stdout
