@@ -2,4 +2,5 @@
 
 from meniscus.cli import app
 
-app(prog_name="meniscus")
+if __name__ == "__main__":  # imported (by a walk over the package's modules), it does nothing
+    app(prog_name="meniscus")

@@ -83,7 +83,8 @@ def test_liquid_too_fast_for_the_smallest_step_stops_with_exit_3_and_keeps_its_f
                    "--set", "solid=[]", "--set", "solver.min_time_step=0.0004", "--frames", "6",
                    "--set", "domain={min = [-1.0, -1.0, -3.0], max = [1.0, 1.0, 1.0]}")
     assert res.returncode == 3, res.stderr
-    assert res.stderr.count("\n") == 1 and "solver.min_time_step" in res.stderr
+    said = [line for line in res.stderr.splitlines() if not line.startswith("frame ")]  # progress aside
+    assert len(said) == 1 and said[0].startswith("error: ") and "solver.min_time_step" in said[0]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "unstable" and summary["problem"]["problem"] == "too fast for the smallest time step"
     # the second frame, reaching 10 m/s, needs steps of 0.245 ms (a quarter of 1/1020 s), below 0.4 ms
