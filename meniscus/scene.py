@@ -84,16 +84,17 @@ class SolverSettings(_Table):
     min_time_step: Positive = 1.0e-5
     # when the triangles are integrated: at every descent iteration (exact), once a step, once a step
     # only where a particle has moved (when_moved), or every K >= 2 iterations, with a first-order
-    # model of them in between (far cheaper on fine curved meshes)
-    boundary_update: str | int = "every_iteration"
+    # model of them in between (far cheaper on fine curved meshes); auto: when_moved where every
+    # solid stands still, exact where one moves (Scene.boundary_update)
+    boundary_update: str | int = "auto"
 
     @field_validator("boundary_update", mode="before")
     @classmethod
     def _boundary_update(cls, v: Any) -> str | int:
-        if v in ("every_iteration", "every_step", "when_moved") or (type(v) is int and 2 <= v <= 1000):
+        if v in ("auto", "every_iteration", "every_step", "when_moved") or (type(v) is int and 2 <= v <= 1000):
             return v
-        raise ValueError("expected 'every_iteration', 'every_step', 'when_moved' or a whole number of iterations "
-                         "from 2 to 1000")
+        raise ValueError("expected 'auto', 'every_iteration', 'every_step', 'when_moved' or a whole number of "
+                         "iterations from 2 to 1000")
 
 
 class HealthSettings(_Table):
@@ -532,6 +533,19 @@ class Scene:
     @property
     def spacing(self) -> float:
         return self.model.simulation.particle_spacing
+
+    @property
+    def boundary_update(self) -> str | int:
+        """solver.boundary_update with "auto" resolved: "when_moved" where every solid stands still
+        (a particle's integrals then stay valid while it stays near where they were taken: on a fine
+        mesh the descent integrates its triangles once where it would integrate them every
+        iteration), "every_iteration" where a solid moves (its integrals change every step anyway,
+        and the per-step model measurably lags a moving wall: docs/method.md)."""
+        update = self.model.solver.boundary_update
+        if update != "auto":
+            return update
+        moving = any(s.motion or s.mesh_sequence is not None for s in self.model.solid)
+        return "every_iteration" if moving else "when_moved"
 
     @property
     def support(self) -> float:

@@ -237,7 +237,7 @@ class SolidSet:
         for index, (solid, count) in enumerate(zip(solids.solids, solids.simulated_counts)):
             area = float(trimesh.triangles.area(solid.vertices[solid.faces]).sum())
             if count >= FINE_MESH_TRIANGLES and area / count < (FINE_MESH_SIZE * scene.spacing) ** 2:
-                kept = "" if scene.model.solver.boundary_update == "when_moved" else (
+                kept = "" if scene.boundary_update == "when_moved" else (
                     '; solver.boundary_update = "when_moved" integrates them once a step, only where a particle has moved')
                 warn(f"{scene.source}: solid[{index}]: {count} triangles simulated, {math.sqrt(area / count) / scene.spacing:.2f} "
                      f"d0 across on average: a particle near it integrates many of them; a larger flat_tolerance "

@@ -2,6 +2,7 @@
 and a closed mesh's triangle orientation does not matter."""
 
 import numpy as np
+import pytest
 import trimesh
 
 from meniscus.scene import Scene
@@ -84,3 +85,48 @@ def test_a_plane_of_2_triangles_and_one_of_20000_give_the_same_contact_angle(tmp
     assert (coarse["simulated_triangles"], fine["simulated_triangles"]) == (2, 20000)
     assert abs(fine["gravity_corrected"] - coarse["gravity_corrected"]) < 2.0, (coarse, fine)
     assert 90.0 < coarse["gravity_corrected"] < 115.0  # a drop standing at about 100 degrees, not a film
+
+
+def test_the_boundary_model_departs_from_the_integrals_alike_on_2_and_on_20000_triangles():
+    """The first-order model of the solid's terms (solver.boundary_update other than every_iteration)
+    against the exact integrals, for a block of water resting on a plane of 2 triangles and on one
+    of 20,000 kept as given: recorded at the particles' positions, evaluated displaced by 0.02 h,
+    the densities' departure is second order in the displacement and the same on both meshes."""
+    from unittest import mock
+
+    import warp as wp
+
+    from meniscus import solids
+    from meniscus.objective.solid_terms import EXACT, MODEL, RECORD
+
+    departures = []
+    for segments, merge in ((1, True), (100, False)):
+        scene = Scene.from_dict({"simulation": {"device": "cpu", "threads": 1},
+                                 "fluid": [{"shape": "box", "center": [0.0, 0.0, 0.01], "size": [0.04, 0.04, 0.02]}],
+                                 "solid": [{"shape": "plane", "size": [0.3, 0.3], "segments": segments, "adhesion": 0.05}],
+                                 "surface_tension": {"cohesion": 0.07102}})
+        init = solids.SolidSet.__init__
+        with mock.patch.object(solids.SolidSet, "__init__", lambda self, s, device, simplify=True: init(self, s, device, merge)):
+            sim = Simulation(scene)
+        assert sim.solids.device_triangles == (2 if merge else 20000)
+        o, m, n = sim.solver.objective, sim.solver.minimizer, sim.count
+        x = sim.positions()
+        sim.objective()  # the lists at x
+
+        def density(points: wp.array, mode: int) -> np.ndarray:
+            o.boundary_mode.fill_(mode)
+            m.done.zero_()
+            m.energy.zero_()
+            o.evaluate(points, o.trial, m.energy, m.done)
+            return o.trial.rho.numpy()[:n].astype(np.float64).copy()
+
+        density(wp.array(x, dtype=wp.vec3), RECORD)
+        dx = np.random.default_rng(0).normal(size=x.shape)
+        dx *= 0.02 * scene.support / np.linalg.norm(dx, axis=1, keepdims=True)
+        moved = wp.array((x + dx).astype(np.float32), dtype=wp.vec3)
+        near = x[:, 2] < scene.support
+        departures.append(np.abs(density(moved, MODEL) - density(moved, EXACT))[near] / 1000.0)
+    coarse, fine = departures
+    assert 1e-5 < coarse.max() < 2e-3  # second order: about (0.02 h)^2 curvature, not zero, not large
+    assert fine.max() == pytest.approx(coarse.max(), rel=0.1)
+    assert np.median(fine) == pytest.approx(np.median(coarse), rel=0.1)

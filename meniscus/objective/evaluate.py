@@ -60,7 +60,7 @@ class Objective:
         self.model_x = wp.zeros(n, dtype=wp.vec3, device=dev)  # where each particle's boundary model was recorded
         self.models = wp.zeros(n, dtype=BoundaryTerms, device=dev)
         self.forget_boundary_models(0, n)
-        update = model.scene.model.solver.boundary_update
+        update = model.scene.boundary_update
         self.anchor_every = {"every_iteration": 1, "every_step": 0, "when_moved": 0}.get(update, update)
         keep = update == "when_moved" and not model.motion.moving
         self.boundary_start = REFRESH if keep else RECORD

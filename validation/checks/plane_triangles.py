@@ -8,6 +8,11 @@ angle is `meniscus contact-angle`'s true angle (the cap fit read through gravity
 third. Goal: the three true angles within 2 degrees of each other (mesh independence of the boundary
 integrals; the scene has no key for keeping a flat mesh unmerged, so the third run patches
 SolidSet's `simplify` flag).
+The runs integrate the triangles exactly (solver.boundary_update = "every_iteration"): this checks
+the integrals. The first-order model of them (the default "auto" on a still plane) is as
+mesh-independent (tests/test_surface_tension.py), but one start of the drop lands wherever the
+contact line pins, several degrees apart for runs that differ by rounding (VALIDATION.md), so a
+comparison of single starts with the model tells nothing about the mesh.
 Run: python -m validation.checks.plane_triangles [OUT]   (default validation/out/plane_triangles; about 40 s)
 """
 
@@ -32,7 +37,8 @@ CASES = (("2 triangles", 1, True), ("20,000 triangles, merged", 100, True), ("20
 def run_case(out: Path, segments: int, merge: bool, frames: int = 60, threads: int = 1) -> dict:
     """One run into `out`: its angles (measure_run) and the triangles it simulated."""
     scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', f"simulation.threads={threads}",
-                                               "simulation.gravity=[0.0,0.0,-0.3]", f"solid[0].segments={segments}"])
+                                               "simulation.gravity=[0.0,0.0,-0.3]", f"solid[0].segments={segments}",
+                                               'solver.boundary_update="every_iteration"'])
     init = solids.SolidSet.__init__
     as_given = mock.patch.object(solids.SolidSet, "__init__", lambda self, s, device, simplify=True: init(self, s, device, False))
     with nullcontext() if merge else as_given:
