@@ -84,7 +84,7 @@ class SolverSettings(_Table):
     min_time_step: Positive = 1.0e-5
     # when the triangles are integrated: at every descent iteration (exact), once a step, once a step
     # only where a particle has moved (when_moved), or every K >= 2 iterations, with a first-order
-    # model of them in between (far cheaper on fine curved meshes); auto: when_moved where every
+    # model of them in between (far cheaper on fine curved meshes); auto: every_step where every
     # solid stands still, exact where one moves (Scene.boundary_update)
     boundary_update: str | int = "auto"
 
@@ -536,16 +536,15 @@ class Scene:
 
     @property
     def boundary_update(self) -> str | int:
-        """solver.boundary_update with "auto" resolved: "when_moved" where every solid stands still
-        (a particle's integrals then stay valid while it stays near where they were taken: on a fine
-        mesh the descent integrates its triangles once where it would integrate them every
-        iteration), "every_iteration" where a solid moves (its integrals change every step anyway,
-        and the per-step model measurably lags a moving wall: docs/method.md)."""
+        """solver.boundary_update with "auto" resolved: "every_step" where every solid stands still
+        (the triangles integrated once a step, at its start, and modelled to first order for the
+        trials: on a fine mesh the integrals dominate a step), "every_iteration" where a solid
+        moves (the per-step model measurably lags a moving wall). docs/method.md gives the figures."""
         update = self.model.solver.boundary_update
         if update != "auto":
             return update
         moving = any(s.motion or s.mesh_sequence is not None for s in self.model.solid)
-        return "every_iteration" if moving else "when_moved"
+        return "every_iteration" if moving else "every_step"
 
     @property
     def support(self) -> float:
