@@ -39,6 +39,7 @@ class Model:
         solver = scene.model.solver
         self.cfl, self.min_time_step = solver.cfl, solver.min_time_step
         self.gravity = wp.vec3(*sim.gravity)
+        self.gravity_magnitude = float(np.linalg.norm(np.asarray(sim.gravity)))
         self.gap = COLLISION_GAP * scene.spacing
         self.psi = psi_kernel(scene.psi_support, self.device)  # shared by the fluid's pairs and the solids
         self.solids = SolidSet.from_scene(scene, self.device)
@@ -85,12 +86,14 @@ class Model:
         self.particle_mass = mass
         return p
 
+    def substeps_at(self, level: int) -> int:
+        """Steps per frame at step-length level `level` (meniscus.solver): the longest step's, 2^level times."""
+        return self.steps_per_frame * 2**level
+
     def params_for(self, dt: float) -> FluidParams:
         """The fluid's parameters for a step of dt (the inertia term's weight m / dt^2; the rest as
         `params`, which holds the largest step's)."""
-        p = FluidParams()
-        for name in FluidParams.vars:
-            setattr(p, name, getattr(self.params, name))
+        p = _copy(FluidParams, self.params)
         p.inertia_weight = self.particle_mass / dt**2
         return p
 
@@ -98,9 +101,7 @@ class Model:
         """The solids' parameters for a frame split into `steps` times as many steps as at the
         longest one: `friction` is the share of the slip a step of the longest length removes, so a
         step 1/steps as long removes 1 - (1 - friction)^(1/steps), the same share per unit time."""
-        s = SolidParams()
-        for name in SolidParams.vars:
-            setattr(s, name, getattr(self.solid_params, name))
+        s = _copy(SolidParams, self.solid_params)
         keep = 1.0 - self.solids.friction.numpy().astype(np.float64)
         s.friction = wp.array((1.0 - keep ** (1.0 / steps)).astype(np.float32), dtype=float, device=self.device)
         return s
@@ -117,3 +118,11 @@ class Model:
     def list_capacity(self, radius: float, max_neighbors: int) -> int:
         """Entries per particle for lists of `radius`: max_neighbors at h (1 + SKIN), scaled by volume."""
         return max(max_neighbors, int(np.ceil(max_neighbors * (radius / (self.support * (1.0 + SKIN))) ** 3)))
+
+
+def _copy(struct, source):  # noqa: ANN001, ANN202 - a Warp struct type and one of its instances
+    """A new instance of the Warp struct `struct` with every field as in `source`."""
+    copy = struct()
+    for name in struct.vars:
+        setattr(copy, name, getattr(source, name))
+    return copy

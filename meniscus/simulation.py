@@ -83,7 +83,7 @@ class Simulation:
         inside the default domain)."""
         duration = self.scene.model.simulation.frames * self.scene.frame_dt
         t = np.linspace(0.0, duration, 33)[:, None]
-        path = nozzle.center + nozzle.normal * nozzle.speed * t + 0.5 * np.asarray(self.model.scene.model.simulation.gravity) * t**2
+        path = nozzle.center + nozzle.normal * nozzle.speed * t + 0.5 * np.asarray(self.scene.model.simulation.gravity) * t**2
         return np.concatenate([nozzle.center + nozzle.offsets, path])
 
     # --- the run's clock and particles ---------------------------------------------------

@@ -92,7 +92,7 @@ class Solver:
         length = self.lengths.get(level)
         if length is None:
             m = self.model
-            substeps = m.steps_per_frame * 2**level
+            substeps = m.substeps_at(level)
             dt = m.frame_dt / substeps
             length = StepLength(level, substeps, dt, m.params if level == 0 else m.params_for(dt),
                                 m.solid_params if level == 0 or not m.motion.friction else m.solid_params_for(2**level))
@@ -109,19 +109,16 @@ class Solver:
             self.fastest.zero_()
             self.launch(time_step.fastest_speed, state.count, [state.v, self.fastest], light=True)
             speed = float(self.fastest.numpy()[0])
-        gravity = float(np.linalg.norm(np.asarray(m.scene.model.simulation.gravity)))
-        reach = speed + gravity * m.frame_dt  # the speed it may have by the frame's end
+        reach = speed + m.gravity_magnitude * m.frame_dt  # the speed it may have by the frame's end
         level = 0
-        while reach * m.frame_dt / (m.steps_per_frame * 2**level) > m.cfl * m.support:
+        while reach * m.frame_dt / m.substeps_at(level) > m.cfl * m.support:
             level += 1
-            dt = m.frame_dt / (m.steps_per_frame * 2**level)
-            if dt < m.min_time_step:
+            if m.frame_dt / m.substeps_at(level) < m.min_time_step:
                 v = np.linalg.norm(state.v[: state.count].numpy(), axis=1)
                 raise too_fast(state.frame + 1, int(state.stats.numpy()[time_step.STAT_STEPS]), state.time,
                                int(np.argmax(v)), speed, m.cfl * m.support / reach, m.min_time_step)
         self.use_level(level)
         self.shortest_dt = min(self.shortest_dt, self.length.dt)
-
 
     # --- the step ------------------------------------------------------------------------
     def step(self, state: State) -> None:
