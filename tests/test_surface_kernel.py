@@ -168,7 +168,7 @@ def test_gradient_of_adhesion_integral_is_minus_n_psi():
         assert np.allclose(-psi_terms[:, k], fd, atol=2e-3 * np.abs(psi_terms[:, :3]).max(), rtol=2e-2)
 
 
-@pytest.mark.parametrize("colour_support", [0.5, 0.625])
+@pytest.mark.parametrize("colour_support", [0.5, 0.75])
 def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma(colour_support):
     """The half-space sum of meniscus.surface_units against a brute-force lattice slab energy, with
     Psi of support h_psi = 2 colour_support h."""
@@ -197,4 +197,28 @@ def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma(colour_
     assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(per_kappa, rel=1e-3)
     scene = Scene.from_dict({"surface_tension": {"sigma": 0.5, "colour_support": colour_support},
                              "fluid": [{"shape": "sphere", "radius": 0.01}]})
-    assert scene.cohesion == pytest.approx(0.5 / per_kappa)
+    bulk = scene._bulk_sigma(scene._cohesive_sigma)  # the bulk term's own share (tests/test_bulk.py)
+    assert scene.cohesion == pytest.approx((0.5 - bulk) / per_kappa)
+
+
+def psi_hat_beyond_lattice(colour_support: float) -> float:
+    """max over k >= 2 pi / d0 of |Psi-hat(k)|, over Psi-hat's maximum (h = 2.4 d0, d0 = 1):
+    Psi-hat(k) = 4 pi int Psi(r) r^2 sin(kr)/(kr) dr, by the trapezoid rule on 20,001 points."""
+    from meniscus.surface_units import psi_numpy
+
+    h_psi = 2.0 * colour_support * 2.4
+    q = np.linspace(0.0, 1.0, 20001)
+    r, psi = q * h_psi, psi_numpy(q) / h_psi**5
+    k = np.linspace(0.01, 6.0 * np.pi, 1500)
+    hat = np.array([np.trapezoid(4 * np.pi * r**2 * psi * np.sinc(kk * r / np.pi), r) for kk in k])
+    return float(np.abs(hat[k >= 2 * np.pi]).max() / hat.max())
+
+
+def test_default_colour_support_is_the_criterions():
+    """docs/method.md: the default is the narrowest support whose Psi keeps under 1e-4 of its Fourier
+    maximum at the lattice's wavenumbers, with room to spare; 0.7 h would not meet it."""
+    from meniscus.scene import COLOUR_SUPPORT
+
+    assert psi_hat_beyond_lattice(COLOUR_SUPPORT) < 2e-5
+    assert psi_hat_beyond_lattice(0.7) > 1e-4
+    assert psi_hat_beyond_lattice(0.625) == pytest.approx(4.0e-3, rel=0.05)
