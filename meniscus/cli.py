@@ -10,11 +10,27 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from typer.core import TyperGroup
 
+from meniscus.extras import MissingExtra, require
 from meniscus.scene import Scene, SceneError, parse_override
 
+
+class _Commands(TyperGroup):
+    """The commands, with a missing extra (meniscus.extras) turned into one line and exit code 2,
+    wherever in a command it is found."""
+
+    def invoke(self, ctx):  # noqa: ANN001, ANN201
+        try:
+            return super().invoke(ctx)
+        except MissingExtra as exc:
+            asked = f"meniscus {ctx.invoked_subcommand}" + (f" {exc.needed_for}" if exc.needed_for else "")
+            typer.echo(f"error: {asked}: {exc}", err=True)
+            raise typer.Exit(2) from None
+
+
 # plain help text: "[render]" and "[solver]" are names of scene tables, not markup
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+app = typer.Typer(cls=_Commands, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Liquids with surface tension on triangle-mesh solids.")
 
 
@@ -189,7 +205,7 @@ def sweep(
     frames: Optional[int] = typer.Option(None, "--frames", help="Frames per run (default: the scene's)."),
     overrides: list[str] = typer.Option([], "--set", help="Override applied to every run: key.path=value."),
     jobs: int = typer.Option(0, "--jobs", help="Local worker processes (default: one per core)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (the dask extra)."),
 ) -> None:
     """Run a grid of variations of SCENE and collect their results (contact angle included) in one table."""
     from meniscus.sweep import SweepError, run_sweep
@@ -257,6 +273,7 @@ def render(
 
     Camera, picture size, samples and colours come from the render table of the run's scene.toml;
     the options override them. The movie plays at the scene's frame rate divided by the frame step."""
+    require("render", "mitsuba", "pysplashsurf", "imageio", "imageio_ffmpeg", "PIL")  # before meniscus.render loads them
     from meniscus.io.run_folder import ExportError
     from meniscus.render.frames import RenderError
     from meniscus.render.pipeline import plan, render_job

@@ -270,7 +270,11 @@ def _draw(ax: Axes, mesh: trimesh.Trimesh, turn_degrees: float) -> None:
 
 
 def render(mesh: trimesh.Trimesh, path: Path) -> None:
-    """Front, three-quarter and profile views of the head, off-screen, to an image file."""
+    """Front, three-quarter and profile views of the head, off-screen, to an image file
+    (matplotlib: the render extra)."""
+    from meniscus.extras import require
+
+    require("render", "matplotlib")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -290,8 +294,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--obj", action="store_true", help="also write the mesh next to it, as .obj")
     parser.add_argument("--subdivisions", type=int, default=DEFAULT_SUBDIVISIONS)
     args = parser.parse_args(argv)
+    from meniscus.extras import MissingExtra
+
     mesh = procedural_head(args.subdivisions)
-    render(mesh, args.image)
+    try:
+        render(mesh, args.image)
+    except MissingExtra as exc:
+        parser.exit(2, f"error: python -m meniscus.face: {exc}\n")
     if args.obj:
         mesh.export(args.image.with_suffix(".obj"))
 

@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
+from meniscus.extras import require
 from meniscus.backend.parallel import default_threads
 from meniscus.scene import Scene, SceneError, parse_override
 
@@ -79,6 +80,8 @@ def run_one(scene_path: str, overrides: list[str], folder: str, frames: int | No
 
 def run_sweep(scene: str | Path, vary: list[str], out: str | Path, frames: int | None = None,
               overrides: list[str] | None = None, jobs: int = 0, scheduler: str | None = None) -> list[dict]:
+    if scheduler:
+        require("dask", needed_for="--scheduler")
     grid = expand_grid(vary)
     overrides = list(overrides or [])
     for combo in grid:  # validate every combination before running any

@@ -9,17 +9,21 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import trimesh
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import trimesh  # noqa: E402
-
-from meniscus.io.ply import read_particles  # noqa: E402
+from meniscus.extras import MissingExtra, require
+from meniscus.io.ply import read_particles
 
 
 def snapshot(run_dir: Path, image: Path) -> None:
+    """Raises meniscus.extras.MissingExtra without matplotlib (the render extra)."""
+    require("render", "matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     frames = sorted((run_dir / "particles").glob("*.ply"))
     if not frames:
         raise SystemExit(f"error: {run_dir}: no particle frames")
@@ -53,4 +57,8 @@ def snapshot(run_dir: Path, image: Path) -> None:
 if __name__ == "__main__":
     if len(sys.argv) != 3:
         raise SystemExit("usage: python -m meniscus.analysis.snapshot OUT_DIR IMAGE.png")
-    snapshot(Path(sys.argv[1]), Path(sys.argv[2]))
+    try:
+        snapshot(Path(sys.argv[1]), Path(sys.argv[2]))
+    except MissingExtra as exc:
+        print(f"error: python -m meniscus.analysis.snapshot: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
