@@ -1,4 +1,9 @@
-"""USD and VTK exports, read back with their own libraries (pxr, vtk), against the PLY frames."""
+"""USD and VTK exports, read back with their own libraries (pxr, vtk), against the PLY frames.
+
+The .vtp files are written without vtk (meniscus.io.vtk writes the XML itself); vtk's
+vtkXMLPolyDataReader, ParaView's reader, is the judge of them here. VTK has no reader of .pvd
+collections (ParaView's own vtkPVDReader is not in the vtk wheel), so a .pvd is parsed as the
+XML it is and each file it names is read with vtk."""
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -10,6 +15,7 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
 from meniscus.io.export import export_run
+from meniscus.io.vtk import polydata_bytes
 from meniscus.io.ply import read_mesh, read_particles, write_mesh, write_particles
 from tests.helpers import SMALL_SCENE, meniscus
 
@@ -90,10 +96,50 @@ def test_usd_solids_move_and_carry_wetness(run_dir: Path):
 
 
 def _read_vtp(path: Path):
+    """vtk's reading of the file; any error or warning vtk reports about it fails the test."""
     reader = vtkXMLPolyDataReader()
+    complaints = []
+    for event in ("ErrorEvent", "WarningEvent"):
+        reader.AddObserver(event, lambda obj, name: complaints.append(name))
     reader.SetFileName(str(path))
     reader.Update()
+    assert not complaints and reader.GetErrorCode() == 0, f"{path}: vtk reported {complaints}"
     return reader.GetOutput()
+
+
+def _point_arrays(poly) -> dict[str, np.ndarray]:
+    data = poly.GetPointData()
+    return {data.GetArrayName(k): vtk_to_numpy(data.GetArray(k)) for k in range(data.GetNumberOfArrays())}
+
+
+def _cells(cells) -> tuple[np.ndarray, np.ndarray]:
+    """A vtkCellArray's point indices and where each cell ends."""
+    return vtk_to_numpy(cells.GetConnectivityArray()), vtk_to_numpy(cells.GetOffsetsArray())[1:]
+
+
+def _check_vtp(path: Path, points: np.ndarray, fields: dict[str, np.ndarray], faces: np.ndarray | None = None):
+    """The file read by vtk holds exactly these points, point arrays (names, components, values) and cells."""
+    poly = _read_vtp(path)
+    assert poly.GetNumberOfPoints() == len(points)
+    if len(points):
+        np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()), np.asarray(points, np.float32))
+    arrays = _point_arrays(poly)
+    assert list(arrays) == list(fields)
+    for name, values in fields.items():
+        assert arrays[name].shape == np.asarray(values).shape, name  # components: 1 -> (N,), 3 -> (N, 3)
+        np.testing.assert_array_equal(arrays[name], np.asarray(values, np.float32))
+    if faces is None:  # one vertex cell per point
+        assert poly.GetNumberOfVerts() == len(points) and poly.GetNumberOfPolys() == 0
+        if len(points):
+            connectivity, ends = _cells(poly.GetVerts())
+            np.testing.assert_array_equal(connectivity, np.arange(len(points)))
+            np.testing.assert_array_equal(ends, np.arange(1, len(points) + 1))
+    else:
+        assert poly.GetNumberOfPolys() == len(faces) and poly.GetNumberOfVerts() == 0
+        connectivity, ends = _cells(poly.GetPolys())
+        np.testing.assert_array_equal(connectivity, np.asarray(faces).ravel())
+        np.testing.assert_array_equal(ends, 3 * np.arange(1, len(faces) + 1))
+    return poly
 
 
 def _pvd(path: Path) -> list[tuple[float, str]]:
@@ -104,21 +150,40 @@ def test_vtp_frames_and_pvd_times(run_dir: Path):
     written = export_run(run_dir, ["vtk"])
     out = run_dir / "vtk"
     assert written == [out / "particles.pvd", out / "solids" / "cup.pvd", out / "solids" / "floor.vtp"]
+    for pvd in (out / "particles.pvd", out / "solids" / "cup.pvd"):
+        root = ET.parse(pvd).getroot()
+        assert (root.get("type"), root.get("byte_order")) == ("Collection", "LittleEndian")
     assert _pvd(out / "particles.pvd") == [(f / RATE, f"particles_{f:05d}.vtp") for f in range(len(COUNTS))]
-    for frame, n in enumerate(COUNTS):
-        data = read_particles(run_dir / "particles" / f"{frame:05d}.ply")
-        poly = _read_vtp(out / f"particles_{frame:05d}.vtp")
-        assert poly.GetNumberOfPoints() == poly.GetNumberOfVerts() == n
-        if n:
-            np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()), _xyz(data))
-            velocity = vtk_to_numpy(poly.GetPointData().GetArray("velocity"))
-            np.testing.assert_array_equal(velocity, _xyz(data, ("vx", "vy", "vz")))
-            np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("density")), data["density"])
-    assert _read_vtp(out / "solids" / "floor.vtp").GetNumberOfPolys() == 2
+    for (time, name), n in zip(_pvd(out / "particles.pvd"), COUNTS):
+        data = read_particles(run_dir / "particles" / f"{round(time * RATE):05d}.ply")
+        poly = _check_vtp(out / name, _xyz(data), {"velocity": _xyz(data, ("vx", "vy", "vz")),
+                                                   "density": data["density"]})
+        assert poly.GetNumberOfPoints() == n
+        assert poly.GetPointData().GetScalars().GetName() == "density"  # what ParaView colours by
+        assert poly.GetPointData().GetVectors().GetName() == "velocity"  # what Glyph orients by
+    vertices, faces, fields = read_mesh(run_dir / "solids" / "floor.ply")
+    assert fields == {}
+    _check_vtp(out / "solids" / "floor.vtp", vertices, {}, faces)
     assert _pvd(out / "solids" / "cup.pvd") == [(f / RATE, f"cup/{f:05d}.vtp") for f in range(len(COUNTS))]
-    _, _, fields = read_mesh(run_dir / "solids" / "cup" / "00002.ply")
-    cup = _read_vtp(out / "solids" / "cup" / "00002.vtp")
-    np.testing.assert_array_equal(vtk_to_numpy(cup.GetPointData().GetArray("wetness")), fields["wetness"])
+    for time, name in _pvd(out / "solids" / "cup.pvd"):
+        vertices, faces, fields = read_mesh(run_dir / "solids" / "cup" / f"{round(time * RATE):05d}.ply")
+        assert list(fields) == ["wetness"]
+        _check_vtp(out / "solids" / name, vertices, fields, faces)
+
+
+@pytest.mark.parametrize("points, fields, faces", [
+    (np.zeros((0, 3)), {"velocity": np.zeros((0, 3)), "density": np.zeros(0)}, None),  # a frame with no particles
+    (np.zeros((0, 3)), {}, np.zeros((0, 3), int)),  # a surface with no triangles
+    (np.random.default_rng(2).normal(size=(1000, 3)),
+     {"a <b> & \"c\"": np.arange(1000.0), "normal": np.random.default_rng(3).normal(size=(1000, 3))}, None),
+    (np.random.default_rng(4).normal(size=(50, 3)), {"wetness": np.linspace(0, 1, 50)},
+     np.random.default_rng(5).integers(0, 50, (80, 3))),
+])
+def test_vtp_writer_against_vtk_reader(tmp_path: Path, points, fields, faces):
+    """Empty pieces, names that need escaping in XML, 3-component fields, many triangles."""
+    path = tmp_path / "piece.vtp"
+    path.write_bytes(polydata_bytes(points, fields, faces))
+    _check_vtp(path, points, fields, faces)
 
 
 def test_surfaces_change_topology_over_time(run_dir: Path, monkeypatch):

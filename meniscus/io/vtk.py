@@ -6,63 +6,91 @@ a static solid; for one written per frame, DIR/vtk/solids/NAME/NNNNN.vtp (with i
 fields, e.g. `wetness`) and DIR/vtk/solids/NAME.pvd. On request, the reconstructed liquid surface
 as DIR/vtk/surface_NNNNN.vtp and DIR/vtk/surface.pvd. Opening a .pvd in ParaView plays it with the
 run's own times.
+
+The files are written here, with numpy only, in VTK's XML format (version 1.0, little-endian,
+raw appended binary data after UInt64 byte counts), so that the export needs no vtk package;
+the tests read them back with vtk's own readers, as ParaView does.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
-from vtkmodules.vtkCommonCore import vtkPoints
-from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
-from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
 from meniscus.io.files import write_atomically
 from meniscus.io.ply import columns, read_mesh, read_particles
 from meniscus.io.run_folder import RunFolder, SolidFiles
 
-
-def _cells(connectivity: np.ndarray, size: int) -> vtkCellArray:
-    """Cells of `size` points each (1: vertices, 3: triangles) from a flat index array."""
-    cells = vtkCellArray()
-    offsets = np.arange(0, len(connectivity) + 1, size, dtype=np.int64)
-    cells.SetData(numpy_to_vtkIdTypeArray(offsets, deep=True),
-                  numpy_to_vtkIdTypeArray(np.ascontiguousarray(connectivity, dtype=np.int64), deep=True))
-    return cells
+# VTK XML type names of the numpy types written (little-endian, as the file's byte_order says)
+_TYPE_NAMES = {np.dtype("<f4"): "Float32", np.dtype("<i8"): "Int64"}
 
 
-def _polydata(points: np.ndarray, fields: dict[str, np.ndarray], faces: np.ndarray | None = None) -> vtkPolyData:
-    """Triangles when `faces` is given, else one vertex cell per point (what ParaView draws as points)."""
-    poly = vtkPolyData()
-    vtk_points = vtkPoints()
-    vtk_points.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3), deep=True))
-    poly.SetPoints(vtk_points)
+class _Appended:
+    """The AppendedData section of a VTK XML file, encoding="raw": each array's bytes after a UInt64
+    count of them (header_type="UInt64"), one after the other; a DataArray's `offset` is where its
+    count starts, from the byte after the section's leading underscore."""
+
+    def __init__(self) -> None:
+        self.blocks: list[bytes] = []
+        self.size = 0
+
+    def array(self, values: np.ndarray, dtype: str, name: str | None = None, components: int | None = None) -> str:
+        """Append `values` as `dtype` and return the DataArray element that points at them."""
+        data = np.ascontiguousarray(values, dtype=dtype)
+        count = components if components is not None else (1 if data.ndim == 1 else int(np.prod(data.shape[1:])))
+        element = (f'<DataArray type="{_TYPE_NAMES[data.dtype]}"' + (f" Name={quoteattr(name)}" if name else "")
+                   + f' NumberOfComponents="{count}" format="appended" offset="{self.size}"/>')
+        block = np.uint64(data.nbytes).astype("<u8").tobytes() + data.tobytes()
+        self.blocks.append(block)
+        self.size += len(block)
+        return element
+
+    def section(self) -> bytes:
+        return b'  <AppendedData encoding="raw">\n   _' + b"".join(self.blocks) + b"\n  </AppendedData>\n"
+
+
+def _cells(appended: _Appended, connectivity: np.ndarray, size: int) -> str:
+    """Cells of `size` points each (1: vertices, 3: triangles): their point indices, and where each ends."""
+    offsets = np.arange(size, len(connectivity) + 1, size, dtype=np.int64)
+    return (f'        {appended.array(connectivity, "<i8", "connectivity")}\n'
+            f'        {appended.array(offsets, "<i8", "offsets")}\n')
+
+
+def polydata_bytes(points: np.ndarray, fields: dict[str, np.ndarray], faces: np.ndarray | None = None,
+                   scalars: str | None = None, vectors: str | None = None) -> bytes:
+    """A .vtp file (VTK XML PolyData, version 1.0): float32 points and per-point `fields`, triangles
+    when `faces` is given, else one vertex cell per point (what ParaView draws as points).
+    `scalars` and `vectors` name the active arrays (what ParaView colours by, and Glyph's)."""
+    points = np.asarray(points).reshape(-1, 3)
+    appended = _Appended()
+    active = "".join(f" {key}={quoteattr(name)}" for key, name in (("Scalars", scalars), ("Vectors", vectors)) if name)
+    point_data = "".join(f"        {appended.array(values, '<f4', name)}\n" for name, values in fields.items())
+    points_xml = f'        {appended.array(points, "<f4", "Points", 3)}\n'
     if faces is None:
-        poly.SetVerts(_cells(np.arange(len(points)), 1))
+        cells, verts, polys = "Verts", len(points), 0
+        cell_xml = _cells(appended, np.arange(len(points), dtype=np.int64), 1)
     else:
-        poly.SetPolys(_cells(np.asarray(faces).ravel(), 3))
-    for name, values in fields.items():
-        array = numpy_to_vtk(np.ascontiguousarray(values, dtype=np.float32), deep=True)
-        array.SetName(name)
-        poly.GetPointData().AddArray(array)
-    return poly
+        faces = np.asarray(faces).reshape(-1, 3)
+        cells, verts, polys = "Polys", 0, len(faces)
+        cell_xml = _cells(appended, faces.ravel(), 3)
+    head = ('<?xml version="1.0"?>\n'
+            '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">\n'
+            "  <PolyData>\n"
+            f'    <Piece NumberOfPoints="{len(points)}" NumberOfVerts="{verts}" NumberOfLines="0" '
+            f'NumberOfStrips="0" NumberOfPolys="{polys}">\n'
+            f"      <PointData{active}>\n{point_data}      </PointData>\n"
+            f"      <Points>\n{points_xml}      </Points>\n"
+            f"      <{cells}>\n{cell_xml}      </{cells}>\n"
+            "    </Piece>\n"
+            "  </PolyData>\n")
+    return head.encode() + appended.section() + b"</VTKFile>\n"
 
 
-def _write_vtp(path: Path, poly: vtkPolyData) -> Path:
-    """Binary appended data, zlib-compressed; written under a temporary name and renamed."""
-    writer = vtkXMLPolyDataWriter()
-    tmp = path.with_name(path.name + ".tmp")
-    writer.SetFileName(str(tmp))
-    writer.SetInputData(poly)
-    writer.SetDataModeToAppended()
-    writer.EncodeAppendedDataOff()
-    writer.SetCompressorTypeToZLib()
-    if writer.Write() != 1:
-        raise OSError(f"{path}: the VTK writer failed")
-    os.replace(tmp, path)
+def _write_vtp(path: Path, vtp: bytes) -> Path:
+    """Written under a temporary name and renamed: a reader never sees half a frame."""
+    write_atomically(path, vtp)
     return path
 
 
@@ -81,13 +109,11 @@ def _clear(folder: Path, pattern: str) -> None:
         old.unlink()
 
 
-def _particle_frame(path: Path) -> vtkPolyData:
+def _particle_frame(path: Path) -> bytes:
     """Density is the active scalar (ParaView colours by it) and velocity the active vector (Glyph)."""
     data = read_particles(path)
-    poly = _polydata(columns(data), {"velocity": columns(data, ("vx", "vy", "vz")), "density": data["density"]})
-    poly.GetPointData().SetActiveScalars("density")
-    poly.GetPointData().SetActiveVectors("velocity")
-    return poly
+    return polydata_bytes(columns(data), {"velocity": columns(data, ("vx", "vy", "vz")), "density": data["density"]},
+                          scalars="density", vectors="velocity")
 
 
 def _write_particles(run: RunFolder, out: Path) -> Path:
@@ -101,13 +127,13 @@ def _write_solid(run: RunFolder, solid: SolidFiles, out: Path) -> Path:
     """NAME.vtp when static; NAME/NNNNN.vtp and NAME.pvd when the run wrote per-frame files."""
     if not solid.frames:
         vertices, faces, fields = read_mesh(solid.mesh)
-        return _write_vtp(out / f"{solid.name}.vtp", _polydata(vertices, fields, faces))
+        return _write_vtp(out / f"{solid.name}.vtp", polydata_bytes(vertices, fields, faces))
     (out / solid.name).mkdir(parents=True, exist_ok=True)
     _clear(out / solid.name, "*.vtp")
     files = {}
     for frame, path in solid.frames.items():
         vertices, faces, fields = read_mesh(path)
-        files[run.time(frame)] = _write_vtp(out / solid.name / f"{frame:05d}.vtp", _polydata(vertices, fields, faces))
+        files[run.time(frame)] = _write_vtp(out / solid.name / f"{frame:05d}.vtp", polydata_bytes(vertices, fields, faces))
     return write_pvd(out / f"{solid.name}.pvd", files)
 
 
@@ -116,7 +142,7 @@ def _write_surface(run: RunFolder, out: Path) -> Path:
     files = {}
     for frame in run.frames:
         vertices, faces = run.surface(frame)
-        files[run.time(frame)] = _write_vtp(out / f"surface_{frame:05d}.vtp", _polydata(vertices, {}, faces))
+        files[run.time(frame)] = _write_vtp(out / f"surface_{frame:05d}.vtp", polydata_bytes(vertices, {}, faces))
     return write_pvd(out / "surface.pvd", files)
 
 
