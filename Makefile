@@ -19,7 +19,7 @@ test: $(STAMP)
 
 # a run, a snapshot and a render, all in out/ (nothing tracked is touched)
 demo: $(STAMP)
-	$(BIN)/meniscus run scenes/droplet.toml --out out/droplet --frames 40
+	$(BIN)/meniscus run droplet --out out/droplet --frames 40
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet out/droplet/snapshot.png
 	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
 

@@ -3,8 +3,8 @@ and with triangles; with `--against TREE`, the same cases in another checkout, a
 
 The cases, each timed over a few steps after warm-up steps (kernel loading and the first
 neighbour lists excluded):
-  - droplet: scenes/droplet.toml as shipped (2196 particles, a 2-triangle plane);
-  - teardrops: scenes/teardrops.toml's face (67,280 triangles) with about 5,400 particles on it as
+  - droplet: the built-in droplet scene as shipped (2196 particles, a 2-triangle plane);
+  - teardrops: the built-in teardrops scene's face (67,280 triangles) with about 5,400 particles on it as
     six drops of 6 mm radius resting 1 mm off the eyes, cheeks, chin and nose (instead of its
     emitters, which start from none), with solver.boundary_update exact ("every_iteration"),
     every 4 iterations, "every_step" and "when_moved" (the scene's own);
@@ -22,9 +22,9 @@ the largest case's).
 The cases use the public API only (Scene.load with `--set` overrides, Simulation(scene, device=,
 threads=), step, positions, count, descent_report), so that `--against` can run this file's cases
 in a checkout of another commit: each tree gets a worker process (PYTHONPATH set to the tree, its
-own scenes/), and the two step the same case in alternating blocks, in the order A B B A A B ...,
-so that a machine whose speed drifts slows both alike. The ratio is the other tree's total time
-over this tree's.
+own scenes: meniscus/scenes/, or scenes/ in a checkout from before they were package data), and
+the two step the same case in alternating blocks, in the order A B B A A B ..., so that a machine
+whose speed drifts slows both alike. The ratio is the other tree's total time over this tree's.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
+THIS_TREE = Path(__file__).resolve().parents[1]  # the folder holding this meniscus package (a checkout, site-packages)
+SCENES = THIS_TREE / "meniscus" / "scenes"  # the built-in scenes (meniscus.scene.BUILT_IN_SCENES)
 PARTICLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
 TRIANGLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
 SURFACES = ("flat", "jittered", "wavy")
@@ -100,7 +101,7 @@ def droplet(scenes: Path, settings: list[str]):
 
 
 def drops_on_face(scenes: Path, settings: list[str], update: str | int):
-    """scenes/teardrops.toml with 6 drops of 6 mm radius (about 5,400 particles) 1 mm off the skin."""
+    """The teardrops scene with 6 drops of 6 mm radius (about 5,400 particles) 1 mm off the skin."""
     from meniscus.scene import Scene
 
     radius = 0.006
@@ -288,7 +289,7 @@ class Worker:
         env = {**os.environ, "PYTHONPATH": str(tree)}
         self.errors = tempfile.TemporaryFile(mode="w+")
         self.process = subprocess.Popen(
-            [sys.executable, "-c", BOOT, str(Path(__file__).resolve()), json.dumps({**spec, "scenes": str(tree / "scenes")})],
+            [sys.executable, "-c", BOOT, str(Path(__file__).resolve()), json.dumps({**spec, "scenes": str(scenes_of(tree))})],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.errors, text=True, cwd=tree, env=env)
         self.info = self._answer()
 
@@ -357,7 +358,7 @@ def ratio_summary(this: list[tuple[float, int]], other: list[tuple[float, int]],
 def compare(other: Path, device: str = "cpu", max_particles: int = 100_000, max_triangles: int = 1_000_000,
             steps: int = 5, only: str | None = None, report: Callable[[dict], None] = print, graph: str = "auto",
             settings: tuple[str, ...] = (), threads: int | None = None, rounds: int = 6,
-            this: Path = SCENES.parent) -> list[dict]:
+            this: Path = THIS_TREE) -> list[dict]:
     """Every selected case in this tree and in `other`, alternated in blocks of `steps` steps over
     `rounds` rounds (ratio_summary's fields, per case)."""
     threads = threads or default_threads()
@@ -380,9 +381,15 @@ def compare(other: Path, device: str = "cpu", max_particles: int = 100_000, max_
     return rows
 
 
+def scenes_of(tree: Path) -> Path:
+    """A checkout's scene folder: meniscus/scenes/ (package data), or scenes/ in older commits."""
+    return tree / "meniscus" / "scenes" if (tree / "meniscus" / "scenes").is_dir() else tree / "scenes"
+
+
 def check_tree(path: Path) -> Path:
     """`path` resolved, if it holds a meniscus package and its scenes (else BenchError)."""
     tree = path.expanduser().resolve()
-    if not (tree / "meniscus" / "__init__.py").is_file() or not (tree / "scenes").is_dir():
-        raise BenchError(f"--against {path}: expected a checkout of meniscus (meniscus/__init__.py and scenes/)")
+    if not (tree / "meniscus" / "__init__.py").is_file() or not scenes_of(tree).is_dir():
+        raise BenchError(f"--against {path}: expected a checkout of meniscus (meniscus/__init__.py and "
+                         "meniscus/scenes/ or scenes/)")
     return tree

@@ -1,5 +1,5 @@
 """Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`,
-`meniscus run --resume DIR`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
+`meniscus run --resume DIR`, `meniscus scenes [NAME]`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
 `meniscus contact-angle`."""
 
 from __future__ import annotations
@@ -83,7 +83,8 @@ class Progress:
 
 @app.command()
 def run(
-    scene: Optional[Path] = typer.Argument(None, help="Scene file (TOML); omitted with --resume."),
+    scene: Optional[Path] = typer.Argument(None, help="Scene file (TOML) or a built-in scene's name (`meniscus "
+                                                      "scenes`); omitted with --resume."),
     out: Optional[Path] = typer.Option(None, "--out", help="Output folder (created; its old frames are replaced)."),
     frames: Optional[int] = typer.Option(None, "--frames", help="Number of frames (default: the scene's)."),
     device: Optional[str] = typer.Option(None, "--device", help="cpu, cuda or auto (default: the scene's)."),
@@ -187,19 +188,50 @@ def _export(folder: Path, formats: list[str], surfaces: bool) -> None:
 
 
 @app.command()
+def scenes(
+    name: Optional[str] = typer.Argument(None, help="Print this built-in scene's file (e.g. to start your own: "
+                                                    "meniscus scenes droplet > mine.toml)."),
+) -> None:
+    """List the built-in scenes, which `meniscus run NAME` runs from any folder, each with what it shows."""
+    from meniscus.scene import built_in_scenes, find_scene, scene_description
+
+    shipped = built_in_scenes()
+    if name is not None:
+        if name not in shipped:
+            try:
+                find_scene(name)  # the one-line error, with the names and a did-you-mean
+            except SceneError as exc:
+                fail(str(exc))
+            fail(f"{name}: not a built-in scene (the built-in ones: {', '.join(shipped)})")
+        typer.echo(shipped[name].read_text(), nl=False)
+        return
+    width = max(map(len, shipped))
+    for scene_name, path in shipped.items():
+        typer.echo(f"{scene_name:<{width}}  {scene_description(path)}")
+
+
+@app.command()
 def export(
     run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run` (finished, unstable or interrupted)."),
-    formats: list[str] = typer.Option(["usd", "vtk"], "--format", help="usd or vtk (repeatable; default both)."),
+    formats: list[str] = typer.Option([], "--format", help="usd or vtk (repeatable; default both, or vtk alone "
+                                                            "without the usd extra)."),
     surfaces: bool = typer.Option(False, "--surfaces", help="Also reconstruct the liquid's surface mesh per frame."),
 ) -> None:
     """Write RUN_DIR's frames for other tools: usd -> RUN_DIR/meniscus.usdc (Houdini, Blender,
     usdview, Omniverse), vtk -> RUN_DIR/vtk/*.pvd and .vtp (ParaView). Prints the files to open."""
+    if not formats:  # the core alone still exports something: VTK needs no extra
+        try:
+            require("usd", needed_for="--format usd")
+            formats = ["usd", "vtk"]
+        except MissingExtra as exc:
+            typer.echo(f"warning: only vtk written: usd {exc}", err=True)
+            formats = ["vtk"]
     _export(run_dir, formats, surfaces)
 
 
 @app.command()
 def sweep(
-    scene: Path = typer.Argument(..., help="Scene file (TOML)."),
+    scene: Path = typer.Argument(..., help="Scene file (TOML) or a built-in scene's name."),
     vary: list[str] = typer.Option(..., "--vary", help="key.path=v1,v2,... (repeatable: the grid of all combinations)."),
     out: Path = typer.Option(..., "--out", help="Output folder: one sub-folder per run, plus sweep.csv / sweep.json."),
     frames: Optional[int] = typer.Option(None, "--frames", help="Frames per run (default: the scene's)."),

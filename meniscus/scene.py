@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 import warnings
 from pathlib import Path
@@ -399,6 +400,46 @@ def apply_override(data: dict[str, Any], path: list[str | int], value: Any, text
         raise SceneError(f"--set {text!r}: '{last}' is not inside a table")
 
 
+BUILT_IN_SCENES = Path(__file__).parent / "scenes"  # shipped in the package: found by name from any folder
+
+
+def built_in_scenes() -> dict[str, Path]:
+    """The scenes shipped with meniscus, by name (the file's stem: "droplet", "teardrops", ...)."""
+    return {path.stem: path for path in sorted(BUILT_IN_SCENES.glob("*.toml"))}
+
+
+def scene_description(path: str | Path) -> str:
+    """A scene file's first sentence of its leading comment (the lines starting with '#' before any
+    setting): what `meniscus scenes` prints. Empty when the file starts with a setting."""
+    lines = []
+    for line in Path(path).read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("#").strip())
+    text = " ".join(lines)
+    end = re.search(r"(?<!Fig)\.\s+(?=[A-Z])", text)  # "Paper Fig. 2 set-up: ..." is one sentence
+    return text if end is None else text[:end.start() + 1]
+
+
+def find_scene(scene: str | Path) -> Path:
+    """The scene file that `scene` names: a file that exists wins, else the built-in scene of that name.
+
+    A bare word that is neither raises SceneError listing the built-in names; a path that does not
+    exist is left for Scene.load to report as a file it cannot read."""
+    path = Path(scene)
+    if path.exists():
+        return path
+    shipped = built_in_scenes()
+    if str(scene) in shipped:
+        return shipped[str(scene)]
+    if path.name == str(scene) and not path.suffix:
+        close = difflib.get_close_matches(str(scene), list(shipped), n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise SceneError(f"{scene}: no such scene file, and not a built-in scene ({hint}the built-in ones: "
+                         f"{', '.join(shipped)}; see `meniscus scenes`)")
+    return path
+
+
 class Scene:
     """A validated scene: its settings and the folder that relative paths start from."""
 
@@ -409,8 +450,10 @@ class Scene:
 
     @classmethod
     def load(cls, path: str | Path, overrides: list[str] | None = None, check_files: bool = True) -> "Scene":
-        """check_files=False reads the settings of a run's scene.toml whose input meshes may have moved."""
-        path = Path(path)
+        """`path`: a scene file, or the name of a built-in scene ("droplet"; see find_scene).
+
+        check_files=False reads the settings of a run's scene.toml whose input meshes may have moved."""
+        path = find_scene(path)
         try:
             text = path.read_text()
         except OSError as exc:

@@ -1,6 +1,6 @@
 """The Python API: a Simulation loads a scene, advances it by frames and gives its results.
 
-    scene = Scene.load("scenes/droplet.toml")
+    scene = Scene.load("droplet")
     sim = Simulation(scene)
     sim.advance(10)            # frames
     x = sim.positions()        # numpy (N, 3)

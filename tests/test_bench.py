@@ -115,3 +115,17 @@ def test_a_tree_that_cannot_run_the_case_is_one_line(tmp_path: Path):
 def test_bad_bench_input_is_one_line(args, word):
     res = meniscus("bench", *args)
     assert res.returncode == 2 and word in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_a_tree_of_either_scene_layout_is_accepted(tmp_path: Path):
+    """--against may name a checkout from before the scenes were package data (scenes/ at its top)."""
+    from meniscus.bench import SCENES, THIS_TREE, BenchError, check_tree, scenes_of
+
+    assert scenes_of(THIS_TREE) == SCENES and (SCENES / "droplet.toml").is_file()
+    old = tmp_path / "old"
+    (old / "meniscus").mkdir(parents=True)
+    (old / "meniscus" / "__init__.py").write_text("")
+    with pytest.raises(BenchError):
+        check_tree(old)
+    (old / "scenes").mkdir()
+    assert check_tree(old) == old.resolve() and scenes_of(old) == old.resolve() / "scenes"

@@ -19,11 +19,11 @@ from meniscus.backend.warp_start import init_warp
 init_warp()
 GPU = "cuda:0"
 pytestmark = pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
-D0 = 0.005  # scenes/droplet.toml's spacing
+D0 = 0.005  # meniscus/scenes/droplet.toml's spacing
 
 
 def droplet(device: str, graph: str = "auto") -> Simulation:
-    return Simulation(Scene.load("scenes/droplet.toml", [f'simulation.device="{device}"', f'simulation.graph="{graph}"']))
+    return Simulation(Scene.load("droplet", [f'simulation.device="{device}"', f'simulation.graph="{graph}"']))
 
 
 def test_densities_and_objective_match_the_cpu_at_the_same_positions(device: str = GPU):

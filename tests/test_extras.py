@@ -54,7 +54,19 @@ def test_usd_format_is_refused_before_the_run(monkeypatch, scene: Path, tmp_path
                      "usd", "run --format usd")
     assert "(pxr is not installed)" in line
     assert not out.exists()  # nothing simulated, nothing written
-    _one_line(_invoke("export", str(tmp_path)), "usd", "export --format usd")  # usd is one of export's defaults
+    _one_line(_invoke("export", str(tmp_path), "--format", "usd"), "usd", "export --format usd")
+
+
+def test_export_without_the_usd_extra_writes_vtk_and_says_so(monkeypatch, scene: Path, tmp_path: Path):
+    out = tmp_path / "out"
+    assert _invoke("run", str(scene), "--out", str(out), "--frames", "1").exit_code == 0
+    monkeypatch.setitem(sys.modules, "pxr", None)
+    result = _invoke("export", str(out))
+    assert result.exit_code == 0, result.output
+    assert result.stderr == ("warning: only vtk written: usd needs the usd extra (pxr is not installed): "
+                             "pip install 'meniscus[usd]'\n")
+    assert f"wrote {out / 'vtk' / 'particles.pvd'}" in result.stdout.splitlines()
+    assert not (out / "meniscus.usdc").exists()
 
 
 def test_surfaces_need_the_render_extra(monkeypatch, tmp_path: Path):

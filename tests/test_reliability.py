@@ -245,7 +245,7 @@ def test_a_modelled_density_pass_learns_its_own_choice_of_threads():
     from meniscus.objective import total
 
     def roles(update: str) -> set[str]:
-        sim = Simulation(Scene.load("scenes/droplet.toml", [f'solver.boundary_update="{update}"']), threads=2)
+        sim = Simulation(Scene.load("droplet", [f'solver.boundary_update="{update}"']), threads=2)
         sim.advance(1)
         return {role for kernel, role in sim.launch.choices if kernel is total.density_energy}
 

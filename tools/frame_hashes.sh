@@ -11,7 +11,8 @@ mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
 cd "$TREE"
 for s in droplet dam_break cube_to_sphere teardrops; do
   extra=(); [ "$s" = teardrops ] && extra=(--frames 30)
-  PYTHONPATH="$TREE" "$PY" -m meniscus.cli run "scenes/$s.toml" --out "$OUT/$s" --device cpu \
+  scene="meniscus/scenes/$s.toml"; [ -f "$scene" ] || scene="scenes/$s.toml"  # before the scenes were package data
+  PYTHONPATH="$TREE" "$PY" -m meniscus.cli run "$scene" --out "$OUT/$s" --device cpu \
     --set simulation.threads=2 "${extra[@]}" > "$OUT/$s.log" 2>&1
 done
 cd "$OUT"; find . -name '*.ply' | sort | xargs sha256sum > hashes.txt

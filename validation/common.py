@@ -8,7 +8,7 @@ cos(theta) = W_adh / sigma - 1 (with this energy the solid-air term is 0 and the
 interface keeps its cohesive surface energy, so W_adh is the adhesion energy alone). Each colour
 support takes the kappa_f that gives the same sigma as kappa_f = 0.05 at 0.5 h (4.268 N/m).
 
-The sweep's drop: scenes/droplet.toml (2196 particles) at gravity 0.3 m/s^2 (Bond number 0.12),
+The sweep's drop: meniscus/scenes/droplet.toml (2196 particles) at gravity 0.3 m/s^2 (Bond number 0.12),
 started from the scene's centre or one of five shifts of up to half a particle spacing (which change
 where the lattice meets the plane: a beading drop's contact line stops where its start leads it).
 """
@@ -105,7 +105,7 @@ def sweep_settings(colour_support: float) -> list[str]:
 
 def sweep_drop(colour_support: float) -> SessileDrop:
     """The sweep's drop for the gravity correction, as `meniscus contact-angle` builds it for a run."""
-    return sessile_drop(Scene.load("scenes/droplet.toml", sweep_settings(colour_support)), 2196)
+    return sessile_drop(Scene.load("droplet", sweep_settings(colour_support)), 2196)
 
 
 def settled_angle(scene_path: str, settings: list[str], frames: int = 60) -> dict:

@@ -1,7 +1,7 @@
 """Paper Fig. 2 and `contact_angle = ...`: the angle falls as the plane's adhesion grows, follows
 Young-Dupre, and a requested angle is the angle a drop takes.
 
-1. Fig. 2: the sweep's drop (scenes/droplet.toml, 2196 particles, gravity 0.3, 60 frames, one
+1. Fig. 2: the sweep's drop (meniscus/scenes/droplet.toml, 2196 particles, gravity 0.3, 60 frames, one
    start) at kappa_s/kappa_f = RATIOS. Its true angles (the cap fit read through gravity, as
    `meniscus contact-angle` reports them) must fall strictly as the ratio grows, and lie within
    YOUNG_DUPRE_TOLERANCE of Young-Dupre's cos(theta) = W_adh / sigma - 1 with the slab energies of
@@ -45,7 +45,7 @@ def main() -> None:
     per_ratio = adhesion_energy(cohesion)
     sweep = {}
     for ratio in RATIOS:
-        r = settled_angle("scenes/droplet.toml", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
+        r = settled_angle("droplet", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
         sweep[ratio] = r["true"]
         yd = young_dupre(ratio, per_ratio, st)
         print(f"  contact_angles: ratio {ratio:g}: true angle {r['true']:.1f} deg (cap fit {r['reading']:.1f}), "

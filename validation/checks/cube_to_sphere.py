@@ -1,6 +1,6 @@
 """Cube to sphere in zero gravity: how round the drop is after FRAMES frames (goal: radial spread under 3%).
 
-scenes/cube_to_sphere.toml: a cube of 1728 particles, zero gravity, surface tension only. The radial
+meniscus/scenes/cube_to_sphere.toml: a cube of 1728 particles, zero gravity, surface tension only. The radial
 spread is std/mean of the surface radius, measured two ways: the outermost free-surface particle in
 each of 48 equal solid-angle bins (sensitive to the particles' own disorder at the surface, about
 d0/3, which alone is 4% of this drop's radius), and the vertices of the liquid surface reconstructed
@@ -62,7 +62,7 @@ def lattice_ball(count: int, spacing: float) -> np.ndarray:
 
 def main(frames: int = 60, settings: tuple[str, ...] = ()) -> None:
     verdict = Verdict("cube_to_sphere")
-    scene = Scene.load("scenes/cube_to_sphere.toml", ['simulation.device="cpu"', *settings])
+    scene = Scene.load("cube_to_sphere", ['simulation.device="cpu"', *settings])
     sim = Simulation(scene)
     d0 = scene.spacing
     measure = lambda x: (round(spread(x, scene.support), 4), round(surface_spread(x, d0), 4))  # noqa: E731

@@ -1,6 +1,6 @@
 """Dam break against Martin & Moyce (1952): surge-front position Z = x/a against T = t sqrt(2g/a).
 
-scenes/dam_break.toml: a = 0.06 m, a column 2a high (n^2 = 2), 1726 particles; the front is the
+meniscus/scenes/dam_break.toml: a = 0.06 m, a column 2a high (n^2 = 2), 1726 particles; the front is the
 largest x plus d0/2. The reference is Martin & Moyce's n^2 = 2 series as tabulated in the SPH
 literature (e.g. Koshizuka & Oka 1996). The experiment's front lags early on (the gate's opening
 time), so the check holds the curve after the time shift that aligns it best, and the front speed
@@ -28,7 +28,7 @@ SHAPE_TOLERANCE = 0.05  # largest relative error in Z after the best time shift
 SPEED_TOLERANCE = 0.05  # relative error of the front speed
 
 
-def run(scene_path: str = "scenes/dam_break.toml", overrides: list[str] | None = None) -> dict:
+def run(scene_path: str = "dam_break", overrides: list[str] | None = None) -> dict:
     scene = Scene.load(scene_path, (overrides or []) + ['simulation.device="cpu"'])
     a = scene.model.fluid[0].size[0]
     g = 9.81

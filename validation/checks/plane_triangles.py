@@ -3,7 +3,7 @@
 A plane of 20,000 triangles is simulated as 2 once its flat region is merged (meniscus.flat_patches),
 so the scene alone cannot tell whether the integrals themselves are mesh-independent: the third
 run keeps all 20,000 on the device (SolidSet's simplify=False, as the tests and benchmarks use it).
-Each run is scenes/droplet.toml at the Fig. 2 sweep's gravity (0.3), 60 frames, one thread; the
+Each run is meniscus/scenes/droplet.toml at the Fig. 2 sweep's gravity (0.3), 60 frames, one thread; the
 angle is `meniscus contact-angle`'s true angle (the cap fit read through gravity) over the last
 third. Goal: the three true angles within 2 degrees of each other (mesh independence of the boundary
 integrals; the scene has no key for keeping a flat mesh unmerged, so the third run patches
@@ -36,7 +36,7 @@ CASES = (("2 triangles", 1, True), ("20,000 triangles, merged", 100, True), ("20
 
 def run_case(out: Path, segments: int, merge: bool, frames: int = 60, threads: int = 1) -> dict:
     """One run into `out`: its angles (measure_run) and the triangles it simulated."""
-    scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', f"simulation.threads={threads}",
+    scene = Scene.load("droplet", ['simulation.device="cpu"', f"simulation.threads={threads}",
                                                "simulation.gravity=[0.0,0.0,-0.3]", f"solid[0].segments={segments}",
                                                'solver.boundary_update="every_iteration"'])
     init = solids.SolidSet.__init__

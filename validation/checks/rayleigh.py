@@ -1,6 +1,6 @@
 """A drop's l = 2 oscillation period against Rayleigh's omega^2 = 8 sigma / (rho R^3): goal within 10%.
 
-The 2196-particle drop of scenes/droplet.toml settles in zero gravity for SETTLE frames, then gets the
+The 2196-particle drop of meniscus/scenes/droplet.toml settles in zero gravity for SETTLE frames, then gets the
 l = 2 velocity field v = (u/R) (-x/2, -y/2, z) (divergence-free; u = KICK_FRACTION omega R, a few
 percent of deformation), set through the public state()/restore() that checkpoints use. The period
 is read from the zero crossings of the second-moment difference I_zz - (I_xx + I_yy)/2 about its
@@ -38,7 +38,7 @@ def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT, kick_fraction
          settings: tuple[str, ...] = ()) -> None:
     verdict = Verdict("rayleigh")
     cohesion = same_sigma_cohesion(colour_support)
-    scene = Scene.load("scenes/droplet.toml", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
+    scene = Scene.load("droplet", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
                                                f"surface_tension.cohesion={cohesion}",
                                                f"surface_tension.colour_support={colour_support}", "solid=[]",
                                                *settings])

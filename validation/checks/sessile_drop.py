@@ -33,7 +33,7 @@ def main(colour_support: float = COLOUR_SUPPORT) -> None:
     predicted = drop.reading(180.0)
     readings = []
     for start in STARTS[:RUNS]:
-        r = settled_angle("scenes/droplet.toml", [*sweep_settings(colour_support), "solid[0].adhesion=0.0",
+        r = settled_angle("droplet", [*sweep_settings(colour_support), "solid[0].adhesion=0.0",
                                                   f"fluid[0].center={start}"])
         readings.append(r["reading"])
         print(f"  sessile_drop: no adhesion, start {start}: cap fit {r['reading']:.1f} deg", flush=True)

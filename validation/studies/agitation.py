@@ -1,6 +1,6 @@
 """Is a settled drop's angle pinned? Shake it and see where it settles again.
 
-The Fig. 2 drop (scenes/droplet.toml in the sweep's set-up: sigma 4.268 N/m at the default colour
+The Fig. 2 drop (meniscus/scenes/droplet.toml in the sweep's set-up: sigma 4.268 N/m at the default colour
 support, gravity 0.3, one thread) settles for SETTLE frames; then every step adds to each
 particle's velocity a random kick (normal, `amplitude` m/s per component), scaled down linearly to
 zero over RAMP frames, and the drop is left QUIET frames more. A contact line held by the particle
@@ -29,7 +29,7 @@ from validation.common import STARTS, same_sigma_cohesion, sweep_settings
 
 SETTLE, RAMP, QUIET = 60, 30, 30  # frames
 WINDOW = 20  # frames averaged
-DROPLET, D0 = 2196, 0.005  # scenes/droplet.toml's particles and spacing
+DROPLET, D0 = 2196, 0.005  # meniscus/scenes/droplet.toml's particles and spacing
 
 
 def drop_settings(particles: int, start: int = 0) -> list[str]:
@@ -47,7 +47,7 @@ def agitated_drop(ratio: float, amplitude: float, particles: int = DROPLET, seed
     settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1",
                 *drop_settings(particles, start)]
     cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)  # the sweep's kappa_f (sweep_settings)
-    scene = Scene.load("scenes/droplet.toml", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
+    scene = Scene.load("droplet", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
     sim = Simulation(scene)
     rng = np.random.default_rng(seed)
     readings: list[float | None] = []

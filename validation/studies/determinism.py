@@ -17,7 +17,7 @@ import numpy as np
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-SCENE = Path(__file__).resolve().parents[2] / "scenes" / "droplet.toml"
+SCENE = Path(__file__).resolve().parents[2] / "meniscus" / "scenes" / "droplet.toml"
 
 
 def trajectory(device: str, frames: int) -> list[np.ndarray]:

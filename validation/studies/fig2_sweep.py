@@ -1,4 +1,4 @@
-"""Paper Fig. 2 reproduced: contact angle against kappa_s / kappa_f for scenes/droplet.toml.
+"""Paper Fig. 2 reproduced: contact angle against kappa_s / kappa_f for meniscus/scenes/droplet.toml.
 
 Runs (or, with --reuse, reads) a sweep of the plane's adhesion at the kappa_f of sigma = 4.268 N/m
 for one colour support C (default: the scene default, 0.625), then writes
@@ -104,7 +104,7 @@ def sweep_rows(out: Path, reuse: bool, ratios: tuple[float, ...], cohesion: floa
         return rows
     values = ",".join(str(r * cohesion) for r in ratios)
     vary = [f"solid[0].adhesion={values}", *([f"fluid[0].center={','.join(STARTS[:starts])}"] if starts > 1 else [])]
-    rows = run_sweep("scenes/droplet.toml", vary, out, frames=frames, overrides=settings)
+    rows = run_sweep("droplet", vary, out, frames=frames, overrides=settings)
     return [{**r, "folder": str(out / r["run"])} for r in rows]
 
 

@@ -1,7 +1,7 @@
 """Advancing and receding contact angles: does the drop's start decide where it stops?
 
 The calibration (validation/studies/fig2_sweep.py) drops a sphere onto the plane, so its contact line only
-ever advances. Here the same drop (scenes/droplet.toml's volume, 2196 particles, gravity 0.3,
+ever advances. Here the same drop (meniscus/scenes/droplet.toml's volume, 2196 particles, gravity 0.3,
 the kappa_f of sigma = 4.268 N/m at the colour support given) starts as a spherical cap already on the plane, at START_ANGLES, for each
 kappa_s/kappa_f in RATIOS. A drop that starts flatter than its equilibrium must recede; one that
 starts steeper must advance. If the final angle depends on the start, the contact line is pinned

@@ -57,7 +57,7 @@ RHO0 = 1000.0
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
-KAPPA_F = tomllib.loads((ROOT / "scenes" / "droplet.toml").read_text())["surface_tension"]["cohesion"]
+KAPPA_F = tomllib.loads((ROOT / "meniscus" / "scenes" / "droplet.toml").read_text())["surface_tension"]["cohesion"]
 SIDE, LAYERS = 10, 14
 RATIOS = (0.0, 0.25, 0.5, 0.75, 0.8, 0.85, 0.9, 1.0)
 SEEDS = (1, 2, 3)

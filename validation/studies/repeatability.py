@@ -28,7 +28,7 @@ from validation.common import STARTS, same_sigma_cohesion, sweep_settings
 from validation.studies.fig2_sweep import angle_row
 
 GROUP = 3  # starts per mean: the first GROUP against the rest
-DROPLET_PARTICLES = 2196  # scenes/droplet.toml's drop, which STARTS place
+DROPLET_PARTICLES = 2196  # meniscus/scenes/droplet.toml's drop, which STARTS place
 D0 = 0.005  # its spacing
 REPEATABLE = 3.0  # degrees (METHOD.md section 7)
 OUT = Path("validation/out/repeatability")
@@ -52,7 +52,7 @@ def runs(ratios: list[float], cohesion: float, reuse: bool, out: Path = OUT, fra
         settings = [*sweep_settings(colour_support), 'simulation.device="cpu"', "simulation.threads=1"]
         if particles != DROPLET_PARTICLES:
             settings.append(f"fluid[0].particles={particles}")
-        rows = run_sweep("scenes/droplet.toml", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
+        rows = run_sweep("droplet", [f"solid[0].adhesion={','.join(str(r * cohesion) for r in ratios)}",
                                                  f"fluid[0].center={','.join(starts)}"], out, frames=frames,
                          overrides=settings, jobs=2)
     return [{**r, "folder": str(out / r["run"])} for r in rows]

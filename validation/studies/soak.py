@@ -23,7 +23,7 @@ import numpy as np
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 
-SCENE = Path(__file__).resolve().parents[2] / "scenes" / "droplet.toml"
+SCENE = Path(__file__).resolve().parents[2] / "meniscus" / "scenes" / "droplet.toml"
 SAMPLE_EVERY = 170  # steps (10 frames)
 
 

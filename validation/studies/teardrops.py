@@ -1,7 +1,7 @@
-"""Do the tears follow the skin? Reads a finished run of scenes/teardrops.toml and reports per frame.
+"""Do the tears follow the skin? Reads a finished run of meniscus/scenes/teardrops.toml and reports per frame.
 
 Usage: python -m validation.studies.teardrops RUN_DIR [EVERY]
-(RUN_DIR from `meniscus run scenes/teardrops.toml --out RUN_DIR`; EVERY: report every n-th frame.)
+(RUN_DIR from `meniscus run teardrops --out RUN_DIR`; EVERY: report every n-th frame.)
 
 Per frame: particles alive, the share of them attached to the skin (in a connected body of liquid,
 neighbours closer than 1.5 d0, of which some particle is within 2 d0 of the skin: not falling),

@@ -1,4 +1,4 @@
-"""Contact angles side by side: SPlisHSPlasH 2.19 on the droplet of scenes/droplet.toml, against its adhesion.
+"""Contact angles side by side: SPlisHSPlasH 2.19 on the droplet of meniscus/scenes/droplet.toml, against its adhesion.
 
 SPlisHSPlasH (pysplishsplash, a comparison tool, never a dependency of meniscus) runs the scene of
 benchmarks/vs_splishsplash.py: DFSPH, Akinci et al. 2013 surface tension (surfaceTension) and
@@ -105,7 +105,7 @@ def meniscus_curves() -> dict:
 
 
 def main(sweeps: list[tuple[int, float, list[float]]]) -> dict:
-    scene = Scene.load(ROOT / "scenes" / "droplet.toml", ['simulation.device="cpu"'])
+    scene = Scene.load(ROOT / "meniscus" / "scenes" / "droplet.toml", ['simulation.device="cpu"'])
     x0 = sample_block(scene.model.fluid[0], scene, 0)
     rows = [run(b, t, a, scene, x0) for b, t, adhesion in sweeps for a in adhesion]
     result = {"viscosity": VISCOSITY, "max_time_step": MAX_STEP, "times": list(TIMES), "splishsplash": rows,
