@@ -422,12 +422,13 @@ def scene_description(path: str | Path) -> str:
 
 
 def find_scene(scene: str | Path) -> Path:
-    """The scene file that `scene` names: a file that exists wins, else the built-in scene of that name.
+    """The scene file that `scene` names: a file that exists wins, else the built-in scene of that name
+    (a folder of that name is no scene: `meniscus run droplet --out droplet`, run twice, is the droplet).
 
     A bare word that is neither raises SceneError listing the built-in names; a path that does not
     exist is left for Scene.load to report as a file it cannot read."""
     path = Path(scene)
-    if path.exists():
+    if path.is_file():
         return path
     shipped = built_in_scenes()
     if str(scene) in shipped:

@@ -71,6 +71,8 @@ def test_a_file_that_exists_wins_over_a_name(tmp_path: Path, monkeypatch):
     scene = Scene.load("droplet")
     assert scene.source == "droplet" and scene.model.fluid[0].shape == "box"
     assert Scene.load("dam_break").source == str(BUILT_IN_SCENES / "dam_break.toml")
+    (tmp_path / "teardrops").mkdir()  # e.g. the output folder of an earlier `meniscus run teardrops --out teardrops`
+    assert Scene.load("teardrops", check_files=False).source == str(BUILT_IN_SCENES / "teardrops.toml")
 
 
 def test_scenes_lists_every_built_in_scene_with_its_description(tmp_path: Path):
