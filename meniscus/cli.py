@@ -1,5 +1,5 @@
 """Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`,
-`meniscus run --resume DIR`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
+`meniscus run --resume DIR`, `meniscus scenes [NAME]`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
 `meniscus contact-angle`."""
 
 from __future__ import annotations
@@ -10,11 +10,27 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from typer.core import TyperGroup
 
+from meniscus.extras import MissingExtra, require
 from meniscus.scene import Scene, SceneError, parse_override
 
+
+class _Commands(TyperGroup):
+    """The commands, with a missing extra (meniscus.extras) turned into one line and exit code 2,
+    wherever in a command it is found."""
+
+    def invoke(self, ctx):  # noqa: ANN001, ANN201
+        try:
+            return super().invoke(ctx)
+        except MissingExtra as exc:
+            asked = f"meniscus {ctx.invoked_subcommand}" + (f" {exc.needed_for}" if exc.needed_for else "")
+            typer.echo(f"error: {asked}: {exc}", err=True)
+            raise typer.Exit(2) from None
+
+
 # plain help text: "[render]" and "[solver]" are names of scene tables, not markup
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+app = typer.Typer(cls=_Commands, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Liquids with surface tension on triangle-mesh solids.")
 
 
@@ -67,7 +83,8 @@ class Progress:
 
 @app.command()
 def run(
-    scene: Optional[Path] = typer.Argument(None, help="Scene file (TOML); omitted with --resume."),
+    scene: Optional[Path] = typer.Argument(None, help="Scene file (TOML) or a built-in scene's name (`meniscus "
+                                                      "scenes`); omitted with --resume."),
     out: Optional[Path] = typer.Option(None, "--out", help="Output folder (created; its old frames are replaced)."),
     frames: Optional[int] = typer.Option(None, "--frames", help="Number of frames (default: the scene's)."),
     device: Optional[str] = typer.Option(None, "--device", help="cpu, cuda or auto (default: the scene's)."),
@@ -171,25 +188,56 @@ def _export(folder: Path, formats: list[str], surfaces: bool) -> None:
 
 
 @app.command()
+def scenes(
+    name: Optional[str] = typer.Argument(None, help="Print this built-in scene's file (e.g. to start your own: "
+                                                    "meniscus scenes droplet > mine.toml)."),
+) -> None:
+    """List the built-in scenes, which `meniscus run NAME` runs from any folder, each with what it shows."""
+    from meniscus.scene import built_in_scenes, find_scene, scene_description
+
+    shipped = built_in_scenes()
+    if name is not None:
+        if name not in shipped:
+            try:
+                find_scene(name)  # the one-line error, with the names and a did-you-mean
+            except SceneError as exc:
+                fail(str(exc))
+            fail(f"{name}: not a built-in scene (the built-in ones: {', '.join(shipped)})")
+        typer.echo(shipped[name].read_text(), nl=False)
+        return
+    width = max(map(len, shipped))
+    for scene_name, path in shipped.items():
+        typer.echo(f"{scene_name:<{width}}  {scene_description(path)}")
+
+
+@app.command()
 def export(
     run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run` (finished, unstable or interrupted)."),
-    formats: list[str] = typer.Option(["usd", "vtk"], "--format", help="usd or vtk (repeatable; default both)."),
+    formats: list[str] = typer.Option([], "--format", help="usd or vtk (repeatable; default both, or vtk alone "
+                                                            "without the usd extra)."),
     surfaces: bool = typer.Option(False, "--surfaces", help="Also reconstruct the liquid's surface mesh per frame."),
 ) -> None:
     """Write RUN_DIR's frames for other tools: usd -> RUN_DIR/meniscus.usdc (Houdini, Blender,
     usdview, Omniverse), vtk -> RUN_DIR/vtk/*.pvd and .vtp (ParaView). Prints the files to open."""
+    if not formats:  # the core alone still exports something: VTK needs no extra
+        try:
+            require("usd", needed_for="--format usd")
+            formats = ["usd", "vtk"]
+        except MissingExtra as exc:
+            typer.echo(f"warning: only vtk written: usd {exc}", err=True)
+            formats = ["vtk"]
     _export(run_dir, formats, surfaces)
 
 
 @app.command()
 def sweep(
-    scene: Path = typer.Argument(..., help="Scene file (TOML)."),
+    scene: Path = typer.Argument(..., help="Scene file (TOML) or a built-in scene's name."),
     vary: list[str] = typer.Option(..., "--vary", help="key.path=v1,v2,... (repeatable: the grid of all combinations)."),
     out: Path = typer.Option(..., "--out", help="Output folder: one sub-folder per run, plus sweep.csv / sweep.json."),
     frames: Optional[int] = typer.Option(None, "--frames", help="Frames per run (default: the scene's)."),
     overrides: list[str] = typer.Option([], "--set", help="Override applied to every run: key.path=value."),
     jobs: int = typer.Option(0, "--jobs", help="Local worker processes (default: one per core)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (the dask extra)."),
 ) -> None:
     """Run a grid of variations of SCENE and collect their results (contact angle included) in one table."""
     from meniscus.sweep import SweepError, run_sweep
@@ -257,6 +305,7 @@ def render(
 
     Camera, picture size, samples and colours come from the render table of the run's scene.toml;
     the options override them. The movie plays at the scene's frame rate divided by the frame step."""
+    require("render", "mitsuba", "pysplashsurf", "imageio", "imageio_ffmpeg", "PIL")  # before meniscus.render loads them
     from meniscus.io.run_folder import ExportError
     from meniscus.render.frames import RenderError
     from meniscus.render.pipeline import plan, render_job
