@@ -73,7 +73,9 @@ class Model:
         p.psi = self.psi
         p.trust = TRUST * h
         self.trust_min = TRUST_MIN * h
-        self.solid_reach = h + p.trust  # a particle with no solid this near x* has no boundary terms in the step
+        # a particle with no solid this near x* has no boundary terms in the step: the longer of the
+        # two kernels' reaches (Psi's, for adhesion, passes h beyond colour support h/2) plus the trust radius
+        self.solid_reach = max(h, sc.psi_support) + p.trust
         p.mass = mass * lattice_correction(d0, h)
         p.rho0 = rho0
         p.volume = d0**3

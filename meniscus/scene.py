@@ -25,9 +25,9 @@ from pydantic import (
     model_validator,
 )
 
-from meniscus.objective.bulk import BULK_WINDOW_WIDEST, bulk_window
+from meniscus.objective.bulk import HELD, expansion_stiffness
 from meniscus.surface_units import REFERENCE_STEP, expansion_sigma, sigma_per_kappa
-from meniscus.young_dupre import InterfaceModel
+from meniscus.young_dupre import InterfaceModel, shared
 
 Vec3 = tuple[float, float, float]
 # TOML has types: a number is never read from a string or a boolean (Strict), an int is accepted as a float
@@ -75,10 +75,9 @@ class SolverSettings(_Table):
 
     max_iterations: Annotated[int, Strict(), Field(ge=1, le=1000)] = 40
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
-    # lambda of f = lambda/4 (s^2 - 1)^2, in Pa; the interior resists expanding below rho0 with the
-    # same f'' (meniscus.objective.bulk)
+    # lambda of f = lambda/4 (s^2 - 1)^2 against compression, in Pa (expansion: meniscus.objective.bulk)
     bulk_stiffness: Positive = 2.0e5
-    expansion_stiffness: NonNegative | None = None  # no longer used: it follows bulk_stiffness; kept so old scenes load
+    expansion_stiffness: NonNegative | None = None  # no longer used: it follows the surface tension; kept so old scenes load
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
     # the adaptive time step: each frame's steps are short enough that the fastest particle, at its
     # speed by the frame's end under gravity, moves at most cfl kernel supports h per step; the
@@ -486,8 +485,6 @@ class Scene:
         scene = cls(model, Path(base_dir), source)
         if check_files:
             scene._check_paths()
-        scene._check_sigma()
-        scene._check_bulk_window()
         scene._check_time_steps()
         scene._check_contact_angles()
         return scene
@@ -497,23 +494,6 @@ class Scene:
         if smallest > largest:
             raise SceneError(f"{self.source}: solver.min_time_step: expected at most simulation.time_step = "
                              f"{largest:g} s (got {smallest:g})")
-
-    def _check_sigma(self) -> None:
-        """sigma must exceed the surface energy that the bulk term's resistance to expansion has by itself."""
-        sigma = self.model.surface_tension.sigma
-        floor = self._bulk_sigma(0.0) if sigma is not None else 0.0
-        if sigma is not None and sigma < floor:
-            raise SceneError(f"{self.source}: surface_tension.sigma: expected at least {floor:.4g} N/m at particle_spacing "
-                             f"{self.spacing:g}, the surface energy of the bulk term alone (a finer spacing lowers it; "
-                             f"got {sigma:g})")
-
-    def _check_bulk_window(self) -> None:
-        """The bulk term's cut-off must stay clear of the free surface's own deficit."""
-        if self.expansion_held > BULK_WINDOW_WIDEST:
-            raise SceneError(f"{self.source}: solver.bulk_stiffness: too soft for this surface tension at particle_spacing "
-                             f"{self.spacing:g}: the liquid could not hold the tension of its own surface; expected at "
-                             f"least {self.model.solver.bulk_stiffness * self.expansion_held / BULK_WINDOW_WIDEST:.3g} Pa "
-                             f"(got {self.model.solver.bulk_stiffness:g})")
 
     def _check_contact_angles(self) -> None:
         for i in range(len(self.model.solid)):
@@ -540,8 +520,21 @@ class Scene:
                           stacklevel=2)
         if self.model.solver.expansion_stiffness is not None:
             warnings.warn(f"{self.source}: solver.expansion_stiffness no longer has an effect: the interior resists "
-                          "expanding with the stiffness it resists compression with (solver.bulk_stiffness)",
+                          "expanding as strongly as the tension of its own surface needs (docs/method.md)",
                           SceneWarning, stacklevel=2)
+
+    def warn_about_contact_angles(self) -> None:
+        """A SceneWarning for each requested angle at which a drop does not hold at this resolution
+        (meniscus.young_dupre.InterfaceModel.drop_holds): the liquid leaves it for the solid."""
+        for i, spec in enumerate(self.model.solid):
+            if spec.contact_angle is None or spec.contact_angle >= 90.0:
+                continue
+            model = self.interfaces
+            if not model.drop_holds(model.adhesion_for(spec.contact_angle)):
+                warnings.warn(f"{self.source}: solid[{i}].contact_angle = {spec.contact_angle:g}: below "
+                              f"{model.smallest_angle():.0f} degrees a drop does not hold at this particle spacing: "
+                              "particles leave it one by one for the solid, or it spreads as a film a particle or two "
+                              "thick (docs/method.md, \"Contact angles\")", SceneWarning, stacklevel=2)
 
     def _check_paths(self) -> None:
         for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):
@@ -588,13 +581,13 @@ class Scene:
 
     @property
     def expansion_held(self) -> float:
-        """The deficit up to which the interior is held at mu (meniscus.objective.bulk.bulk_window)."""
-        return bulk_window(self._cohesive_sigma, self.spacing, self.expansion_stiffness)
+        """The deficit up to which the interior is held in full (meniscus.objective.bulk)."""
+        return HELD
 
     @property
     def _cohesive_sigma(self) -> float:
         """The cohesion's share of sigma, N/m. Given sigma, it is the root of
-        sigma_c + (the bulk term's surface energy at the window sigma_c sets) = sigma, which rises
+        sigma_c + (the bulk term's surface energy at the stiffness sigma_c sets) = sigma, which rises
         with sigma_c, so bisection finds it."""
         st = self.model.surface_tension
         if st.sigma is None:
@@ -610,8 +603,7 @@ class Scene:
 
     def _bulk_sigma(self, cohesive_sigma: float) -> float:
         """The bulk term's own surface energy (N/m) at the window a cohesion of this sigma sets."""
-        held = bulk_window(cohesive_sigma, self.spacing, self.expansion_stiffness)
-        return expansion_sigma(self.spacing, self.support, self.expansion_stiffness, held)
+        return expansion_sigma(self.spacing, self.support, expansion_stiffness(cohesive_sigma, self.spacing), HELD)
 
     @property
     def _sigma_per_kappa(self) -> float:
@@ -621,14 +613,14 @@ class Scene:
     @property
     def interfaces(self) -> InterfaceModel:
         """The model's interface energies, from which `contact_angle` is turned into adhesion."""
-        return InterfaceModel(self.spacing, self.support, self.psi_support, self.model.simulation.rest_density,
-                              self.model.solver.bulk_stiffness, self.expansion_stiffness, self.expansion_held,
-                              self.cohesion * self.surface_unit)
+        return shared(InterfaceModel(self.spacing, self.support, self.psi_support, self.model.simulation.rest_density,
+                                     self.model.solver.bulk_stiffness, self.expansion_stiffness, self.expansion_held,
+                                     self.cohesion * self.surface_unit))
 
     @property
     def expansion_stiffness(self) -> float:
-        """mu of meniscus.objective.bulk, 2 lambda: f'' the same on both sides of rest."""
-        return 2.0 * self.model.solver.bulk_stiffness
+        """mu of meniscus.objective.bulk: what holds the interior against the tension of its surface."""
+        return expansion_stiffness(self._cohesive_sigma, self.spacing)
 
     @property
     def support(self) -> float:

@@ -65,8 +65,8 @@ def predict(
     point of the step's trust region is then free, so its trials need no collision test. Where
     no triangle lies within reach of both moves and of that region (one query around x), the moves are taken as they are, with the same bits as the
     collision tests give there (the teardrops scene: most particles off the face's film).
-    The same query sets solid_far = 1 where no triangle lies within solid_reach (h plus the trust
-    radius) of every point the step can take the particle to: its boundary terms are zero for the
+    The same query sets solid_far = 1 where no triangle lies within solid_reach (the longer of h
+    and Psi's support, plus the trust radius) of every point the step can take the particle to: its boundary terms are zero for the
     whole step, and density_energy skips their mesh query (the droplet: most of the drop)."""
     i = chunk_item(wp.tid(), chunk, chunks)
     vi = v[i] + dt * gravity

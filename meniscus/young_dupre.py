@@ -26,12 +26,13 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.optimize import brentq, minimize
+from scipy.optimize import brentq, minimize, minimize_scalar
 
 from meniscus.kernels import lattice_correction
 from meniscus.surface_units import psi_numpy
 
 LAYERS = 16  # slab thickness in layers: the faces' relaxations do not reach each other
+FILM_LAYERS = 4  # films up to this thickness are weighed against the bare solid (smallest_angle)
 GAP = 1.0e-3  # in d0: no particle comes nearer the solid than the collision gap (meniscus.collision)
 
 
@@ -139,9 +140,9 @@ class InterfaceModel:
     def _bulk(self, rho: np.ndarray, rho_fluid: np.ndarray):
         return bulk_numpy(rho, rho_fluid, self.rest_density, self.stiffness, self.expansion, self.held)
 
-    def _relaxed(self, solid: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """Layer heights at the energy's minimum, from the lattice (first layer half a spacing up),
-        and each layer's energy there."""
+    def _relaxed(self, solid: float | None, layers: int = LAYERS) -> tuple[np.ndarray, np.ndarray]:
+        """Heights of `layers` layers at the energy's minimum, from the lattice (first layer half a
+        spacing up), and each layer's energy there."""
         scale = self.spacing
         norm = self.cohesion * self.spacing**2 + self.stiffness * self.spacing**3
 
@@ -149,12 +150,60 @@ class InterfaceModel:
             e, g = self._energy(u * scale, solid, gradient=True)
             return float(e.sum()) / norm, g * scale / norm
 
-        start = np.arange(LAYERS) + 0.5
+        start = np.arange(layers) + 0.5
         lower = GAP if solid is not None else None
-        res = minimize(total, start, jac=True, method="L-BFGS-B", bounds=[(lower, None)] * LAYERS,
+        res = minimize(total, start, jac=True, method="L-BFGS-B", bounds=[(lower, None)] * layers,
                        options={"ftol": 1e-16, "gtol": 1e-12, "maxiter": 5000})
         z = res.x * scale
         return z, self._energy(z, solid)
+
+    @lru_cache(maxsize=64)
+    def _bulk_energy(self) -> float:
+        """The energy per particle deep inside the liquid (the middle of the free slab)."""
+        e = self._relaxed(None)[1]
+        return float(e[LAYERS // 2 - 1: LAYERS // 2 + 1].mean())
+
+    def film_excess(self, adhesion: float, layers: int) -> float:
+        """The energy per area (N/m) of a film `layers` particles thick on a solid of adhesion K_s,
+        beyond the same particles' bulk energy: where it is below zero (the bare solid's), the
+        liquid lowers its energy by spreading as that film, whatever Young's law says of thick drops."""
+        return float((self._relaxed(adhesion, layers)[1] - self._bulk_energy()).sum()) / self.spacing**2
+
+    def adsorbed_excess(self, adhesion: float) -> float:
+        """The energy (J) of one particle alone on a solid of adhesion K_s, at its best height,
+        beyond a particle's bulk energy: where it is below zero, particles leave a drop for the solid."""
+        v0 = self.spacing**3
+        alone_w = 8.0 / (math.pi * self.support**3)  # the density's self term: no neighbours
+        self_psi = 0.5 * self.cohesion * self.spacing**6 * psi_numpy(np.zeros(1))[0] / self.psi_support**5
+
+        def energy(z: float) -> float:
+            zz = np.array([z])
+            rho_fluid = np.array([self._mass * alone_w])
+            rho = rho_fluid + self.rest_density * self._at("phi_w", zz)
+            return float(self_psi + v0 * self._bulk(rho, rho_fluid)[0][0] + adhesion * v0 * self._at("phi_psi", zz)[0])
+
+        best = minimize_scalar(energy, bounds=(GAP * self.spacing, self.support), method="bounded")
+        return float(best.fun) - self._bulk_energy()
+
+    def drop_holds(self, adhesion: float) -> bool:
+        """Whether a drop keeps its particles on a solid of adhesion K_s: neither one particle alone
+        on it nor a film of 1 to FILM_LAYERS layers has less energy than the same particles in bulk."""
+        films = min(self.film_excess(adhesion, n) for n in range(1, FILM_LAYERS + 1))
+        return films > 0.0 and self.adsorbed_excess(adhesion) > 0.0
+
+    def smallest_angle(self) -> float:
+        """The smallest angle (degrees) at which a drop holds (`drop_holds`). Below it particles leave
+        a drop one by one for the solid, or it spreads as a film a particle or two thick: the
+        particle scale's own wetting transition (the interface is a few particles wide, so such a
+        film is not two interfaces, and a particle alone on the solid gains more adhesion than it
+        loses cohesion)."""
+        def margin(k: float) -> float:
+            films = min(self.film_excess(k, n) for n in range(1, FILM_LAYERS + 1)) * self.spacing**2
+            return min(films, self.adsorbed_excess(k))
+        low, high = self.adhesion_for(90.0), self.adhesion_for(5.0)
+        if margin(high) > 0.0:
+            return 0.0
+        return self.angle(float(brentq(margin, low, high, xtol=1e-4 * self.cohesion)))
 
     def _excess(self, e: np.ndarray) -> float:
         """Energy per area of a slab beyond its bulk (the middle layers' energy per particle)."""
@@ -178,7 +227,7 @@ class InterfaceModel:
         return math.degrees(math.acos(min(1.0, max(-1.0, c))))
 
     def adhesion_for(self, angle_degrees: float) -> float:
-        """K_s (J/m) whose Young angle is `angle_degrees`; ValueError outside the reachable range."""
+        """K_s (J/m) whose Young angle is `angle_degrees`."""
         target = math.cos(math.radians(angle_degrees))
         cos_at = lambda k: -self.gamma_sl(k) / self.gamma_lv()  # noqa: E731
         low, high = 0.0, self.cohesion
@@ -189,3 +238,9 @@ class InterfaceModel:
             if high > 64.0 * self.cohesion:
                 raise ValueError("no adhesion reaches this angle")
         return float(brentq(lambda k: cos_at(k) - target, low, high, xtol=1e-9 * self.cohesion))
+
+
+@lru_cache(maxsize=16)
+def shared(model: InterfaceModel) -> InterfaceModel:
+    """One instance per set of parameters, so that its tables and relaxations are computed once."""
+    return model

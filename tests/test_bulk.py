@@ -1,41 +1,45 @@
-"""The two-sided bulk energy (meniscus.objective.bulk): its surface energy, its window, the sigma
+"""The two-sided bulk energy (meniscus.objective.bulk): its surface energy, its stiffness, the sigma
 key that depends on it, and what it is for (a wide colour kernel's interior stays at rho0)."""
 
 import numpy as np
 import pytest
 
-from meniscus.objective.bulk import BULK_WINDOW_WIDEST, HELD_FLOOR, HOLD_FACTOR
-from meniscus.scene import Scene, SceneError
+from meniscus.objective.bulk import HELD, HOLD_FACTOR
+from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 from meniscus.surface_units import expansion_sigma
 
 D0 = 0.005
-MU = 4.0e5  # 2 lambda at the default bulk_stiffness
 
 
-def slab_energy(side: int, layers: int) -> tuple[float, int]:
-    """The solver's energy of a lattice slab at rest (x = x*), with no surface terms."""
+def slab_energy(side: int, layers: int, sigma: float) -> tuple[float, int]:
+    """The solver's energy of a lattice slab at rest (x = x*) of a liquid of this sigma."""
     size = [side * D0, side * D0, layers * D0]
     sim = Simulation(Scene.from_dict({"simulation": {"gravity": [0.0, 0.0, 0.0], "device": "cpu"},
+                                      "surface_tension": {"sigma": sigma},
                                       "fluid": [{"shape": "box", "size": size}]}))
     sim.solver.objective.x_pred.assign(sim.x)
     return sim.objective(), sim.count
 
 
-def test_surface_energy_of_the_bulk_term_is_the_slab_fit():
-    """The half-space layer sum of meniscus.surface_units against the solver's own energy of four
-    slabs, fitted as E = e N + sigma A + lambda L + c (edges and corners kept out of sigma)."""
+@pytest.mark.parametrize("sigma", [0.5, 4.27])
+def test_sigma_is_the_surface_energy_of_lattice_slabs(sigma):
+    """`sigma = ...` means sigma: the solver's whole energy of four lattice slabs (cohesion and bulk
+    term), fitted as E = e N + sigma A + lambda L + c (edges and corners kept out of sigma), gives
+    back the sigma asked for; the bulk term's own share is its half-space layer sum."""
     rows, rhs = [], []
     for side in (10, 16):
         for layers in (5, 8):
-            e, n = slab_energy(side, layers)
+            e, n = slab_energy(side, layers, sigma)
             a, c = side * D0, layers * D0
             rows.append([n, 2 * a * a + 4 * a * c, 8 * a + 4 * c, 1.0])
             rhs.append(e)
-    fitted = np.linalg.solve(np.array(rows), np.array(rhs))[1]
-    assert fitted == pytest.approx(expansion_sigma(D0, 2.4 * D0, MU, HELD_FLOOR), rel=1e-3)
-    # the outermost layer (s = 0.79) keeps the whole plateau mu held^2; the next (deficit 0.00217) mu d^2 / 2
-    assert fitted == pytest.approx((MU * HELD_FLOOR**2 + 0.5 * MU * 0.00217**2) * D0, rel=2e-3)
+    assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(sigma, rel=2e-3)
+    s = scene(surface_tension={"sigma": sigma})
+    mu = s.expansion_stiffness
+    # the outermost layer (s = 0.79) keeps the whole plateau mu HELD^2; the next (deficit 0.00217) mu d^2 / 2
+    assert expansion_sigma(D0, 2.4 * D0, mu, HELD) == pytest.approx((mu * HELD**2 + 0.5 * mu * 0.00217**2) * D0,
+                                                                     rel=1e-3)
 
 
 def scene(**tables) -> Scene:
@@ -44,27 +48,24 @@ def scene(**tables) -> Scene:
     return Scene.from_dict({**data, **tables}, source="s.toml")
 
 
-def test_the_window_holds_the_tension_of_the_liquids_own_surface():
-    """held = max(HELD_FLOOR, HOLD_FACTOR sigma_c / (mu d0)), sigma_c the cohesion's share."""
-    weak = scene(simulation={"particle_spacing": 0.0025}, surface_tension={"sigma": 0.072})
-    assert weak.expansion_held == HELD_FLOOR
-    strong = scene(surface_tension={"sigma": 4.27})
-    sigma_c = strong.cohesion * strong._sigma_per_kappa
-    assert strong.expansion_held == pytest.approx(HOLD_FACTOR * sigma_c / (D0 * MU))
-    assert strong.expansion_held > HELD_FLOOR
-    with pytest.raises(SceneError, match=r"solver.bulk_stiffness: too soft"):
-        scene(surface_tension={"sigma": 40.0})
-    assert scene(surface_tension={"sigma": 40.0}, solver={"bulk_stiffness": 2.0e6}).expansion_held < BULK_WINDOW_WIDEST
+def test_the_expansion_side_holds_the_tension_of_the_liquids_own_surface():
+    """mu = HOLD_FACTOR sigma_c / (d0 HELD), sigma_c the cohesion's share: the same share of sigma at
+    every spacing and sigma; none without cohesion."""
+    for spacing, sigma in ((0.005, 4.27), (0.0025, 0.072), (0.001, 0.072)):
+        s = scene(simulation={"particle_spacing": spacing}, surface_tension={"sigma": sigma})
+        sigma_c = s.cohesion * s._sigma_per_kappa
+        assert s.expansion_held == HELD
+        assert s.expansion_stiffness == pytest.approx(HOLD_FACTOR * sigma_c / (spacing * HELD))
+        assert sigma_c / sigma == pytest.approx(1.0 / (1.0 + HOLD_FACTOR * HELD), rel=2e-2)
+    assert scene().expansion_stiffness == 0.0
 
 
 def test_sigma_key_leaves_the_bulk_terms_share_to_cohesion():
-    """Given sigma, the cohesion's share and the bulk term's own (at the window it sets) add up to it."""
+    """Given sigma, the cohesion's share and the bulk term's own (at the stiffness it sets) add up to it."""
     for sigma in (0.072, 1.0, 4.27):
         s = scene(surface_tension={"sigma": sigma})
         sigma_c = s.cohesion * s._sigma_per_kappa
-        assert sigma_c + expansion_sigma(D0, 2.4 * D0, MU, s.expansion_held) == pytest.approx(sigma, rel=1e-9)
-    with pytest.raises(SceneError, match=r"surface_tension.sigma: expected at least 0.05472 N/m at particle_spacing 0.005"):
-        scene(surface_tension={"sigma": 0.03})
+        assert sigma_c + expansion_sigma(D0, 2.4 * D0, s.expansion_stiffness, HELD) == pytest.approx(sigma, rel=1e-9)
 
 
 def test_an_old_expansion_stiffness_warns_and_changes_nothing():
@@ -73,7 +74,7 @@ def test_an_old_expansion_stiffness_warns_and_changes_nothing():
     from meniscus.scene import SceneWarning
 
     old = scene(surface_tension={"sigma": 1.0}, solver={"expansion_stiffness": 2.0e5})
-    assert old.expansion_stiffness == MU
+    assert old.expansion_stiffness == scene(surface_tension={"sigma": 1.0}).expansion_stiffness
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         old.warn_about_unused_keys()
@@ -91,11 +92,11 @@ def interior_density() -> float:
     return float(np.median(sim.densities()[d <= np.quantile(d, 0.3)]) / 1000.0)
 
 
-def test_the_interior_stays_at_rest_density_and_a_window_at_the_floor_would_not_hold_it(monkeypatch):
-    """At the scene's strong sigma (sigma_c / (mu d0) = 2e-3) the window the tension criterion sets
-    holds the interior; the floor alone lets it cavitate (measured 0.82-0.95)."""
+def test_the_interior_stays_at_rest_density_and_without_the_expansion_side_swells(monkeypatch):
+    """The wide colour kernel's Psi pushes the nearest neighbours apart: the expansion side holds the
+    interior at rho0; without it (mu = 0, compression only) the interior swells."""
     from meniscus.objective import bulk
 
     assert interior_density() == pytest.approx(1.0, abs=0.005)
     monkeypatch.setattr(bulk, "HOLD_FACTOR", 0.0)
-    assert interior_density() < 0.99
+    assert interior_density() < 0.97

@@ -14,7 +14,7 @@ from meniscus.simulation import Simulation
 D0 = 0.002
 # sigma 4.27 N/m; kappa_s/kappa_f near 1: the drop wets the plate (a 20-degree cap at this colour
 # support), so it has spread before the plate moves and holds on when tilted
-COHESION, ADHESION = 0.07102, 0.07
+COHESION, ADHESION = 0.07102, 0.057
 
 
 def drop_on_plate(plate: dict, frames: int = 20, solver: dict | None = None, **simulation) -> Scene:
@@ -22,7 +22,7 @@ def drop_on_plate(plate: dict, frames: int = 20, solver: dict | None = None, **s
         "simulation": {"particle_spacing": D0, "frames": frames, **simulation},
         "solver": solver or {},
         "surface_tension": {"cohesion": COHESION},
-        "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0062], "radius": 0.006}],
+        "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0102], "radius": 0.01}],
         "solid": [{"shape": "plane", "size": [0.08, 0.08], "adhesion": ADHESION, **plate}],
     })
 
@@ -87,7 +87,7 @@ def test_a_mesh_sequence_moves_by_its_files_and_is_written_per_frame(tmp_path):
     scene = Scene.from_dict({
         "simulation": {"particle_spacing": D0, "frames": 12},
         "surface_tension": {"cohesion": COHESION},
-        "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0062], "radius": 0.006}],
+        "fluid": [{"shape": "sphere", "center": [0.0, 0.0, 0.0102], "radius": 0.01}],
         "solid": [{"mesh_sequence": "plate_{frame:02d}.obj", "sequence_rate": 10.0, "adhesion": ADHESION}],
     }, base_dir=tmp_path)
     sim = Simulation(scene)

@@ -1,38 +1,38 @@
 """Bulk energy per unit volume, s = rho/rho0; the particle's energy is V0 f.
 
-One equation of state, two-sided about rest: f = (lambda/4)(s^2 - 1)^2 for s > 1 on the density
-rho_i that counts fluid neighbours and the solid (Phi_i), and, on the liquid's own density (fluid
-neighbours only) in the deficit d = 1 - s_fluid, with mu = 2 lambda so that f'' is the same on
-both sides of rest (meniscus.model):
-    mu d^2 / 2                                   for d <= EXPANSION_FULL,
-    a Hermite fade of the force to zero          for EXPANSION_FULL < d < EXPANSION_FREE,
-    constant (no force)                          for d >= EXPANSION_FREE.
+Two-sided about rest. Compression, on the density rho_i that counts fluid neighbours and the solid
+(Phi_i): (lambda/4)(s^2 - 1)^2 for s > 1. Expansion, on the liquid's own density (fluid neighbours
+only), in the deficit d = 1 - s_fluid, with stiffness mu (`expansion_stiffness` below):
+    mu d^2 / 2                                   for d <= HELD,
+    a Hermite fade of the force to zero          for HELD < d < 2 HELD,
+    constant (no force)                          for d >= 2 HELD.
 The fade is the free surface's cut-off: the interior is held at rho0 from both sides, while the
-outermost layer (a flat lattice's has d = 0.21) and spray feel nothing, so there is no tensile
-instability where the kernel sum falls short by itself. The window's edges come from what it must
-separate (docs/method.md, "The bulk energy"): EXPANSION_FULL is twice the larger of the deficit of a
-flat lattice's second layer (0.0022) and the spread of a settled drop's interior density (0.002),
-so every interior particle is held; EXPANSION_FREE = 2 EXPANSION_FULL keeps the fade's surface
-energy, mu EXPANSION_FULL EXPANSION_FREE / 2 per unit volume of the outer layer, small. On the
+outermost layer (a flat lattice's has d = 0.21) and spray feel nothing, so a kernel sum that falls
+short by itself at a free surface pulls nothing together. What the expansion side must hold is the
+tension the liquid's own surface puts on it: a surface zone a few d0 wide carries a tension of order
+sigma_c / d0 (sigma_c the cohesion's share of sigma), and held for less than about ten times that
+it swells (docs/method.md, "The bulk energy"). So mu is capillary, not the compression's lambda: it
+bears HOLD_FACTOR sigma_c / d0 at the deficit HELD. A tension side as stiff as the compression side
+(mu = 2 lambda) roughens the particle-scale energy landscape wherever lambda d0 / sigma is large
+(water at 2.5 mm particles: 7,000): under tension the particles pair up (the tensile instability of
+SPH) and contact lines pin. With no cohesion nothing pulls the liquid apart and mu = 0. On the
 liquid's own density because, counted with the solid's share, the layer on a wall would be an
 interior and pull itself together, an adhesion that no kappa_s controls.
 """
 
 import warp as wp
 
-HELD_FLOOR = 0.005  # twice the larger of a flat lattice's second-layer deficit and a settled drop's interior spread
-HOLD_FACTOR = 12.0  # the tension held in full, in units of the capillary pressure sigma_c / d0
-BULK_WINDOW_WIDEST = 0.05  # held beyond this (free at 0.1) would reach the outer layer's own deficit (0.21)
+HELD = 0.02  # deficit held in full: ten times a settled drop's interior spread, a tenth of the outer layer's deficit
+HOLD_FACTOR = 12.0  # the tension held in full at HELD, in units of the capillary pressure sigma_c / d0
 
 
-def bulk_window(cohesive_sigma: float, spacing: float, mu: float) -> float:
-    """The deficit up to which the interior is held in full (it is free from twice it): the larger
-    of HELD_FLOOR and the deficit at which mu bears HOLD_FACTOR sigma_c / d0. The surface zone of a
-    drop carries a tension of order sigma_c / d0 (its interface is a few d0 wide); held for less,
-    it swells. Measured on a free 2196-particle drop at sigma_c / (mu d0) = 2e-3: the window
-    holding 2.3 sigma/d0 cavitated the interior, 4.7 and 7 swelled the skin (its mean density 0.69
-    and 0.80 of rho0 against 0.83), 9.4 and 14 gave the same drop (docs/method.md)."""
-    return max(HELD_FLOOR, HOLD_FACTOR * cohesive_sigma / (spacing * mu))
+def expansion_stiffness(cohesive_sigma: float, spacing: float) -> float:
+    """mu (Pa): the stiffness at which the expansion side bears HOLD_FACTOR sigma_c / d0 at the
+    deficit HELD. Measured on a free 2196-particle drop (sigma_c / d0 = 680 Pa): a window that
+    bore 2.3 sigma_c / d0 let the interior cavitate (densities down to 0.82 rho0), 4.7 and 7 let the
+    skin swell (the drop's mean density 0.69 and 0.80 of rho0), 9.4 and 14 gave the same drop (0.83)."""
+    return HOLD_FACTOR * cohesive_sigma / (spacing * HELD)
+
 
 @wp.func
 def expansion_energy(d: float, mu: float, held: float) -> float:

@@ -33,6 +33,23 @@ REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from
 
 
 @wp.func
+def far_terms(x: wp.vec3, i: int, S: SolidParams, mode: int, model_x: wp.array(dtype=wp.vec3),
+              model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
+    """The terms of a particle with no triangle within reach for the whole step (predict's
+    solid_far): zero, without a query, and recorded as boundary_terms would record the integrals
+    there (zero too), so that a model kept over steps is the same whether it was integrated or not."""
+    b = BoundaryTerms()
+    if mode == REFRESH:
+        moved = x - model_x[i]
+        if wp.dot(moved, moved) > S.model_reach * S.model_reach:
+            mode = RECORD
+    if mode == RECORD:
+        model_x[i] = x
+        model[i] = b
+    return b
+
+
+@wp.func
 def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, model_x: wp.array(dtype=wp.vec3),
                    model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
     """The solid's terms at x: exact, or Phi and the adhesion energy to first order around the

@@ -22,7 +22,7 @@ from meniscus.objective.adhesion import adhesion_energy, adhesion_gradient
 from meniscus.objective.bulk import (bulk_curvature, bulk_energy, bulk_solid_force, compression_derivative,
                                      expansion_derivative)
 from meniscus.objective.inertia import inertia_curvature, inertia_energy, inertia_gradient
-from meniscus.objective.solid_terms import boundary_terms
+from meniscus.objective.solid_terms import boundary_terms, far_terms
 from meniscus.params import FluidParams, SolidParams
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
@@ -75,6 +75,8 @@ def density_energy(
     b = BoundaryTerms()
     if solid_far[i] == 0:
         b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
+    else:
+        b = far_terms(xi, i, S, boundary_mode[0], model_x, model)
     r_fluid = P.mass * (kernel_w(0.0, P.h) + pairs[0])
     r = r_fluid + P.rho0 * b.phi
     rho[i] = r

@@ -22,7 +22,7 @@ CHECKS = (
     ("plane_triangles", ()),
     ("sessile_drop", ()),
     ("contact_angles", ()),
-    ("rayleigh", ("60",)),
+    ("rayleigh", ()),
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {

@@ -5,14 +5,16 @@ which meniscus.young_dupre turns into adhesion by Young's law on the model's rel
 nothing here was fitted to these runs. Three starts of the same volume:
 - fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances);
 - touch: a sphere resting on the plate (the line advances from a point);
-- pancake: a flat disc two particle layers thick of the same volume (the line recedes where the
-  angle is above the pancake's own, advances below).
+- pancake: a flat square four particle layers thick of the same volume (the line recedes where the
+  angle is above the pancake's own, about 15 degrees, and advances below).
 Two liquids: the scene's (sigma 4.27 N/m, d0 5 mm, 2196 particles) and water (sigma 0.072 N/m, d0
-2.5 mm, 2145 particles); gravity keeps the Bond number near 0.1, and each angle is the cap fit read
-through the Young-Laplace shape of the sagging drop (`meniscus contact-angle`'s true angle).
+2.5 mm, 2145 particles); gravity keeps the Bond number at 0.04-0.06 (enough to hold a drop that
+barely wets on the plate, little enough that the cap fit stays readable up to 150 degrees), and each
+angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
+contact-angle`'s true angle), over the last third of FRAMES frames.
 Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
 the smallest angle over the starts) reported per request.
-Run: python -m validation.checks.contact_angles [--quick]   (about 25 min on 2 cores; --quick: the
+Run: python -m validation.checks.contact_angles [--quick]   (about 30 min on 2 cores; --quick: the
 scene's liquid only)
 """
 
@@ -29,10 +31,11 @@ REQUESTS = (30.0, 60.0, 90.0, 120.0, 150.0)
 TOLERANCE = 8.0  # degrees, for drops of about 2,000 particles (issue: 5 at 20,000)
 STARTS = ("fall", "touch", "pancake")
 LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
-    "scene": (0.005, 4.27, 2196, 0.3),
-    "water": (0.0025, 0.072, 2145, 0.04),
+    "scene": (0.005, 4.27, 2196, 0.1),
+    "water": (0.0025, 0.072, 2145, 0.01),
 }
-FRAMES = 120
+FRAMES = 150
+PANCAKE_LAYERS = 4
 
 
 def settings(liquid: str, start: str, angle: float) -> list[str]:
@@ -42,9 +45,10 @@ def settings(liquid: str, start: str, angle: float) -> list[str]:
     out = [f"simulation.particle_spacing={spacing}", f"surface_tension.sigma={sigma}",
            f"simulation.gravity=[0.0,0.0,-{gravity}]", f"solid[0].contact_angle={angle}"]
     if start == "pancake":
-        side = math.sqrt(volume / (2.0 * spacing))
-        return [*out, 'fluid[0].shape="box"', f"fluid[0].size=[{side},{side},{2.0 * spacing}]",
-                f"fluid[0].center=[0.0,0.0,{spacing}]"]
+        height = PANCAKE_LAYERS * spacing
+        side = math.sqrt(volume / height)
+        return [*out, 'fluid[0].shape="box"', f"fluid[0].size=[{side},{side},{height}]",
+                f"fluid[0].center=[0.0,0.0,{0.5 * height + 0.5 * spacing}]"]
     lift = 4.0 * spacing if start == "fall" else 0.5 * spacing
     return [*out, f"fluid[0].particles={particles}", f"fluid[0].center=[0.0,0.0,{radius + lift}]"]
 
