@@ -22,10 +22,13 @@ CHECKS = (
     ("plane_triangles", ()),
     ("sessile_drop", ()),
     ("contact_angles", ()),
-    ("rayleigh", ()),
+    ("contact_angle_starts", ()),
+    ("rayleigh", ("60",)),
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
+    "contact_angle_starts": "issue 31: off the calibration's protocol (other starts, water at 2.5 mm) requests "
+                            "miss by 10-50 degrees",
     "rayleigh": "issue 31: at the defaults the drop rings at about 0.6 of Rayleigh's period "
                 "(the particle arrangement's shear stiffness)",
 }

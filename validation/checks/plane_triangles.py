@@ -53,11 +53,10 @@ def main(out: Path) -> None:
     true = []
     for name, segments, merge in CASES:
         r = run_case(out / f"segments_{segments}_{'merged' if merge else 'given'}", segments, merge)
-        true.append(r["contact_angle"])
-        corrected = "not settled" if r["gravity_corrected"] is None else f"{r['gravity_corrected']:.2f}"
-        rows.append(f"| {name} | {r['simulated_triangles']:,} | {r['contact_angle']:.2f} | {corrected} |")
+        true.append(r["gravity_corrected"])
+        rows.append(f"| {name} | {r['simulated_triangles']:,} | {r['contact_angle']:.2f} | {r['gravity_corrected']:.2f} |")
     print("\n".join(rows))
-    verdict.expect("range of the three cap fits", max(true) - min(true), at_most=TOLERANCE, unit=" deg", digits=2)
+    verdict.expect("range of the three true angles", max(true) - min(true), at_most=TOLERANCE, unit=" deg", digits=2)
     verdict.finish()
 
 

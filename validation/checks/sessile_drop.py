@@ -10,14 +10,16 @@ readings must lie within TOLERANCE of that prediction: an independent test of th
 correction that every `true angle` in the project goes through. The prediction's readings of other
 true angles are printed.
 
-Run: python -m validation.checks.sessile_drop   (about 1 min)
+Run: python -m validation.checks.sessile_drop [colour_support]   (default the scene's; about 20 s)
 """
 
 from __future__ import annotations
 
+import sys
 
 import numpy as np
 
+from meniscus.scene import COLOUR_SUPPORT
 from validation.checks.verdict import Verdict
 from validation.common import STARTS, settled_angle, sweep_drop, sweep_settings
 
@@ -25,13 +27,13 @@ TOLERANCE = 5.0  # degrees
 RUNS = 3  # starts
 
 
-def main() -> None:
+def main(colour_support: float = COLOUR_SUPPORT) -> None:
     verdict = Verdict("sessile_drop")
-    drop = sweep_drop()
+    drop = sweep_drop(colour_support)
     predicted = drop.reading(180.0)
     readings = []
     for start in STARTS[:RUNS]:
-        r = settled_angle("droplet", [*sweep_settings(), "solid[0].adhesion=0.0",
+        r = settled_angle("droplet", [*sweep_settings(colour_support), "solid[0].adhesion=0.0",
                                                   f"fluid[0].center={start}"])
         readings.append(r["reading"])
         print(f"  sessile_drop: no adhesion, start {start}: cap fit {r['reading']:.1f} deg", flush=True)
@@ -46,4 +48,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else COLOUR_SUPPORT)

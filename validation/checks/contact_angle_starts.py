@@ -1,0 +1,92 @@
+"""A requested angle is the angle a drop takes, however it arrives and whatever the liquid (issue 31).
+
+Each request goes through `solid[0].contact_angle` on the plane of validation/droplet_by_angle.toml
+(the liquid given by its sigma). The contact_angles check holds requests on the calibration's own
+protocol; this one asks the same of other starts and another liquid. Three starts of the same volume:
+- fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances);
+- touch: a sphere resting on the plate (the line advances from a point);
+- pancake: a flat square four particle layers thick of the same volume (the line recedes where the
+  angle is above the pancake's own, about 15 degrees, and advances below).
+Two liquids: the scene's (sigma 4.27 N/m, d0 5 mm, 2196 particles) and water (sigma 0.072 N/m, d0
+2.5 mm, 2145 particles); gravity keeps the Bond number at 0.04-0.06 (enough to hold a drop that
+barely wets on the plate, little enough that the cap fit stays readable up to 150 degrees), and each
+angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
+contact-angle`'s true angle), over the last third of FRAMES frames.
+Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
+the smallest angle over the starts) reported per request.
+Run: python -m validation.checks.contact_angle_starts [--quick]   (about 30 min on 2 cores; --quick: the
+scene's liquid only)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import tempfile
+from pathlib import Path
+
+from validation.checks.verdict import Verdict
+from validation.common import settled_angle
+
+SCENE = Path(__file__).resolve().parents[1] / "droplet_by_angle.toml"
+
+REQUESTS = (30.0, 60.0, 90.0, 120.0, 150.0)
+TOLERANCE = 8.0  # degrees, for drops of about 2,000 particles (issue: 5 at 20,000)
+STARTS = ("fall", "touch", "pancake")
+LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
+    "scene": (0.005, 4.27, 2196, 0.1),
+    "water": (0.0025, 0.072, 2145, 0.01),
+}
+FRAMES = 150
+PANCAKE_LAYERS = 4
+
+
+def settings(liquid: str, start: str, angle: float) -> list[str]:
+    spacing, sigma, particles, gravity = LIQUIDS[liquid]
+    volume = particles * spacing**3
+    radius = (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
+    out = [f"simulation.particle_spacing={spacing}", f"surface_tension.sigma={sigma}",
+           f"simulation.gravity=[0.0,0.0,-{gravity}]", f"solid[0].contact_angle={angle}"]
+    if start == "pancake":
+        height = PANCAKE_LAYERS * spacing
+        side = math.sqrt(volume / height)
+        return [*out, 'fluid[0].shape="box"', f"fluid[0].size=[{side},{side},{height}]",
+                f"fluid[0].center=[0.0,0.0,{0.5 * height + 0.5 * spacing}]"]
+    lift = 4.0 * spacing if start == "fall" else 0.5 * spacing
+    return [*out, f"fluid[0].particles={particles}", f"fluid[0].center=[0.0,0.0,{radius + lift}]"]
+
+
+def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
+    """One run, on the scene with its liquid given by sigma instead of cohesion."""
+    liquid, start, angle = job
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / "drop.toml"
+        lines = [line for line in SCENE.read_text().splitlines() if not line.startswith("cohesion")]
+        scene.write_text("\n".join(lines) + "\n")
+        return liquid, start, angle, settled_angle(str(scene), settings(liquid, start, angle), frames=FRAMES)
+
+
+def main(quick: bool = False) -> None:
+    verdict = Verdict("contact_angle_starts")
+    liquids = ("scene",) if quick else tuple(LIQUIDS)
+    jobs = [(liquid, start, angle) for liquid in liquids for angle in REQUESTS for start in STARTS]
+    with ProcessPoolExecutor(2) as pool:
+        results = list(pool.map(run, jobs))
+    table = {}
+    for liquid, start, angle, r in results:
+        table.setdefault((liquid, angle), {})[start] = r["true"]
+        print(f"  contact_angle_starts: {liquid} {start} asked {angle:g}: true {r['true']:.1f} deg "
+              f"(cap fit {r['reading']:.1f}, {r['particles']} particles)", flush=True)
+        verdict.expect(f"{liquid}, {start}, asked {angle:g} deg: |true angle - request|", abs(r["true"] - angle),
+                       at_most=TOLERANCE, unit=" deg", digits=2)
+    for (liquid, angle), by_start in table.items():
+        spread = max(by_start.values()) - min(by_start.values())
+        print(f"  contact_angle_starts: {liquid} asked {angle:g}: spread over the starts {spread:.1f} deg", flush=True)
+    verdict.details = {f"{liquid} {angle:g}": by_start for (liquid, angle), by_start in table.items()}
+    verdict.finish()
+
+
+if __name__ == "__main__":
+    main("--quick" in sys.argv[1:])
