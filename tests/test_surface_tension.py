@@ -24,8 +24,10 @@ def test_cube_rounds_without_shedding_particles():
         return np.linalg.norm(x, axis=1).max() / np.abs(x).max()
 
     start = corner_to_face()  # sqrt(3) for a cube
+    count = sim.count
     sim.advance(8)
     x = sim.positions()
+    assert sim.count == count  # none removed for leaving the domain (a shed particle would be, unseen below)
     assert corner_to_face() < start - 0.3
     assert np.linalg.norm(x - x.mean(axis=0), axis=1).max() < 0.03  # nobody left the drop
     assert np.linalg.norm(sim.velocities(), axis=1).max() < 0.5
