@@ -13,7 +13,7 @@ import typer
 from typer.core import TyperGroup
 
 from meniscus.extras import MissingExtra, require
-from meniscus.scene import Scene, SceneError, parse_override
+from meniscus.scene import DEVICES, Scene, SceneError, is_device, parse_override
 
 
 class _Commands(TyperGroup):
@@ -163,8 +163,8 @@ def _known_render_key(key: str) -> None:
 
 def _check_device(device: str | None) -> None:
     """--device is the command line's: its error names the option, not the scene file."""
-    if device is not None and device not in ("auto", "cpu", "cuda") and not device.startswith("cuda:"):
-        fail(f"--device: expected 'cpu', 'cuda', 'cuda:N' or 'auto', got {device!r}")
+    if device is not None and not is_device(device):
+        fail(f"--device: expected {DEVICES}, got {device!r}")
 
 
 def _check_formats(formats: list[str]) -> None:

@@ -71,8 +71,8 @@ class HealthMonitor:
         self.launch(check_health, n, [x, v, rho, self.rho0, self.max_compression, stats, self.first], light=True)
 
     def raise_if_unstable(self, frame: int, time: float, x_dev: wp.array, v_dev: wp.array, rho_dev: wp.array) -> None:
-        """`time`: the simulated time now (the problem's step ended at most one frame before)."""
-        """Read the flags; raise SimulationUnstable for the earliest problem seen (values as they are now)."""
+        """Read the flags; raise SimulationUnstable for the earliest problem seen (values as they are
+        now). `time`: the simulated time now (the problem's step ended at most one frame before)."""
         first = self.first.numpy()
         steps = first[:, : len(PROBLEMS)].min(axis=0)
         if steps.min() == NONE:

@@ -48,6 +48,14 @@ class _Table(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False, validate_default=True)
 
 
+DEVICES = "'cpu', 'cuda', 'cuda:N' or 'auto'"  # what simulation.device and --device accept
+
+
+def is_device(name: str) -> bool:
+    """Whether `name` is one of DEVICES."""
+    return name in ("auto", "cpu", "cuda") or name.startswith("cuda:")
+
+
 class SimulationSettings(_Table):
     particle_spacing: Positive = 0.005
     smoothing_ratio: Annotated[float, Strict(), Field(ge=1.5, le=4.0)] = 2.4
@@ -64,8 +72,8 @@ class SimulationSettings(_Table):
     @field_validator("device")
     @classmethod
     def _device(cls, v: str) -> str:
-        if v not in ("auto", "cpu", "cuda") and not v.startswith("cuda:"):
-            raise ValueError(f"expected 'cpu', 'cuda', 'cuda:N' or 'auto', got {v!r}")
+        if not is_device(v):
+            raise ValueError(f"expected {DEVICES}, got {v!r}")
         return v
 
 

@@ -24,10 +24,10 @@ from a checkpoint repeats it. A run whose liquid would need a step below solver.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import warp as wp
-
-from dataclasses import dataclass
 
 from meniscus import time_step
 from meniscus.backend.device import Backend

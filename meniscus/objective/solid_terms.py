@@ -33,17 +33,24 @@ REFRESH = wp.constant(3)  # RECORD where the particle has moved model_reach from
 
 
 @wp.func
+def resolved_mode(x: wp.vec3, i: int, S: SolidParams, mode: int, model_x: wp.array(dtype=wp.vec3)) -> int:
+    """`mode` with REFRESH decided for particle i at x: RECORD where it has moved model_reach from
+    where its model was recorded, else REFRESH (which then reads the model, as MODEL does)."""
+    if mode == REFRESH:
+        moved = x - model_x[i]
+        if wp.dot(moved, moved) > S.model_reach * S.model_reach:
+            return RECORD
+    return mode
+
+
+@wp.func
 def far_terms(x: wp.vec3, i: int, S: SolidParams, mode: int, model_x: wp.array(dtype=wp.vec3),
               model: wp.array(dtype=BoundaryTerms)) -> BoundaryTerms:
     """The terms of a particle with no triangle within reach for the whole step (predict's
     solid_far): zero, without a query, and recorded as boundary_terms would record the integrals
     there (zero too), so that a model kept over steps is the same whether it was integrated or not."""
     b = BoundaryTerms()
-    if mode == REFRESH:
-        moved = x - model_x[i]
-        if wp.dot(moved, moved) > S.model_reach * S.model_reach:
-            mode = RECORD
-    if mode == RECORD:
+    if resolved_mode(x, i, S, mode, model_x) == RECORD:
         model_x[i] = x
         model[i] = b
     return b
@@ -56,10 +63,7 @@ def boundary_terms(x: wp.vec3, i: int, S: SolidParams, h: float, mode: int, mode
     point last recorded (the step's start, the latest anchor, or with REFRESH an earlier step's
     start), with their gradients (-N, -N_Psi) held there (so the energy and the gradient the descent
     uses stay consistent)."""
-    if mode == REFRESH:
-        moved = x - model_x[i]
-        if wp.dot(moved, moved) > S.model_reach * S.model_reach:
-            mode = RECORD
+    mode = resolved_mode(x, i, S, mode, model_x)
     if mode == EXACT or mode == RECORD:
         b = solid_integrals(x, S, h)
         if mode == RECORD:
