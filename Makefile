@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo images validate studies bench clean
+.PHONY: install test demo images validate studies bench blender clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -44,5 +44,11 @@ else
 	$(BIN)/meniscus bench --max-triangles 100000
 endif
 
+# Blender as a Python module, in a venv of its own (bpy 4.5 is built for Python 3.11 and weighs about
+# 800 MB): tests/test_blender_client.py imports the USD export with it, and is skipped without it
+blender:
+	python3.11 -m venv .venv-bpy
+	.venv-bpy/bin/pip install --quiet 'bpy>=4.5,<4.6'
+
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) .venv-bpy out .pytest_cache
