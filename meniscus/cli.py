@@ -279,7 +279,7 @@ def contact_angle(
     corrected = result["gravity_corrected"]
     gravity_text = f"; {corrected:.1f} deg corrected for gravity (Young-Laplace)" if corrected is not None else ""
     typer.echo(f"{cap_text}, 2 atan(height/base) {hb['mean']:.1f} +- {hb['std']:.1f} deg "
-               f"over {len(result['frames'])} frames{gravity_text}", err=True)
+               f"over {_count(len(result['frames']), 'frame')}{gravity_text}", err=True)
     if result["settled"] is False:
         typer.echo(f"warning: the drop has not settled over these frames (angle {result['angle_drift']:+.1f} deg, "
                    f"base radius {100 * result['base_drift']:+.1f}% from their first half to their second): the "
@@ -293,7 +293,7 @@ def render(
     run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run`."),
     width: Optional[int] = typer.Option(None, "--width", help="Picture width in pixels (default: the scene's render.width, 960)."),
     height: Optional[int] = typer.Option(None, "--height", help="Picture height in pixels (default: render.height, 540)."),
-    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel (default: render.spp, 16); noise falls as 1/sqrt(spp)."),
+    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel (default: render.spp, 64); noise falls as 1/sqrt(spp)."),
     frames: Optional[str] = typer.Option(None, "--frames", help="START:STOP[:STEP] (STOP excluded, parts optional) or N; default: all."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for the pictures (default: RUN_DIR/render)."),
     video: Optional[bool] = typer.Option(None, "--video/--no-video", help="Write movie.mp4 (default: when there is more than one frame)."),
@@ -366,6 +366,7 @@ def bench(
         fail(f"--threads: expected a number >= 1, got {threads}")
     if graph not in ("auto", "on", "off"):
         fail(f"--graph: expected auto, on or off, got {graph!r}")
+    _check_device(device)
     if not select(cases(max_particles, max_triangles), only):
         fail(f"--only {only!r}: no case's name starts with it (see `meniscus bench --help`)")
     try:

@@ -341,10 +341,38 @@ def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
     return model
 
 
+def _tuple_length(loc: tuple[Any, ...]) -> int | None:
+    """How many items the field at `loc` (a fixed-length tuple such as a vector or a colour) holds."""
+    model = _model_at(loc[:-1]) if loc else None
+    field = None if model is None else model.model_fields.get(str(loc[-1]))
+    if field is None:
+        return None
+    for candidate in (field.annotation, *(getattr(field.annotation, "__args__", ()) or ())):
+        args = getattr(candidate, "__args__", None)
+        if getattr(candidate, "__origin__", None) is tuple and args and Ellipsis not in args:
+            return len(args)
+    return None
+
+
+def describe_error(first: dict[str, Any], within: tuple[str, ...] = ()) -> tuple[tuple[Any, ...], str]:
+    """The key path and the message of one pydantic error (of SceneModel, or of its table at `within`,
+    e.g. ("render",)), with a list of the wrong length said as such ('expected 3 numbers') instead of
+    as its first missing item or as too long."""
+    loc, msg = tuple(first["loc"]), first["msg"]
+    got = first.get("input")
+    if first["type"] in ("missing", "too_long", "too_short") and isinstance(got, list | tuple):
+        # a list of the wrong length: pydantic names its first missing item, or the list as too long
+        field_loc = loc[:-1] if first["type"] == "missing" and loc and isinstance(loc[-1], int) else loc
+        length = _tuple_length((*within, *field_loc))
+        if length is not None:
+            return field_loc, f"expected {length} numbers"
+    return loc, msg
+
+
 def format_validation_error(source: str, err: ValidationError) -> str:
     """The first problem of a pydantic error as 'file: key: what was expected'."""
     first = err.errors()[0]
-    loc = tuple(first["loc"])
+    loc, msg = describe_error(first)
     where = _location(loc)
     if first["type"] == "extra_forbidden":
         parent = _model_at(loc[:-1])
@@ -352,8 +380,7 @@ def format_validation_error(source: str, err: ValidationError) -> str:
         if parent is not None:
             close = difflib.get_close_matches(str(loc[-1]), _known_keys(parent), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
-        return f"{source}: {where}: unknown key{hint}"
-    msg = first["msg"]
+        return f"{_blame(source, where)}: unknown key{hint}"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
         # a check across keys names the key it is about as "key: ..." (see FluidBlock, Solid)
@@ -363,7 +390,23 @@ def format_validation_error(source: str, err: ValidationError) -> str:
             where, msg = f"{where}.{key}" if loc else key, rest
     got = first.get("input")
     got_txt = "" if isinstance(got, dict) or f"got {got!r}" in msg else f" (got {got!r})"
-    return f"{source}: {where}: {msg}{got_txt}"
+    return f"{_blame(source, where)}: {msg}{got_txt}"
+
+
+def _blame(source: str, where: str) -> str:
+    """'file: key', or '--set key' for a value the command line gave."""
+    return f"{source} {where}" if source == "--set" else f"{source}: {where}"
+
+
+def _blamed(source: str, overrides: list[str], err: ValidationError) -> str:
+    """Who gave the bad value: '--set' when the key (or a key inside it) came from the command line's
+    --set, else the scene file."""
+    loc = [str(p) for p in err.errors()[0]["loc"]]
+    for text in overrides:
+        path = [str(p) for p in parse_override(text)[0]]
+        if loc[: len(path)] == path or (err.errors()[0]["type"] != "extra_forbidden" and path[: len(loc)] == loc):
+            return "--set"
+    return source
 
 
 def parse_override(text: str) -> tuple[list[str | int], Any]:
@@ -489,7 +532,7 @@ class Scene:
         try:
             model = SceneModel.model_validate(data)
         except ValidationError as err:
-            raise SceneError(format_validation_error(source, err)) from None
+            raise SceneError(format_validation_error(_blamed(source, overrides or [], err), err)) from None
         scene = cls(model, Path(base_dir), source)
         if check_files:
             scene._check_paths()

@@ -159,3 +159,33 @@ def test_option_errors_name_the_option_not_the_scene(scene: Path, tmp_path: Path
     res = meniscus("render", str(tmp_path / "out"), "--set", "fovv=3")
     assert res.returncode == 2 and res.stderr == "error: --set fovv: the [render] table has no key 'fovv' (did you mean 'fov'?)\n"
     assert "[render]" in meniscus("render", "--help").stdout
+
+
+@pytest.mark.parametrize("override, message", [
+    ("simulation.frames=-1", "--set simulation.frames: Input should be greater than or equal to 0 (got -1)"),
+    ("simulation.framez=3", "--set simulation.framez: unknown key (did you mean 'frames'?)"),
+    ("simulation.gravity=[0.0, -9.8]", "--set simulation.gravity: expected 3 numbers (got [0.0, -9.8])"),
+    ("render.liquid_color=[1.0, 1.0, 1.0, 1.0]", "--set render.liquid_color: expected 3 numbers (got [1.0, 1.0, 1.0, 1.0])"),
+])
+def test_a_bad_set_value_is_blamed_on_the_option_not_the_scene_file(scene: Path, override: str, message: str):
+    from meniscus.scene import Scene, SceneError
+
+    with pytest.raises(SceneError) as caught:
+        Scene.load(scene, [override])
+    assert str(caught.value) == message
+
+
+def test_a_list_of_the_wrong_length_in_the_file_is_blamed_on_the_file(scene: Path, tmp_path: Path):
+    from meniscus.scene import Scene, SceneError
+
+    scene.write_text(SMALL_SCENE.replace("[simulation]\n", "[simulation]\ngravity = [0.0, -9.8]\n"))
+    with pytest.raises(SceneError) as caught:
+        Scene.load(scene, ["simulation.frames=1"])  # another key's --set does not take the blame
+    assert str(caught.value) == f"{scene}: simulation.gravity: expected 3 numbers (got [0.0, -9.8])"
+    res = meniscus("run", str(scene), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2 and res.stderr == f"error: {scene}: simulation.gravity: expected 3 numbers (got [0.0, -9.8])\n"
+
+
+def test_bench_device_error_names_the_option():
+    res = meniscus("bench", "--device", "gpu", "--only", "droplet")
+    assert res.returncode == 2 and res.stderr == "error: --device: expected 'cpu', 'cuda', 'cuda:N' or 'auto', got 'gpu'\n"

@@ -221,6 +221,8 @@ def test_contact_angle_command_prints_the_cap_fit_and_writes_the_gravity_correct
     assert result["spherical_cap"]["mean"] == pytest.approx(120.0, abs=6.0)
     assert result["gravity_corrected"] > result["spherical_cap"]["mean"] + 3.0
     assert "corrected for gravity" in res.stderr
+    res = meniscus("contact-angle", str(folder), "--from", "2")
+    assert res.returncode == 0 and " over 1 frame;" in res.stderr, res.stderr  # not "1 frames"
 
 
 def test_a_larger_drop_is_corrected_down_to_flatter_angles():

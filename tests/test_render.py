@@ -171,6 +171,7 @@ def test_render_table_is_in_the_resolved_scene():
     (["--set", "fovv=30"], "--set fovv"),
     (["--set", "fov=500"], "--set fov"),
     (["--set", "camera.x=1"], "a key of the [render] table"),
+    (["--set", "camera_position=[0.0, 1.0]"], "--set camera_position: expected 3 numbers (got [0.0, 1.0])"),
 ])
 def test_bad_options_exit_2_with_one_line(run_dir: Path, args: list[str], words: str):
     res = meniscus("render", str(run_dir), *args)
@@ -182,3 +183,4 @@ def test_not_a_run_folder_exits_2(tmp_path: Path):
     res = meniscus("render", str(tmp_path))
     assert res.returncode == 2 and res.stderr.startswith("error: ") and "not a run folder" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+

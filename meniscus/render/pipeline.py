@@ -19,7 +19,7 @@ from meniscus.render.frames import RenderError
 from meniscus.render.media import Movie, contact_sheet, sheet_frames, write_png
 from meniscus.render.picture import render_picture
 from meniscus.render.surface import reconstruct_surface
-from meniscus.scene import RenderSettings
+from meniscus.scene import RenderSettings, describe_error
 
 FrameCallback = Callable[[int, float, float, int], None]  # pictures done, frame time, seconds, particles
 
@@ -61,7 +61,8 @@ def with_options(settings: RenderSettings, **options: int | None) -> RenderSetti
         first = err.errors()[0]
         key = first["loc"][0]
         option = f"--{key}" if key in ("width", "height", "spp") else f"--set {key}"
-        raise RenderError(f"{option}: {first['msg']} (got {first['input']!r})") from None
+        _, message = describe_error(first, ("render",))
+        raise RenderError(f"{option}: {message} (got {first['input']!r})") from None
 
 
 def camera(run: RunFolder, settings: RenderSettings) -> tuple[np.ndarray, np.ndarray]:
