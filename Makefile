@@ -21,7 +21,7 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/meniscus run droplet --out out/droplet --frames 40
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet out/droplet/snapshot.png
-	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
+	$(BIN)/meniscus render out/droplet --frames 40
 
 # the README's pictures, made anew from the demo
 images: demo

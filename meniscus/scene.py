@@ -130,10 +130,11 @@ class RenderSettings(_Table):
     fov: Annotated[float, Strict(), Field(gt=1.0, lt=170.0)] = 35.0  # horizontal field of view, degrees
     width: Pixels = 960
     height: Pixels = 540
-    spp: Annotated[int, Strict(), Field(ge=1, le=65536)] = 16  # samples per pixel
+    spp: Annotated[int, Strict(), Field(ge=1, le=65536)] = 64  # samples per pixel
     liquid_color: Color = (0.92, 0.97, 1.0)  # tint of the light passing into or out of the liquid
     solid_color: Color = (0.66, 0.63, 0.58)  # dry albedo of the solids
     wet_darkening: Fraction = 0.5  # share of the albedo lost where wetness is 1
+    tile: NonNegative | None = None  # side of the solids' checker tiles in metres; 0: plain; None: from the camera's distance
 
 
 COLOUR_SUPPORT = 0.625  # default colour kernel support in h: the widest before the liquid swells (VALIDATION.md)

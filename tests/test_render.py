@@ -172,6 +172,7 @@ def test_render_table_is_in_the_resolved_scene():
     (["--set", "fov=500"], "--set fov"),
     (["--set", "camera.x=1"], "a key of the [render] table"),
     (["--set", "camera_position=[0.0, 1.0]"], "--set camera_position: expected 3 numbers (got [0.0, 1.0])"),
+    (["--set", "tile=-0.01"], "--set tile"),
 ])
 def test_bad_options_exit_2_with_one_line(run_dir: Path, args: list[str], words: str):
     res = meniscus("render", str(run_dir), *args)
@@ -184,3 +185,42 @@ def test_not_a_run_folder_exits_2(tmp_path: Path):
     assert res.returncode == 2 and res.stderr.startswith("error: ") and "not a run folder" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
 
+
+def test_tiles_are_squares_of_a_round_size_on_every_face():
+    from meniscus.render.picture import _tile_uv, tile_size
+
+    assert [tile_size(d) for d in (0.68, 1.0, 0.1, 2.5)] == pytest.approx([0.02, 0.05, 0.005, 0.1])
+    wall = np.array([[0.3, 0.0, 0.0], [0.3, 0.1, 0.0], [0.3, 0.1, 0.2]])  # facing x: tiled in y and z
+    uv = _tile_uv(np.vstack([FLOOR, wall]), np.array([[0, 1, 2], [4, 5, 6]]), 0.01)
+    assert uv[0].tolist() == pytest.approx(FLOOR[:3, :2] / 0.02)  # a checker's period is two tiles
+    assert uv[1].tolist() == pytest.approx(wall[:, 1:] / 0.02)
+
+
+def _drop_pictures(**look) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A half-ball of liquid on the floor, from the side and above: its picture, where the drop is
+    (the pixels that an opaque black drop changes), and the picture of the floor alone."""
+    x = _ball(0.02)
+    drop = reconstruct_surface(x[x[:, 2] >= 0.0] + [0.0, 0.0, 0.0005], D0)
+    camera = (np.array([0.0, -0.12, 0.07]), np.array([0.0, 0.0, 0.008]))
+    floor = {"floor": SolidMesh(FLOOR, QUAD)}
+    settings = RenderSettings(width=96, height=64, spp=16, **look)
+    empty = (np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int64))
+    without = render_picture(empty, floor, camera, settings)
+    black = render_picture(drop, floor, camera, settings.model_copy(update={"liquid_color": (0.0, 0.0, 0.0)}))
+    return render_picture(drop, floor, camera, settings), np.abs(black.astype(int) - without).sum(axis=2) > 60, without
+
+
+def test_water_has_a_white_highlight_and_shows_the_tiles_through_it():
+    """The look of `meniscus render`: a clear dielectric whose reflection of the soft box is white, and
+    through which the floor's tiles are seen (bent), where an opaque drop would hide them."""
+    tiled, drop, floor = _drop_pictures(tile=0.005)
+    assert drop.sum() > 600  # the drop covers a good part of the picture
+    brightness = tiled.mean(axis=2)
+    assert brightness[drop].max() >= 250 and floor.mean(axis=2).max() < 230  # the highlight is the water's
+    plain, _, _ = _drop_pictures(tile=0.0)
+    inside = drop & (brightness < 240)  # away from the highlight
+    darkened = plain.mean(axis=2) - brightness  # by the darker tiles, where they are seen
+    assert darkened[inside].mean() > 5.0 and darkened[~drop].mean() > 5.0
+    opaque = {"liquid_color": (0.0, 0.0, 0.0)}
+    assert abs((_drop_pictures(tile=0.0, **opaque)[0].mean(axis=2) - _drop_pictures(tile=0.005, **opaque)[0]
+                .mean(axis=2))[inside].mean()) < 2.0  # through an opaque drop no tile is seen
