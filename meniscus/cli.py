@@ -13,7 +13,9 @@ import typer
 from typer.core import TyperGroup
 
 from meniscus.extras import MissingExtra, require
-from meniscus.scene import DEVICES, Scene, SceneError, is_device, parse_override
+
+# meniscus.scene and everything else are imported inside the commands that use them: the scene
+# module brings the simulation's Warp code, which `meniscus --help` and `meniscus scenes` do not need
 
 
 class _Commands(TyperGroup):
@@ -99,6 +101,7 @@ def run(
 
     --format exports the frames that exist, however the run ended, as `meniscus export OUT` does."""
     from meniscus.io.output import resume_in_folder, run_to_folder
+    from meniscus.scene import Scene, SceneError
     from meniscus.simulation import Simulation
 
     if frames is not None and frames < 0:
@@ -163,6 +166,8 @@ def _known_render_key(key: str) -> None:
 
 def _check_device(device: str | None) -> None:
     """--device is the command line's: its error names the option, not the scene file."""
+    from meniscus.scene import DEVICES, is_device
+
     if device is not None and not is_device(device):
         fail(f"--device: expected {DEVICES}, got {device!r}")
 
@@ -193,7 +198,7 @@ def scenes(
                                                     "meniscus scenes droplet > mine.toml)."),
 ) -> None:
     """List the built-in scenes, which `meniscus run NAME` runs from any folder, each with what it shows."""
-    from meniscus.scene import built_in_scenes, find_scene, scene_description
+    from meniscus.scene import SceneError, built_in_scenes, find_scene, scene_description
 
     shipped = built_in_scenes()
     if name is not None:
@@ -240,6 +245,7 @@ def sweep(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (the dask extra)."),
 ) -> None:
     """Run a grid of variations of SCENE and collect their results (contact angle included) in one table."""
+    from meniscus.scene import SceneError
     from meniscus.sweep import SweepError, run_sweep
 
     try:
@@ -309,6 +315,7 @@ def render(
     from meniscus.io.run_folder import ExportError
     from meniscus.render.frames import RenderError
     from meniscus.render.pipeline import plan, render_job
+    from meniscus.scene import SceneError, parse_override
 
     try:
         keys = {}
@@ -356,6 +363,7 @@ def bench(
     import json
 
     from meniscus.bench import BenchError, check_tree, compare, run as run_bench, select, cases
+    from meniscus.scene import SceneError
     from meniscus.simulation import resolve_device
 
     if steps < 1:

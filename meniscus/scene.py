@@ -26,7 +26,9 @@ from pydantic import (
 )
 
 from meniscus.calibration import adhesion_for_angle, large_drop
-from meniscus.surface_units import REFERENCE_STEP, expansion_sigma, sigma_per_kappa
+
+# meniscus.surface_units is imported where a scene's surface tension is derived: it evaluates Warp
+# functions, and reading, checking and listing scenes (meniscus scenes, --help) needs no Warp
 
 Vec3 = tuple[float, float, float]
 # TOML has types: a number is never read from a string or a boolean (Strict), an int is accepted as a float
@@ -517,6 +519,8 @@ class Scene:
         """sigma must exceed the surface energy that the bulk term's resistance to expansion has by itself."""
         sigma = self.model.surface_tension.sigma
         if sigma is not None and self.cohesion < 0.0:
+            from meniscus.surface_units import expansion_sigma
+
             floor = expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
             raise SceneError(f"{self.source}: surface_tension.sigma: expected at least {floor:.4g} N/m, the surface "
                              f"energy of solver.expansion_stiffness alone (got {sigma:g})")
@@ -607,6 +611,8 @@ class Scene:
         """kappa_f: as given, or from sigma (N/m) through meniscus.surface_units."""
         st, sim = self.model.surface_tension, self.model.simulation
         if st.sigma is not None:
+            from meniscus.surface_units import expansion_sigma, sigma_per_kappa
+
             cohesive = st.sigma - expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
             return cohesive / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
         return st.cohesion or 0.0
@@ -618,6 +624,8 @@ class Scene:
         st, sim = self.model.surface_tension, self.model.simulation
         if st.sigma is not None:
             return st.sigma
+        from meniscus.surface_units import expansion_sigma, sigma_per_kappa
+
         per_kappa = sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
         return self.cohesion * per_kappa + expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
 
@@ -634,6 +642,8 @@ class Scene:
         it becomes the SI objective, so the paper's kappa maps to K = kappa K0 at the paper's
         1 ms step. Fixing dt_ref keeps the physics independent of the step a user picks.
         """
+        from meniscus.surface_units import REFERENCE_STEP
+
         return self.model.simulation.rest_density * self.spacing**4 / REFERENCE_STEP**2
 
     @property
