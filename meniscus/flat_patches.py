@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import mapbox_earcut
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+
+# scipy.sparse is imported by flat_patch_labels, the one part that needs it: it takes a tenth of a
+# second to import, and a mesh of fewer than MIN_PATCH triangles never gets that far
 
 COPLANAR = 1e-7  # relative to the mesh's extent: the tolerance used for "exactly flat"
 MIN_ALIGNMENT = 0.7  # cosine between a patch's triangles and its plane, and between neighbours in it
@@ -65,6 +66,9 @@ def flat_patch_labels(vertices: np.ndarray, faces: np.ndarray, cross: np.ndarray
     (area-weighted through the centroids), and no triangle tilted past MIN_ALIGNMENT from it;
     a connected set of fewer than `min_size` triangles is one label, flat or not (finer cells could
     only split it into patches too small to use). cross: the triangles' edge cross products."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     n = len(faces)
     tri = vertices[faces]
     area = np.linalg.norm(cross, axis=1)
@@ -286,6 +290,8 @@ def merge_flat_patches(vertices: np.ndarray, faces: np.ndarray, tolerance: float
     """`faces` with every patch of MIN_PATCH or more triangles flat to within `tolerance` (a distance;
     0 for exactly flat) re-triangulated. pairs: manifold_pairs(faces), if already at hand."""
     vertices = np.asarray(vertices, dtype=np.float64)  # a plain array: subclasses slow the loops
+    if len(faces) < MIN_PATCH:  # no patch can be large enough
+        return faces
     pairs = manifold_pairs(faces) if pairs is None else pairs
     if len(pairs[0]) == 0:
         return faces

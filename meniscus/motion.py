@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 import warp as wp
-from scipy.spatial.transform import Rotation, Slerp
 
 from meniscus.backend.parallel import chunk_item
 from meniscus.scene import Scene, SceneError
@@ -83,6 +82,8 @@ class KeyframedPose:
     """A rigid motion over time from keyframes: translation linear, rotation by slerp, held at the ends."""
 
     def __init__(self, keyframes: list, pivot: np.ndarray) -> None:
+        from scipy.spatial.transform import Rotation, Slerp  # here: scipy.spatial takes 0.3 s to import, a still scene needs none
+
         self.times = np.array([k.time for k in keyframes])
         self.shifts = np.array([k.translation for k in keyframes], dtype=np.float64)
         self.rotations = Rotation.from_matrix(np.stack([rotation_matrix(k.rotation) for k in keyframes]))

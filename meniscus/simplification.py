@@ -26,7 +26,6 @@ moving solid whose wetness is tracked (on its given vertices, followed on the de
 from __future__ import annotations
 
 import numpy as np
-import pyfqmr
 import warp as wp
 
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
@@ -112,6 +111,8 @@ def simplify_within(vertices: np.ndarray, faces: np.ndarray, tolerance: float, c
     (1 - MIN_SAVING) x `to_beat` triangles (flat merging's alone), or None (module docstring)."""
     if tolerance <= 0.0 or len(faces) < 8:
         return None
+    import pyfqmr  # here: a tenth of a second to import, and most solids are done above
+
     used = np.unique(faces)
     compact = np.searchsorted(used, faces)
     wanted = (1.0 - MIN_SAVING) * to_beat
