@@ -12,13 +12,16 @@ closed: refused otherwise, with what is open.
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 import warp as wp
 
 from meniscus.backend.parallel import Launcher, chunk_item, default_threads
 from meniscus.scene import SceneError, SceneWarning
+
+if TYPE_CHECKING:
+    import trimesh
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
 
@@ -88,6 +91,8 @@ def _drop_bad_triangles(mesh: trimesh.Trimesh, where: str) -> trimesh.Trimesh:
         raise SceneError(f"{where}: mesh has no triangles with area")
     if keep.all():
         return mesh
+    import trimesh
+
     out = trimesh.Trimesh(verts, faces[keep], process=False)
     out.remove_unreferenced_vertices()
     return out
@@ -100,6 +105,8 @@ def non_manifold_edges(mesh: trimesh.Trimesh) -> int:
 
 def repair(vertices: np.ndarray, faces: np.ndarray, where: str, spacing: float) -> trimesh.Trimesh:
     """A usable triangle mesh from raw arrays (world coordinates), or SceneError."""
+    import trimesh
+
     refuse_unusable(vertices, faces, where, spacing)
     mesh = trimesh.Trimesh(vertices, faces, process=False)
     mesh.merge_vertices()  # files such as STL store each triangle's corners separately

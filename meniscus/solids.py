@@ -3,6 +3,10 @@
 All solids of a scene are merged into one `wp.Mesh` so that one BVH query per particle finds
 every nearby triangle. Per triangle we keep whether it belongs to an open shell (two-sided, see
 `meniscus.boundary`), its solid's adhesion, and which of its edges cancel with a coplanar neighbour.
+
+trimesh (with the scipy and networkx it brings: half a second to import on a 2-core CPU) is
+imported where a mesh is read, made or repaired by it. A plane, the commonest solid, is built,
+checked and placed in numpy (`clean_plane`), so a scene of planes starts without it.
 """
 
 from __future__ import annotations
@@ -10,14 +14,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import trimesh
 import warp as wp
 
 from meniscus.flat_patches import manifold_pairs, merge_flat_patches
-from meniscus.mesh_repair import repair, warn, why_not_closed
+from meniscus.mesh_repair import MAX_COORDINATE_IN_SPACINGS, repair, warn, why_not_closed
 from meniscus.scene import Scene, SceneError, Solid
 from meniscus.simplification import normals_and_areas, simplify_within
+
+if TYPE_CHECKING:
+    import trimesh
 
 # a solid simulated with this many triangles or more, smaller on average than this many particle
 # spacings across, gets a hint that a larger flat_tolerance would make its steps cheaper
@@ -50,8 +58,8 @@ def rotation_matrix(degrees_xyz: tuple[float, float, float]) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def grid_plane(sx: float, sy: float, segments: int) -> trimesh.Trimesh:
-    """A flat rectangle in z = 0, normal +z, split into segments x segments quads."""
+def plane_arrays(sx: float, sy: float, segments: int) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices (float64) and triangles (int64) of `grid_plane`."""
     xs = np.linspace(-sx / 2, sx / 2, segments + 1)
     ys = np.linspace(-sy / 2, sy / 2, segments + 1)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -60,11 +68,20 @@ def grid_plane(sx: float, sy: float, segments: int) -> trimesh.Trimesh:
     v00 = (i * (segments + 1) + j).ravel()
     v10, v01, v11 = v00 + segments + 1, v00 + 1, v00 + segments + 2
     faces = np.concatenate([np.column_stack([v00, v10, v11]), np.column_stack([v00, v11, v01])])
-    return trimesh.Trimesh(verts, faces, process=False)
+    return verts, faces
+
+
+def grid_plane(sx: float, sy: float, segments: int) -> trimesh.Trimesh:
+    """A flat rectangle in z = 0, normal +z, split into segments x segments quads."""
+    import trimesh
+
+    return trimesh.Trimesh(*plane_arrays(sx, sy, segments), process=False)
 
 
 def grid_box(size: tuple[float, float, float], segments: int) -> trimesh.Trimesh:
     """A closed box with each face split into segments x segments quads, normals outward."""
+    import trimesh
+
     parts = []
     sx, sy, sz = size
     # (extent along local x, local y, offset along the normal, rotation taking +z to the face normal)
@@ -86,6 +103,8 @@ def grid_box(size: tuple[float, float, float], segments: int) -> trimesh.Trimesh
 
 def primitive(spec: Solid) -> trimesh.Trimesh:
     """The triangle mesh of a built-in shape, before placement."""
+    import trimesh
+
     if spec.shape == "plane":
         sx, sy = spec.size or (1.0, 1.0)
         return grid_plane(sx, sy, spec.segments)
@@ -104,6 +123,8 @@ def primitive(spec: Solid) -> trimesh.Trimesh:
 
 def load_mesh_file(path: str, where: str) -> trimesh.Trimesh:
     """Read OBJ/STL/PLY/OFF/GLB through trimesh as one triangle mesh, or raise SceneError."""
+    import trimesh
+
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
@@ -120,9 +141,40 @@ def place(spec: Solid, vertices: np.ndarray) -> np.ndarray:
     return verts + np.asarray(spec.translation)
 
 
+def clean_plane(spec: Solid, spacing: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """A plane solid placed, as `repair` would return it, when repair has nothing to do; else None.
+
+    A grid is wound consistently, manifold and free of crossings however it is scaled, turned and
+    moved (an affine map of a flat grid); what placement can break is checked here as `repair`
+    checks it: coordinates it refuses, triangles of no area, and corners that trimesh's
+    merge_vertices (8 decimals) would join. Where any of those is met, None: the general path
+    repairs, warns or refuses in its own words."""
+    if spec.shape != "plane" or spec.mesh or spec.mesh_sequence or spec.container:
+        return None
+    sx, sy = spec.size or (1.0, 1.0)
+    grid, faces = plane_arrays(sx, sy, spec.segments)
+    vertices = place(spec, grid)
+    if not np.all(np.isfinite(vertices)) or float(np.abs(vertices).max()) > MAX_COORDINATE_IN_SPACINGS * spacing:
+        return None
+    tri = vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    scale = max(float(np.ptp(vertices, axis=0).max()), 1e-30)
+    if np.any(area2 <= 1e-12 * scale * scale):
+        return None
+    if len(np.unique((vertices * 10**8).round().astype(np.int64), axis=0)) != len(vertices):
+        return None
+    return vertices, faces
+
+
 def build_solid(scene: Scene, index: int) -> SolidMesh:
     """Load or generate solid `index` of the scene, place it, check it and orient it."""
     spec = scene.model.solid[index]
+    name = spec.name or (f"{spec.shape}{index}" if spec.shape else None)
+    adhesion = scene.solid_adhesion(index) * scene.surface_unit
+    plane = clean_plane(spec, scene.spacing)
+    if plane is not None:  # open: never watertight, so never turned
+        return SolidMesh(name, *plane, False, adhesion, spec.friction, False, bool(spec.motion) and spec.wetness,
+                         spec.flat_tolerance * scene.spacing)
     where = f"{scene.source}: solid[{index}]"
     source = scene.sequence_file(index, 0) if spec.mesh_sequence else (scene.resolve(spec.mesh) if spec.mesh else None)
     mesh = load_mesh_file(str(source), where) if source is not None else primitive(spec)
@@ -136,8 +188,7 @@ def build_solid(scene: Scene, index: int) -> SolidMesh:
             placed.invert()
     elif spec.container:
         raise SceneError(f"{where}: container = true needs a closed mesh; this one has {why_not_closed(placed)}")
-    name = spec.name or (f"{spec.shape}{index}" if spec.shape else f"{source.stem}{index}")
-    adhesion = scene.solid_adhesion(index) * scene.surface_unit
+    name = name or f"{source.stem}{index}"
     return SolidMesh(name, np.asarray(placed.vertices), np.asarray(placed.faces), closed, adhesion, spec.friction,
                      spec.mesh_sequence is not None, spec.mesh_sequence is not None or (bool(spec.motion) and spec.wetness),
                      spec.flat_tolerance * scene.spacing)
@@ -235,8 +286,10 @@ class SolidSet:
     def from_scene(cls, scene: Scene, device: str) -> "SolidSet":
         solids = cls([build_solid(scene, i) for i in range(len(scene.model.solid))], device)
         for index, (solid, count) in enumerate(zip(solids.solids, solids.simulated_counts)):
-            area = float(trimesh.triangles.area(solid.vertices[solid.faces]).sum())
-            if count >= FINE_MESH_TRIANGLES and area / count < (FINE_MESH_SIZE * scene.spacing) ** 2:
+            if count < FINE_MESH_TRIANGLES:
+                continue
+            area = 0.5 * float(normals_and_areas(solid.vertices, solid.faces)[1].sum())
+            if area / count < (FINE_MESH_SIZE * scene.spacing) ** 2:
                 kept = "" if scene.boundary_update == "when_moved" else (
                     '; solver.boundary_update = "when_moved" integrates them once a step, only where a particle has moved')
                 warn(f"{scene.source}: solid[{index}]: {count} triangles simulated, {math.sqrt(area / count) / scene.spacing:.2f} "
