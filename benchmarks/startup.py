@@ -1,0 +1,77 @@
+"""Start-up as a user meets it: whole processes of `python -m meniscus --help` and of the droplet's
+first frame (`python -m meniscus run droplet --out TMP --frames 1`, which exits once frame 1 is
+written), each timed from launch to exit.
+
+Run: .venv/bin/python -m benchmarks.startup [--rounds N] [--against TREE]
+Each command runs once untimed per tree first, so that the Warp kernel cache and the bytecode are
+warm, as they are for every run after a user's first. With --against, the two trees' processes
+alternate (A B, B A, ...), so that a machine whose speed drifts costs both alike; the ratio is the
+other tree's median over this one's. Each row also gives the processes' CPU time (user + system,
+all threads): on a machine shared with other work it moves less than the wall time does. Python's own bytecode writing is left on in the children even
+where the environment turns it off, since an installed package has its bytecode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def commands(out: Path) -> dict[str, list[str]]:
+    return {"--help": ["-m", "meniscus", "--help"],
+            "droplet, first frame": ["-m", "meniscus", "run", "droplet", "--out", str(out), "--frames", "1"]}
+
+
+def cpu_seconds() -> float:
+    """User and system time of this process's finished children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def launch(tree: Path, args: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds from launch to exit of `python ARGS` with `tree` first on the path."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPATH"] = str(tree)
+    cpu, start = cpu_seconds(), time.perf_counter()
+    done = subprocess.run([sys.executable, *args], cwd=tree, env=env, stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, text=True)
+    seconds = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{tree}: python {' '.join(args)} failed:\n{done.stderr[-2000:]}")
+    return seconds, cpu_seconds() - cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rounds", type=int, default=10, help="timed launches per command and tree")
+    parser.add_argument("--against", type=Path, help="another checkout of meniscus, alternated with this one")
+    options = parser.parse_args()
+    trees = [ROOT] + ([options.against.resolve()] if options.against else [])
+    with tempfile.TemporaryDirectory() as folder:
+        for name, args in commands(Path(folder) / "run").items():
+            times: dict[Path, list[tuple[float, float]]] = {tree: [] for tree in trees}
+            for tree in trees:
+                launch(tree, args)
+            for r in range(options.rounds):
+                for tree in trees if r % 2 == 0 else trees[::-1]:
+                    times[tree].append(launch(tree, args))
+            for tree in trees:
+                wall, cpu = zip(*times[tree])
+                print(f"{name:<22} {str(tree):<32} wall min {1e3 * min(wall):5.0f} median {1e3 * statistics.median(wall):5.0f} ms"
+                      f", CPU min {1e3 * min(cpu):5.0f} median {1e3 * statistics.median(cpu):5.0f} ms  ({len(wall)} launches)")
+            if options.against:
+                ratio = [statistics.median(t) / statistics.median(s) for t, s in zip(zip(*times[trees[1]]), zip(*times[ROOT]))]
+                print(f"{name:<22} other / this (medians): wall {ratio[0]:.2f}, CPU {ratio[1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
