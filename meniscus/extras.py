@@ -15,6 +15,7 @@ EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
                "pictures and movies (`meniscus render`), surfaces (`export --surfaces`), snapshots"),
     "usd": (("pxr",), "USD stages (`--format usd`)"),
     "dask": (("dask.distributed",), "sweeps on a Dask cluster (`sweep --scheduler`)"),
+    "view": (("viser",), "the viewer in the browser (`meniscus view`, `run --view`)"),
 }
 
 

@@ -31,6 +31,7 @@ from meniscus.scene import Scene, SceneError
 from meniscus.simulation import Simulation
 
 FrameCallback = Callable[[Simulation, float], None]
+StartCallback = Callable[[Path], None]
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -166,19 +167,24 @@ class RunOutput:
         return summary
 
 
-def run_to_folder(sim: Simulation, folder: str | Path, frames: int, on_frame: FrameCallback | None = None) -> dict:
+def run_to_folder(sim: Simulation, folder: str | Path, frames: int, on_frame: FrameCallback | None = None,
+                  on_start: StartCallback | None = None) -> dict:
     """Advance `sim` to frame `frames`, writing every frame into `folder`; returns the summary.
 
     summary["status"] is "completed", "unstable" (summary["message"] says why; every frame before
-    the failing one is intact) or "interrupted"."""
+    the failing one is intact) or "interrupted". `on_start(folder)` is called once the folder holds
+    this run's set-up and first frame and no older run's frames, e.g. to point a viewer at it."""
     output = RunOutput(folder, sim)
     output.start()
+    if on_start is not None:
+        on_start(output.folder)
     return output.run(frames, on_frame)
 
 
 def resume_in_folder(folder: str | Path, frames: int | None = None, device: str | None = None,
-                     on_frame: FrameCallback | None = None) -> dict:
-    """Continue the run in `folder` from its newest checkpoint up to frame `frames` (default: the scene's)."""
+                     on_frame: FrameCallback | None = None, on_start: StartCallback | None = None) -> dict:
+    """Continue the run in `folder` from its newest checkpoint up to frame `frames` (default: the scene's);
+    `on_start` as for run_to_folder, once the frames after the checkpoint are dropped."""
     folder = Path(folder)
     scene = Scene.load(folder / "scene.toml")
     newest = latest_checkpoint(folder / "checkpoints")
@@ -186,4 +192,6 @@ def resume_in_folder(folder: str | Path, frames: int | None = None, device: str 
     sim = Simulation(scene, device, threads)  # the same chunks as before: the same sums, bit for bit
     output = RunOutput(folder, sim)
     output.resume()
+    if on_start is not None:
+        on_start(output.folder)
     return output.run(scene.model.simulation.frames if frames is None else frames, on_frame)

@@ -54,7 +54,7 @@ class RunFolder:
         return self._surfaces[frame]
 
 
-def _numbered_plys(folder: Path) -> dict[int, Path]:
+def numbered_plys(folder: Path) -> dict[int, Path]:
     """NNNNN.ply files in frame order; partial writes (*.ply.tmp) are not matched."""
     found = {int(p.stem): p for p in folder.glob("*.ply") if p.stem.isdigit()} if folder.is_dir() else {}
     return dict(sorted(found.items()))
@@ -70,9 +70,9 @@ def load_run(folder: str | Path) -> RunFolder:
         settings = Scene.load(scene, check_files=False).model
     except SceneError as exc:
         raise ExportError(str(exc)) from None
-    frames = _numbered_plys(path / "particles")
+    frames = numbered_plys(path / "particles")
     if not frames:
         raise ExportError(f"{path}: not a run folder (no particles/NNNNN.ply frames)")
-    solids = [SolidFiles(mesh.stem, mesh, _numbered_plys(path / "solids" / mesh.stem))
+    solids = [SolidFiles(mesh.stem, mesh, numbered_plys(path / "solids" / mesh.stem))
               for mesh in sorted((path / "solids").glob("*.ply"))]
     return RunFolder(path, settings, frames, solids)
