@@ -1,6 +1,6 @@
 """Command line: `meniscus run SCENE --out DIR [--frames N] [--device D] [--set key=value]...`,
 `meniscus run --resume DIR`, `meniscus scenes [NAME]`, `meniscus export DIR --format usd|vtk`, `meniscus render DIR`, `meniscus sweep`,
-`meniscus contact-angle`."""
+`meniscus contact-angle`, `meniscus view DIR`."""
 
 from __future__ import annotations
 
@@ -91,13 +91,18 @@ def run(
     overrides: list[str] = typer.Option([], "--set", help="Override a scene key: key.path=value (repeatable)."),
     resume: Optional[Path] = typer.Option(None, "--resume", help="Continue the run in this folder from its newest checkpoint."),
     formats: list[str] = typer.Option([], "--format", help="Also write usd or vtk when the run ends (repeatable)."),
+    view: bool = typer.Option(False, "--view", help="Show the run in the browser as it goes (the view extra); "
+                                                    "the viewer stays after the run until Ctrl-C."),
+    port: int = typer.Option(8080, "--port", help="With --view: the viewer's port."),
+    no_browser: bool = typer.Option(False, "--no-browser", help="With --view: only print the viewer's address."),
 ) -> None:
     """Simulate SCENE and write frames, solids, checkpoints and a summary to OUT.
 
     Exit codes: 0 done, 2 bad input, 3 the simulation went unstable (frames before it are intact),
     130 interrupted (resume with --resume OUT).
 
-    --format exports the frames that exist, however the run ended, as `meniscus export OUT` does."""
+    --format exports the frames that exist, however the run ended, as `meniscus export OUT` does.
+    With --view, the exit code is the run's, given when the viewer is closed with Ctrl-C."""
     from meniscus.io.output import resume_in_folder, run_to_folder
     from meniscus.simulation import Simulation
 
@@ -105,7 +110,10 @@ def run(
         fail(f"--frames: expected a number >= 0, got {frames}")
     _check_device(device)
     _check_formats(formats)
+    if view:
+        require("view", needed_for="--view")
     report = lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count)  # noqa: E731
+    viewer = None
     if resume is not None:
         if scene is not None or out is not None or overrides:
             fail("--resume DIR takes no SCENE, --out or --set: the run continues with the scene in DIR/scene.toml")
@@ -114,8 +122,10 @@ def run(
         try:
             total = frames if frames is not None else Scene.load(resume / "scene.toml").model.simulation.frames
             progress = Progress(total, sys.stderr.isatty())
-            summary = resume_in_folder(resume, total, device, report)
+            viewer = _start_viewer(port, no_browser) if view else None
+            summary = resume_in_folder(resume, total, device, report, viewer and viewer.show)
         except SceneError as exc:
+            _close(viewer)
             fail(str(exc))
         folder = resume
     else:
@@ -129,10 +139,16 @@ def run(
             fail(str(exc))
         if out.exists() and not out.is_dir():
             fail(f"--out {out}: exists and is not a folder")
+        viewer = _start_viewer(port, no_browser) if view else None  # a taken port is refused before the run
         progress = Progress(sim.scene.model.simulation.frames, sys.stderr.isatty())
-        summary = run_to_folder(sim, out, sim.scene.model.simulation.frames, report)
+        summary = run_to_folder(sim, out, sim.scene.model.simulation.frames, report, viewer and viewer.show)
         folder = out
     progress.close()
+    if viewer is not None:
+        if summary["status"] != "interrupted":  # a Ctrl-C during the run ends the viewer with it
+            typer.echo(f"run {summary['status']}; the viewer stays at {viewer.url}: Ctrl-C to end", err=True)
+            _serve_until_interrupted(viewer)
+        _close(viewer)
     if formats:
         _export(folder, formats, surfaces=False)
     if summary["status"] == "unstable":
@@ -143,6 +159,37 @@ def run(
         f"wrote {_count(summary['frames'], 'frame')} of {_count(summary['particles'], 'particle')} to {folder} "
         f"(max density error {summary['max_density_error']:.4f})"
     )
+
+
+def _start_viewer(port: int, no_browser: bool):  # noqa: ANN202
+    """The viewer's server, on `port`; the run folder is put on it once the run has started it."""
+    from meniscus.view import Viewer, ViewError
+
+    if not 0 <= port <= 65535:
+        fail(f"--port: expected a number from 0 to 65535, got {port}")
+    try:
+        viewer = Viewer(port)
+    except ViewError as exc:
+        fail(str(exc))
+    typer.echo(f"viewer at {viewer.url}", err=True)
+    if not no_browser:
+        viewer.open_browser()
+    return viewer
+
+
+def _serve_until_interrupted(viewer) -> None:  # noqa: ANN001
+    import time
+
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+
+
+def _close(viewer) -> None:  # noqa: ANN001
+    if viewer is not None:
+        viewer.close()
 
 
 def _count(n: int, noun: str) -> str:
@@ -332,6 +379,34 @@ def render(
     pictures = len(job.frames)
     typer.echo(f"wrote {pictures} picture{'s' * (pictures > 1)} to {job.out}"
                + "".join(f", {p.name}" for p in written if not p.stem.isdigit()))
+
+
+@app.command()
+def view(
+    run_dir: Path = typer.Argument(..., help="Output folder of `meniscus run` (finished, stopped or still running)."),
+    port: int = typer.Option(8080, "--port", help="Port of the viewer (0: any free one)."),
+    no_browser: bool = typer.Option(False, "--no-browser", help="Only print the viewer's address."),
+) -> None:
+    """Show RUN_DIR in the browser (the view extra) until Ctrl-C: particles, solids, a timeline,
+    colours by speed, density or wetness. Frames a run is still writing are added as they appear."""
+    require("view")
+    from meniscus.view import RunWatch, ViewError
+
+    try:
+        RunWatch(run_dir)  # a folder that is not a run is refused before a server starts
+    except ViewError as exc:
+        fail(str(exc))
+    viewer = _start_viewer(port, no_browser=True)
+    try:
+        viewer.show(run_dir)
+        typer.echo(f"showing {run_dir}; Ctrl-C to end", err=True)
+        if not no_browser:
+            viewer.open_browser()
+        _serve_until_interrupted(viewer)
+    except ViewError as exc:
+        _close(viewer)
+        fail(str(exc))
+    _close(viewer)
 
 
 @app.command()
