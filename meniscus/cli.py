@@ -145,10 +145,14 @@ def run(
         folder = out
     progress.close()
     if viewer is not None:
-        if summary["status"] != "interrupted":  # a Ctrl-C during the run ends the viewer with it
-            typer.echo(f"run {summary['status']}; the viewer stays at {viewer.url}: Ctrl-C to end", err=True)
-            _serve_until_interrupted(viewer)
-        _close(viewer)
+        try:
+            if summary["status"] != "interrupted":  # a Ctrl-C during the run ends the viewer with it
+                typer.echo(f"run {summary['status']}; the viewer stays at {viewer.url}: Ctrl-C to end", err=True)
+                _sleep_forever()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            viewer.close()
     if formats:
         _export(folder, formats, surfaces=False)
     if summary["status"] == "unstable":
@@ -177,14 +181,12 @@ def _start_viewer(port: int, no_browser: bool):  # noqa: ANN202
     return viewer
 
 
-def _serve_until_interrupted(viewer) -> None:  # noqa: ANN001
+def _sleep_forever() -> None:
+    """The main thread's part while the viewer's threads serve: waiting for Ctrl-C."""
     import time
 
-    try:
-        while True:
-            time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
+    while True:
+        time.sleep(3600)
 
 
 def _close(viewer) -> None:  # noqa: ANN001
@@ -397,16 +399,18 @@ def view(
     except ViewError as exc:
         fail(str(exc))
     viewer = _start_viewer(port, no_browser=True)
-    try:
+    try:  # a Ctrl-C from here on, however soon it comes, ends the viewer cleanly
         viewer.show(run_dir)
         typer.echo(f"showing {run_dir}; Ctrl-C to end", err=True)
         if not no_browser:
             viewer.open_browser()
-        _serve_until_interrupted(viewer)
+        _sleep_forever()
+    except KeyboardInterrupt:
+        pass
     except ViewError as exc:
-        _close(viewer)
         fail(str(exc))
-    _close(viewer)
+    finally:
+        viewer.close()
 
 
 @app.command()

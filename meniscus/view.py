@@ -173,14 +173,27 @@ class Viewer:
         self._start(self._player)
         self._show_frame(self._frame.value, force=True, solids=True)
 
+    @property
+    def shown(self) -> int | None:
+        """The frame on the page now (None until a browser has connected)."""
+        return self._shown
+
+    def set_frame(self, frame: int) -> None:
+        """Move the timeline to `frame`, as its slider does."""
+        self._frame.value = frame
+
+    def set_colour(self, mode: str) -> None:
+        """Colour the particles by "speed", "density" or "plain", as the dropdown does."""
+        self._colour.value = mode
+
     def _place_camera(self, positions: np.ndarray, d0: float) -> None:
-        """Look at the liquid from the front (-y) and above, far enough that it fills a third of the view."""
+        """Look at the liquid from the front (-y) and above, far enough that it fills about a third of the view."""
         low, high = positions.min(axis=0), positions.max(axis=0)
         centre = 0.5 * (low + high)
         size = max(float(np.max(high - low)), 20 * d0)
         camera = self.server.initial_camera
         camera.look_at = tuple(centre)
-        camera.position = tuple(centre + size * np.array([0.0, -2.6, 1.3]))
+        camera.position = tuple(centre + size * np.array([0.0, -2.0, 1.0]))
         camera.near = 0.02 * size
 
     def _update_timeline(self, jump: bool) -> None:
@@ -223,9 +236,9 @@ class Viewer:
         mode = self._colour.value
         if mode == "plain" or len(data.positions) == 0:
             colours, legend = np.broadcast_to(PLAIN_RGB, data.positions.shape), ""
-        else:
+        else:  # the range of this frame, outliers aside: a few fast splashes would leave the rest one colour
             values, unit = (data.speed, "m/s") if mode == "speed" else (data.density, "kg/m³")
-            low, high = (0.0, float(values.max())) if mode == "speed" else (float(values.min()), float(values.max()))
+            low, high = (0.0 if mode == "speed" else float(np.percentile(values, 1))), float(np.percentile(values, 99))
             colours, legend = ramp(values, low, high), self._legend_html(mode, low, high, unit)
         with self.server.atomic():
             if self.points is not None and len(self.points.points) == len(data.positions):
@@ -239,7 +252,8 @@ class Viewer:
 
     @staticmethod
     def _legend_html(name: str, low: float, high: float, unit: str) -> str:
-        return (f'<div style="font-size:0.8em;padding:0 0.5em">{name} (this frame)'
+        return (f'<div style="font-size:0.8em;padding:0 0.5em">{name}, {"0" if name == "speed" else "1st percentile"} '
+                f'to 99th percentile of this frame'
                 f'<div style="height:0.8em;border-radius:3px;background:linear-gradient(to right, {ramp_css()})"></div>'
                 f'<div style="display:flex;justify-content:space-between"><span>{low:.4g}</span>'
                 f'<span>{high:.4g} {unit}</span></div></div>')

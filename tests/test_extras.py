@@ -82,6 +82,14 @@ def test_sweep_on_a_scheduler_without_dask(monkeypatch, scene: Path, tmp_path: P
     assert "(dask.distributed is not installed)" in line and not out.exists()
 
 
+def test_view_without_viser(monkeypatch, scene: Path, tmp_path: Path):
+    monkeypatch.setitem(sys.modules, "viser", None)
+    assert "(viser is not installed)" in _one_line(_invoke("view", str(tmp_path)), "view", "view")
+    out = tmp_path / "out"
+    _one_line(_invoke("run", str(scene), "--out", str(out), "--view"), "view", "run --view")
+    assert not out.exists()  # refused before the run
+
+
 def test_snapshot_without_matplotlib(monkeypatch, tmp_path: Path):
     from meniscus.analysis.snapshot import snapshot
 
