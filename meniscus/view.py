@@ -29,6 +29,7 @@ from meniscus.scene import SceneModel
 WATCH_SECONDS = 0.5  # how often the folder is listed for new frames
 PLAY_FPS = 30.0  # playback rate cap: a frame sent per tick to every browser
 SOLID_RGB = np.array([168, 161, 148], np.uint8)  # dry solids, the render's default albedo
+WET_RGB = np.array([40, 70, 120], np.uint8)  # wetness 1: darker and bluer, as a wet surface looks
 PLAIN_RGB = np.array([70, 130, 220], np.uint8)  # particles when not coloured by a quantity
 
 # a dark-blue -> teal -> yellow ramp (lightness rises monotonically, so it reads in grey too)
@@ -248,6 +249,12 @@ class Viewer:
                 self.points = self.server.scene.add_point_cloud(
                     "/particles", data.positions, np.ascontiguousarray(colours), point_size=d0,
                     point_shape="circle", precision="float32", point_shading="gradient")
+        if self._solid_colour.value == "wetness":
+            dry, wet = (f"rgb({r},{g},{b})" for r, g, b in (SOLID_RGB, WET_RGB))
+            legend += (f'<div style="font-size:0.8em;padding:0.4em 0.5em 0">solids, wetness'
+                       f'<div style="height:0.8em;border-radius:3px;background:linear-gradient(to right, {dry}, {wet})">'
+                       f'</div><div style="display:flex;justify-content:space-between"><span>0 (dry)</span>'
+                       f'<span>1</span></div></div>')
         self._legend.content = legend
 
     @staticmethod
@@ -268,8 +275,7 @@ class Viewer:
                 continue
             vertices, faces, wetness = self.run.solid(solid, frame)
             if wet_colours and wetness is not None:
-                # dry albedo to a dark blue-grey where wet, as a wet surface darkens
-                colours = ((1 - wetness[:, None]) * SOLID_RGB + wetness[:, None] * np.array([40, 70, 120])).round()
+                colours = ((1 - wetness[:, None]) * SOLID_RGB + wetness[:, None] * WET_RGB).round()
             else:
                 colours = np.broadcast_to(SOLID_RGB, vertices.shape)
             mesh = trimesh.Trimesh(vertices, faces, vertex_colors=np.column_stack(
