@@ -23,10 +23,11 @@ demo: $(STAMP)
 	$(BIN)/python -m meniscus.analysis.snapshot out/droplet out/droplet/snapshot.png
 	$(BIN)/meniscus render out/droplet --frames 40 --spp 32
 
-# the README's pictures, made anew from the demo
+# the README's pictures, made anew from the demo; the viewer's needs a Chromium (Debian: apt-get install chromium)
 images: demo
 	cp out/droplet/snapshot.png docs/images/droplet.png
 	cp out/droplet/render/00040.png docs/images/droplet_render.png
+	$(BIN)/python -m tools.viewer_screenshot out/droplet docs/images/viewer.png --frame 20
 
 # every check runs, each reports its figure against its threshold; fails at the end if one fell short
 validate: $(STAMP)
