@@ -86,12 +86,15 @@ class RunWatch:
         return max(self.frames)
 
     def refresh(self) -> bool:
-        """List the folder again; True when the frames changed (added, or dropped by a resume)."""
+        """List the folder again; True when the files changed (frames added, or dropped by a resume).
+
+        The solids are listed too: a frame's solid files are written just after its particles, so
+        one listing can find the particles of the newest frame without its solids."""
         frames = numbered_plys(self.folder / "particles")
-        if not frames or frames.keys() == self.frames.keys():
+        solids = [SolidFiles(s.name, s.mesh, numbered_plys(self.folder / "solids" / s.name)) for s in self.solids]
+        if not frames or (frames.keys() == self.frames.keys() and solids == self.solids):
             return False
-        self.frames = frames
-        self.solids = [SolidFiles(s.name, s.mesh, numbered_plys(self.folder / "solids" / s.name)) for s in self.solids]
+        self.frames, self.solids = frames, solids
         return True
 
     def solid(self, solid: SolidFiles, frame: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -188,14 +191,18 @@ class Viewer:
         self._colour.value = mode
 
     def _place_camera(self, positions: np.ndarray, d0: float) -> None:
-        """Look at the liquid from the front (-y) and above, far enough that it fills about a third of the view."""
+        """Look at the liquid from the front (-y) and above, far enough that it fills about a third of the view.
+
+        Set as the pose of browsers that connect later (and of Reset View), and moved to in those
+        already connected: a page opened before the run started looks at viser's default place, metres off."""
         low, high = positions.min(axis=0), positions.max(axis=0)
         centre = 0.5 * (low + high)
         size = max(float(np.max(high - low)), 20 * d0)
-        camera = self.server.initial_camera
-        camera.look_at = tuple(centre)
-        camera.position = tuple(centre + size * np.array([0.0, -2.0, 1.0]))
-        camera.near = 0.02 * size
+        eye = centre + size * np.array([0.0, -2.0, 1.0])
+        for camera in (self.server.initial_camera, *(c.camera for c in self.server.get_clients().values())):
+            camera.look_at = tuple(centre)
+            camera.position = tuple(eye)
+            camera.near = 0.02 * size
 
     def _update_timeline(self, jump: bool) -> None:
         """The slider over the frames on disk; at the newest frame it moves on with the run."""
@@ -203,7 +210,6 @@ class Viewer:
         at_end = self._newest is None or self._frame.value >= self._newest
         self._newest = run.last
         self._frame.min, self._frame.max = min(run.frames), max(run.last, min(run.frames) + 1)
-        self._frame.marks = ((min(run.frames), "0 s"), (run.last, f"{run.last / run.settings.simulation.frame_rate:.3g} s"))
         if jump and at_end:
             self._frame.value = run.last
         elif self._frame.value not in run.frames:
@@ -230,13 +236,13 @@ class Viewer:
                 return
             self._shown = frame
             time_s = frame / run.settings.simulation.frame_rate
-            self._info.content = (f"**{run.folder.name}**: frame {frame} of {run.last}, t = {time_s:.3f} s, "
+            self._info.content = (f"**{run.folder.resolve().name}**: frame {frame} of {run.last}, t = {time_s:.3f} s, "
                                   f"{len(data.positions)} particles")
 
     def _draw_particles(self, data: Frame, d0: float) -> None:
         mode = self._colour.value
         if mode == "plain" or len(data.positions) == 0:
-            colours, legend = np.broadcast_to(PLAIN_RGB, data.positions.shape), ""
+            colours, legend = np.tile(PLAIN_RGB, (len(data.positions), 1)), ""
         else:  # the range of this frame, outliers aside: a few fast splashes would leave the rest one colour
             values, unit = (data.speed, "m/s") if mode == "speed" else (data.density, "kg/m³")
             low, high = (0.0 if mode == "speed" else float(np.percentile(values, 1))), float(np.percentile(values, 99))
@@ -247,7 +253,7 @@ class Viewer:
                 self.points.colors = colours
             else:  # first frame, or the count changed (emitters, sinks): a new node of the same name
                 self.points = self.server.scene.add_point_cloud(
-                    "/particles", data.positions, np.ascontiguousarray(colours), point_size=d0,
+                    "/particles", data.positions, colours, point_size=d0,
                     point_shape="circle", precision="float32", point_shading="gradient")
         if self._solid_colour.value == "wetness":
             dry, wet = (f"rgb({r},{g},{b})" for r, g, b in (SOLID_RGB, WET_RGB))
@@ -298,10 +304,12 @@ class Viewer:
                     changed = self.run.refresh()
                 except OSError:  # the folder is being replaced: try again next tick
                     continue
-                if changed:
-                    self._update_timeline(jump=not self._playing.is_set())
-            if changed:
-                self._show_frame(self._frame.value)
+                if not changed:
+                    continue
+                before = self._shown
+                self._update_timeline(jump=not self._playing.is_set())  # draws the newest frame when it follows
+                if self._shown == before:  # drawn again: its solids' files may have come only now
+                    self._show_frame(self._frame.value, force=True)
 
     def _toggle_play(self) -> None:
         if self._playing.is_set():

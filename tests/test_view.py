@@ -117,6 +117,23 @@ def test_new_frames_are_picked_up(viewer: Viewer, run_dir: Path):
     assert viewer.shown == 1  # looking at an older frame: the timeline grows, the view stays
 
 
+def test_a_frames_solids_written_after_its_particles_are_listed_too(run_dir: Path):
+    watch = RunWatch(run_dir)
+    write_frame(run_dir, 3, 70)
+    (run_dir / "solids" / "floor" / "00003.ply").unlink()  # as a listing between the two writes finds it
+    assert watch.refresh() and watch.last == 3 and 3 not in watch.solids[0].frames
+    np.testing.assert_allclose(watch.solid(watch.solids[0], 3)[2], [0.0, 0.3, 0.6, 1.0], atol=1e-6)  # frame 2's
+    write_frame(run_dir, 3, 70)
+    assert watch.refresh() and 3 in watch.solids[0].frames
+    assert not watch.refresh()  # nothing new
+
+
+def test_play_runs_to_the_newest_frame_and_stops(viewer: Viewer):
+    viewer.set_frame(0)
+    viewer._toggle_play()  # the Play button
+    assert _until(lambda: viewer.shown == 2 and viewer._play.label == "Play")
+
+
 def test_an_unwatched_viewer_reads_no_frame(run_dir: Path):
     unwatched = Viewer(port=0)
     try:
