@@ -93,7 +93,7 @@ def run(
     formats: list[str] = typer.Option([], "--format", help="Also write usd or vtk when the run ends (repeatable)."),
     view: bool = typer.Option(False, "--view", help="Show the run in the browser as it goes (the view extra); "
                                                     "the viewer stays after the run until Ctrl-C."),
-    port: int = typer.Option(8080, "--port", help="With --view: the viewer's port."),
+    port: Optional[int] = typer.Option(None, "--port", help="With --view: the viewer's port (default 8080; 0: any free one)."),
     no_browser: bool = typer.Option(False, "--no-browser", help="With --view: only print the viewer's address."),
 ) -> None:
     """Simulate SCENE and write frames, solids, checkpoints and a summary to OUT.
@@ -112,6 +112,8 @@ def run(
     _check_formats(formats)
     if view:
         require("view", needed_for="--view")
+    elif port is not None or no_browser:
+        fail("--port and --no-browser go with --view")
     report = lambda s, sec: progress.update(s.frame, s.time, sec * 1e3, s.count)  # noqa: E731
     viewer = None
     if resume is not None:
@@ -165,10 +167,12 @@ def run(
     )
 
 
-def _start_viewer(port: int, no_browser: bool):  # noqa: ANN202
-    """The viewer's server, on `port`; the run folder is put on it once the run has started it."""
+def _start_viewer(port: int | None, no_browser: bool):  # noqa: ANN202
+    """The viewer's server, on `port` (8080 when not given); the run folder is put on it later, by
+    `show` (for `run --view`, once the run has written its first frame)."""
     from meniscus.view import Viewer, ViewError
 
+    port = 8080 if port is None else port
     if not 0 <= port <= 65535:
         fail(f"--port: expected a number from 0 to 65535, got {port}")
     try:

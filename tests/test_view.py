@@ -154,6 +154,8 @@ def _error_line(result) -> str:
 def test_bad_input_is_one_line(run_dir: Path, tmp_path: Path):
     assert _error_line(CliRunner().invoke(app, ["view", str(tmp_path / "nothing")])) == \
         f"error: {tmp_path / 'nothing'}: not a run folder (no scene.toml)"
+    result = CliRunner().invoke(app, ["run", str(run_dir / "scene.toml"), "--out", str(tmp_path / "out"), "--port", "9"])
+    assert _error_line(result) == "error: --port and --no-browser go with --view"
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
