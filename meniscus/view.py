@@ -28,6 +28,7 @@ from meniscus.scene import SceneModel
 
 WATCH_SECONDS = 0.5  # how often the folder is listed for new frames
 PLAY_FPS = 30.0  # playback rate cap: a frame sent per tick to every browser
+STOP_SECONDS = 5.0  # the longest a Ctrl-C waits for the server to close its connections
 SOLID_RGB = np.array([168, 161, 148], np.uint8)  # dry solids, the render's default albedo
 WET_RGB = np.array([40, 70, 120], np.uint8)  # wetness 1: darker and bluer, as a wet surface looks
 PLAIN_RGB = np.array([70, 130, 220], np.uint8)  # particles when not coloured by a quantity
@@ -347,6 +348,14 @@ class Viewer:
         self._stop_server()
 
     def _stop_server(self) -> None:
-        with contextlib.redirect_stdout(io.StringIO()):
-            self.server.stop()
+        """Stop the server, waiting at most STOP_SECONDS: its event loop runs on a daemon thread, so
+        a stop that hangs on a connection closing (seen once on a loaded machine) does not keep the
+        process from exiting."""
+        def stop() -> None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                self.server.stop()
+
+        stopping = threading.Thread(target=stop, daemon=True)
+        stopping.start()
+        stopping.join(STOP_SECONDS)
 
