@@ -14,10 +14,15 @@ documents: DFSPH (simulationMethod 4), the CFL step left free (cflMethod 1, cflF
 most cflMaxTimeStepSize 0.005 s, starting at timeStepSize 0.001), the standard viscosity at its
 coefficient 0.01 (viscosityMethod 1, SPlisHSPlasH's default method, the one of its example
 scenes), Akinci et al. 2013 surface tension at its coefficients 0.05 (surfaceTension) and 0.01
-(surfaceTensionBoundary). Its default surfaceTensionMethod is 0 (none); Akinci 2013 is the model
-its docs list for droplets' cohesion and adhesion that runs on boundary particles. The plane is
-sampled into Akinci 2012 boundary particles (boundaryHandlingMethod 0) at its default samplingMode:
-its default boundary handling, volume maps, needs a closed mesh, which a plane is not. SPlisHSPlasH
+(surfaceTensionBoundary). Its default surfaceTensionMethod is 0 (none), which would drop the
+cohesion and adhesion the droplet is about; of its models, Akinci 2013 is the one with a term for
+the boundary (surfaceTensionBoundary). The plane is sampled into Akinci 2012 boundary particles
+(boundaryHandlingMethod 0) at its default samplingMode (2.19 samples the plane into the 6,709
+particles of regular triangle sampling, samplingMode 1; the docs give 0, Poisson disk, 8,960 here):
+its default boundary handling, volume maps (2), takes the signed distance of a closed mesh, which
+a plane is not. At these defaults SPlisHSPlasH does not keep the drop: by 0.1 s particles fly
+off it, by 0.3 s some have passed through the plane, and by 1 s the fluid is NaN or scattered up
+to 2 m (the stepping run reports the fluid's extent at the end, and whether it stayed finite). SPlisHSPlasH
 fills a sphere of the drop's volume and place with its own particles, so the counts differ (both
 are reported, and every ratio is also given per particle). Exports are off (their default).
 
