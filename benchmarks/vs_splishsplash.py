@@ -285,7 +285,6 @@ def main(rounds: int = 3, seconds: float = 1.0, threads: int = 2, legacy: bool =
         # untimed: the kernel cache and SPlisHSPlasH's boundary-sample cache warm, the files in the page cache
         timed(meniscus_command(tmp / "m_warm", 1, threads), menv)
         timed(splash_command(scene_file, tmp / "s_out", 0.01), senv)
-        info = {}
         for r in range(rounds):
             def whole_m():
                 wall, cpu, _ = timed(meniscus_command(tmp / f"m{r}", frames, threads), menv)
