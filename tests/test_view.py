@@ -170,10 +170,15 @@ def test_bad_input_is_one_line(run_dir: Path, tmp_path: Path):
 
 def _start(*args: str) -> subprocess.Popen:
     """The command in a process of its own, Ctrl-C handled as in a terminal: a child inherits an
-    ignored SIGINT (which something earlier in a full pytest run can leave), and Python then never
-    raises KeyboardInterrupt."""
+    ignored or blocked SIGINT (which a library loaded earlier in a full pytest run can leave), and
+    Python then never raises KeyboardInterrupt."""
     return subprocess.Popen([sys.executable, "-m", "meniscus", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            text=True, preexec_fn=_terminal_sigint)
+
+
+def _terminal_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _read_until(process: subprocess.Popen, pattern: str, timeout: float = 300.0) -> re.Match:
