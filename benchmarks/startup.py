@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from benchmarks.processes import timed
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,23 +30,15 @@ def commands(out: Path) -> dict[str, list[str]]:
             "droplet, first frame": ["-m", "meniscus", "run", "droplet", "--out", str(out), "--frames", "1"]}
 
 
-def cpu_seconds() -> float:
-    """User and system time of this process's finished children so far."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
 def launch(tree: Path, args: list[str]) -> tuple[float, float]:
     """Wall and CPU seconds from launch to exit of `python ARGS` with `tree` first on the path."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["PYTHONPATH"] = str(tree)
-    cpu, start = cpu_seconds(), time.perf_counter()
-    done = subprocess.run([sys.executable, *args], cwd=tree, env=env, stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True)
-    seconds = time.perf_counter() - start
-    if done.returncode != 0:
-        raise SystemExit(f"{tree}: python {' '.join(args)} failed:\n{done.stderr[-2000:]}")
-    return seconds, cpu_seconds() - cpu
+    try:
+        wall, cpu, _ = timed([sys.executable, *args], env, cwd=tree)
+    except RuntimeError as exc:
+        raise SystemExit(f"{tree}: python {' '.join(args)} failed: {exc}") from None
+    return wall, cpu
 
 
 def main() -> None:

@@ -47,15 +47,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.processes import timed
 
 ROOT = Path(__file__).resolve().parents[1]
 # its import segfaults without this preloaded (DESIGN.md); MENISCUS_GL_DISPATCH names another copy
@@ -245,19 +245,6 @@ def meniscus_command(out: Path, frames: int, threads: int) -> list[str]:
 
 def meniscus_env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-
-
-def timed(command: list[str], env: dict[str, str], timeout: float = 3600) -> tuple[float, float, str]:
-    """Wall and CPU seconds (user + system, all threads) of one process, launch to exit, and its stdout."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    res = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if res.returncode != 0:
-        raise RuntimeError(f"{command[0]} failed (exit {res.returncode}): {res.stderr[-2000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, res.stdout
 
 
 def spread(values: list[float]) -> dict:
