@@ -155,8 +155,7 @@ def clean_plane(spec: Solid, spacing: float) -> tuple[np.ndarray, np.ndarray] | 
     vertices = place(spec, grid)
     if not np.all(np.isfinite(vertices)) or float(np.abs(vertices).max()) > MAX_COORDINATE_IN_SPACINGS * spacing:
         return None
-    tri = vertices[faces]
-    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    area2 = normals_and_areas(vertices, faces)[1]
     scale = max(float(np.ptp(vertices, axis=0).max()), 1e-30)
     if np.any(area2 <= 1e-12 * scale * scale):
         return None
