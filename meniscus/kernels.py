@@ -117,6 +117,11 @@ def wt_of_q(q: float) -> float:
     return (-8.0 * q5 * q + 19.2 * q5 - 12.0 * q5 / q + 0.8) / wp.pi
 
 
+def spline_w_numpy(q: np.ndarray) -> np.ndarray:
+    """w(q) of `w_of_q` in numpy, for the host's lattice sums and quadratures."""
+    return np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
+
+
 def lattice_correction(spacing: float, h: float) -> float:
     """Factor that makes a perfect cubic lattice at `spacing` sum to exactly 1/spacing^3.
 
@@ -132,5 +137,4 @@ def lattice_weights(spacing: float, h: float) -> tuple[np.ndarray, np.ndarray]:
     n = int(math.ceil(h / spacing))
     k = np.arange(-n, n + 1, dtype=np.float64)
     offsets = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T
-    q = np.linalg.norm(offsets, axis=1) * spacing / h
-    return offsets, np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
+    return offsets, spline_w_numpy(np.linalg.norm(offsets, axis=1) * spacing / h)

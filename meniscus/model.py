@@ -80,7 +80,8 @@ class Model:
         p.rho0 = rho0
         p.volume = d0**3
         p.stiffness = sc.model.solver.bulk_stiffness
-        p.expansion = sc.model.solver.expansion_stiffness
+        p.expansion = sc.expansion_stiffness
+        p.expansion_held = sc.expansion_held
         p.inertia_weight = mass / self.dt**2
         cohesion = sc.cohesion * sc.surface_unit
         p.cohesion_weight = 0.5 * cohesion * d0**6

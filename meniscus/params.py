@@ -22,6 +22,7 @@ class FluidParams:
     volume: float  # V0 = d0^3
     stiffness: float  # lambda of the bulk energy, Pa
     expansion: float  # mu, its resistance to expansion, Pa (meniscus.objective.bulk)
+    expansion_held: float  # the deficit up to which mu holds in full; it fades to nothing at twice it
     inertia_weight: float  # m / dt^2
     half_pairs: int  # 1: each pair is listed once, under one of its particles (meniscus.neighbors), and both sides are summed
 

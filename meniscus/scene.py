@@ -13,7 +13,7 @@ import re
 import tomllib
 import warnings
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -25,10 +25,12 @@ from pydantic import (
     model_validator,
 )
 
-from meniscus.calibration import adhesion_for_angle, large_drop
 
-# meniscus.surface_units is imported where a scene's surface tension is derived: it evaluates Warp
-# functions, and reading, checking and listing scenes (meniscus scenes, --help) needs no Warp
+# meniscus.surface_units, meniscus.objective.bulk and meniscus.young_dupre are imported where a
+# scene's surface tension is derived: they evaluate Warp functions, and reading, checking and listing
+# scenes (meniscus scenes, --help) needs no Warp
+if TYPE_CHECKING:
+    from meniscus.young_dupre import InterfaceModel
 
 Vec3 = tuple[float, float, float]
 # TOML has types: a number is never read from a string or a boolean (Strict), an int is accepted as a float
@@ -84,9 +86,9 @@ class SolverSettings(_Table):
 
     max_iterations: Annotated[int, Strict(), Field(ge=1, le=1000)] = 40
     tolerance: Positive = 1.0e-4  # RMS preconditioned step, in units of d0
-    bulk_stiffness: Positive = 2.0e5  # lambda of f = lambda/4 (s^2 - 1)^2, in Pa
-    # mu: resistance of the interior to expanding below rho0, in Pa; 0 = compression only
-    expansion_stiffness: NonNegative = 0.0
+    # lambda of f = lambda/4 (s^2 - 1)^2 against compression, in Pa (expansion: meniscus.objective.bulk)
+    bulk_stiffness: Positive = 2.0e5
+    expansion_stiffness: NonNegative | None = None  # no longer used: it follows the surface tension; kept so old scenes load
     viscosity: Annotated[float, Strict(), Field(ge=0.0, le=1.0)] = 0.02  # XSPH factor
     # the adaptive time step: each frame's steps are short enough that the fastest particle, at its
     # speed by the frame's end under gravity, moves at most cfl kernel supports h per step; the
@@ -139,8 +141,8 @@ class RenderSettings(_Table):
     tile: NonNegative | None = None  # side of the solids' checker tiles in metres; 0: plain; None: from the camera's distance
 
 
-COLOUR_SUPPORT = 0.625  # default colour kernel support in h: the widest before the liquid swells (VALIDATION.md)
-WIDEST_COLOUR_SUPPORT = 0.6875  # with solver.expansion_stiffness > 0 (at 0.75 a ball seeded on a lattice bursts)
+COLOUR_SUPPORT = 0.75  # default colour kernel support in h: Psi's Fourier content negligible at the lattice scale (docs/method.md)
+WIDEST_COLOUR_SUPPORT = 0.8
 
 
 class SurfaceTension(_Table):
@@ -150,9 +152,8 @@ class SurfaceTension(_Table):
     cohesion: NonNegative | None = None
     sigma: NonNegative | None = None
     # support of the colour kernel W_c, in units of h; the pair kernel Psi of cohesion and adhesion
-    # reaches twice it. At h/2 the particle arrangement acts as a soft solid (a cube rounds only to
-    # 4.5%, contact lines pin); beyond 0.625 Psi's repulsive core passes the particle spacing and
-    # the liquid swells unless solver.expansion_stiffness holds it (VALIDATION.md)
+    # reaches twice it. Narrower than the default, Psi keeps Fourier content at the particle spacing
+    # and the arrangement acts as a soft solid (contact lines pin, drops ring fast: docs/method.md)
     colour_support: Annotated[float, Strict(), Field(ge=0.5, le=WIDEST_COLOUR_SUPPORT)] = COLOUR_SUPPORT
 
     @model_validator(mode="after")
@@ -539,9 +540,7 @@ class Scene:
         scene = cls(model, Path(base_dir), source)
         if check_files:
             scene._check_paths()
-        scene._check_sigma()
         scene._check_time_steps()
-        scene._check_colour_support()
         scene._check_contact_angles()
         return scene
 
@@ -550,24 +549,6 @@ class Scene:
         if smallest > largest:
             raise SceneError(f"{self.source}: solver.min_time_step: expected at most simulation.time_step = "
                              f"{largest:g} s (got {smallest:g})")
-
-    def _check_colour_support(self) -> None:
-        """Past COLOUR_SUPPORT nothing but the resistance to expansion keeps the liquid at rho0 against
-        the cohesion pairs (without cohesion the colour kernel pushes no particles apart)."""
-        support = self.model.surface_tension.colour_support
-        if support > COLOUR_SUPPORT and self.cohesion > 0.0 and self.model.solver.expansion_stiffness <= 0.0:
-            raise SceneError(f"{self.source}: surface_tension.colour_support: above {COLOUR_SUPPORT:g} needs "
-                             f"solver.expansion_stiffness > 0, or the liquid swells (got {support:g})")
-
-    def _check_sigma(self) -> None:
-        """sigma must exceed the surface energy that the bulk term's resistance to expansion has by itself."""
-        sigma = self.model.surface_tension.sigma
-        if sigma is not None and self.cohesion < 0.0:
-            from meniscus.surface_units import expansion_sigma
-
-            floor = expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
-            raise SceneError(f"{self.source}: surface_tension.sigma: expected at least {floor:.4g} N/m, the surface "
-                             f"energy of solver.expansion_stiffness alone (got {sigma:g})")
 
     def _check_contact_angles(self) -> None:
         for i in range(len(self.model.solid)):
@@ -582,8 +563,7 @@ class Scene:
         if cohesion <= 0.0:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: needs [surface_tension] cohesion > 0")
         try:
-            return adhesion_for_angle(spec.contact_angle, cohesion, self.model.surface_tension.colour_support,
-                                      self.model.solver.expansion_stiffness)
+            return self.interfaces.adhesion_for(spec.contact_angle) / self.surface_unit
         except ValueError as exc:
             raise SceneError(f"{self.source}: solid[{index}].contact_angle: {exc} (got {spec.contact_angle})") from None
 
@@ -593,15 +573,23 @@ class Scene:
             warnings.warn(f"{self.source}: health.max_motion_per_step no longer has an effect: fast liquid no longer "
                           "stops a run, the time step adapts to it (solver.cfl, solver.min_time_step)", SceneWarning,
                           stacklevel=2)
+        if self.model.solver.expansion_stiffness is not None:
+            warnings.warn(f"{self.source}: solver.expansion_stiffness no longer has an effect: the interior resists "
+                          "expanding as strongly as the tension of its own surface needs (docs/method.md)",
+                          SceneWarning, stacklevel=2)
 
     def warn_about_contact_angles(self) -> None:
-        """A SceneWarning for each requested angle that the calibration took from a larger drop."""
-        large = large_drop(self.model.surface_tension.colour_support)
+        """A SceneWarning for each requested angle at which a drop does not hold at this resolution
+        (meniscus.young_dupre.InterfaceModel.drop_holds): the liquid leaves it for the solid."""
         for i, spec in enumerate(self.model.solid):
-            if large and spec.contact_angle is not None and spec.contact_angle < large[1]:
-                warnings.warn(f"{self.source}: solid[{i}].contact_angle = {spec.contact_angle:g}: below {large[1]:.0f} "
-                              f"degrees the calibration comes from a drop of {large[0]} particles; a smaller drop, "
-                              "fewer particle layers thick, may end flatter (VALIDATION.md)", SceneWarning, stacklevel=2)
+            if spec.contact_angle is None or spec.contact_angle >= 90.0:
+                continue
+            model = self.interfaces
+            if not model.drop_holds(model.adhesion_for(spec.contact_angle)):
+                warnings.warn(f"{self.source}: solid[{i}].contact_angle = {spec.contact_angle:g}: below "
+                              f"{model.smallest_angle():.0f} degrees a drop does not hold at this particle spacing: "
+                              "particles leave it one by one for the solid, or it spreads as a film a particle or two "
+                              "thick (docs/method.md, \"Contact angles\")", SceneWarning, stacklevel=2)
 
     def _check_paths(self) -> None:
         for kind, items in (("fluid", self.model.fluid), ("solid", self.model.solid)):
@@ -647,31 +635,78 @@ class Scene:
         return "every_iteration" if moving else "every_step"
 
     @property
+    def expansion_held(self) -> float:
+        """The deficit up to which the interior is held in full (meniscus.objective.bulk)."""
+        from meniscus.objective.bulk import HELD
+
+        return HELD
+
+    @property
+    def _cohesive_sigma(self) -> float:
+        """The cohesion's share of sigma, N/m. Given sigma, it is the root of
+        sigma_c + (the bulk term's surface energy at the stiffness sigma_c sets) = sigma, which rises
+        with sigma_c, so bisection finds it."""
+        st = self.model.surface_tension
+        if st.sigma is None:
+            return (st.cohesion or 0.0) * self._sigma_per_kappa
+        total = lambda c: c + self._bulk_sigma(c)  # noqa: E731
+        if st.sigma <= total(0.0):
+            return 0.0
+        low, high = 0.0, st.sigma
+        for _ in range(60):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if total(mid) < st.sigma else (low, mid)
+        return 0.5 * (low + high)
+
+    def _bulk_sigma(self, cohesive_sigma: float) -> float:
+        """The bulk term's own surface energy (N/m) at the window a cohesion of this sigma sets."""
+        from meniscus.objective.bulk import HELD, expansion_stiffness
+        from meniscus.surface_units import expansion_sigma
+
+        return expansion_sigma(self.spacing, self.support, expansion_stiffness(cohesive_sigma, self.spacing), HELD)
+
+    @property
+    def _sigma_per_kappa(self) -> float:
+        from meniscus.surface_units import sigma_per_kappa
+
+        sim = self.model.simulation
+        return sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
+
+    @property
+    def interfaces(self) -> InterfaceModel:
+        """The model's interface energies, from which `contact_angle` is turned into adhesion."""
+        from meniscus.young_dupre import InterfaceModel, shared
+
+        return shared(InterfaceModel(self.spacing, self.support, self.psi_support, self.model.simulation.rest_density,
+                                     self.model.solver.bulk_stiffness, self.expansion_stiffness, self.expansion_held,
+                                     self.cohesion * self.surface_unit))
+
+    @property
+    def expansion_stiffness(self) -> float:
+        """mu of meniscus.objective.bulk: what holds the interior against the tension of its surface."""
+        from meniscus.objective.bulk import expansion_stiffness
+
+        return expansion_stiffness(self._cohesive_sigma, self.spacing)
+
+    @property
     def support(self) -> float:
         return self.model.simulation.smoothing_ratio * self.spacing
 
     @property
     def cohesion(self) -> float:
         """kappa_f: as given, or from sigma (N/m) through meniscus.surface_units."""
-        st, sim = self.model.surface_tension, self.model.simulation
+        st = self.model.surface_tension
         if st.sigma is not None:
-            from meniscus.surface_units import expansion_sigma, sigma_per_kappa
-
-            cohesive = st.sigma - expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
-            return cohesive / sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
+            return self._cohesive_sigma / self._sigma_per_kappa
         return st.cohesion or 0.0
 
     @property
     def sigma(self) -> float:
-        """The liquid's surface tension, N/m: cohesion's and, with solver.expansion_stiffness, the bulk
-        term's own (meniscus.surface_units)."""
-        st, sim = self.model.surface_tension, self.model.simulation
+        """The liquid's surface tension, N/m: cohesion's and the bulk term's own (meniscus.surface_units)."""
+        st = self.model.surface_tension
         if st.sigma is not None:
             return st.sigma
-        from meniscus.surface_units import expansion_sigma, sigma_per_kappa
-
-        per_kappa = sigma_per_kappa(self.spacing, self.psi_support / self.spacing, sim.rest_density)
-        return self.cohesion * per_kappa + expansion_sigma(self.spacing, self.support, self.model.solver.expansion_stiffness)
+        return self._cohesive_sigma + self._bulk_sigma(self._cohesive_sigma)
 
     @property
     def psi_support(self) -> float:

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import warp as wp
 
-from meniscus.scene import FluidBlock, Scene, SceneError, SceneWarning
+from meniscus.scene import FluidBlock, Scene, SceneError
 from meniscus.mesh_repair import repair, why_not_closed
 from meniscus.solids import SolidSet, load_mesh_file
 from meniscus.objective.solid_terms import solid_integrals
@@ -25,9 +23,6 @@ def lattice_in_box(lower: np.ndarray, upper: np.ndarray, spacing: float) -> np.n
 
 
 MAX_PARTICLES = 10_000_000  # about 1 kB of device memory each (neighbour lists included)
-# contact_angle's tables come from drops of 2,196 and 6,000 particles; larger drops settle at
-# larger angles (VALIDATION.md, "Drop size"), so a block beyond this gets a warning
-CALIBRATED_DROP_PARTICLES = 10_000
 
 
 def refuse_oversized(block: FluidBlock, scene: Scene, index: int) -> None:
@@ -107,17 +102,6 @@ def _blocked_by_solids(x: wp.array(dtype=wp.vec3), S: SolidParams, h: float, min
     out[i] = blocked
 
 
-def warn_if_larger_than_calibrated(scene: Scene, index: int, particles: int) -> None:
-    """A SceneWarning when a block of more particles than contact_angle was calibrated on meets a
-    solid whose angle is requested in degrees: such a drop settles at a larger angle."""
-    if particles <= CALIBRATED_DROP_PARTICLES or all(s.contact_angle is None for s in scene.model.solid):
-        return
-    warnings.warn(f"{scene.source}: fluid[{index}]: {particles:,} particles: contact_angle is calibrated on drops of "
-                  "2,196 and 6,000 particles; larger drops settle at larger angles (20,000 particles: 10-16 degrees "
-                  "above the request at the default colour support; VALIDATION.md, \"Drop size\")", SceneWarning,
-                  stacklevel=2)
-
-
 def inside_closed_solids(scene: Scene, solids: SolidSet, pts: np.ndarray, index: int) -> np.ndarray:
     """Which of fluid block `index`'s points lie inside a closed solid that is not a container.
 
@@ -142,7 +126,6 @@ def seed_particles(scene: Scene, solids: SolidSet, solid_params: SolidParams) ->
     for i, block in enumerate(scene.model.fluid):
         pts = sample_block(block, scene, i)
         pts = pts[~inside_closed_solids(scene, solids, pts, i)]
-        warn_if_larger_than_calibrated(scene, i, len(pts))
         positions.append(pts)
         velocities.append(np.tile(np.asarray(block.velocity), (len(pts), 1)))
     x = np.concatenate(positions).astype(np.float32) if positions else np.zeros((0, 3), np.float32)

@@ -43,8 +43,8 @@ class Simulation:
         self.device, self.launch, self.graphs = self.backend.device, self.backend.launch, self.backend.graphs
         with warnings.catch_warnings(record=True) as caught:  # kept for summary.json, then passed on
             warnings.simplefilter("always")
-            scene.warn_about_contact_angles()
             scene.warn_about_unused_keys()
+            scene.warn_about_contact_angles()
             self.model = Model(scene, self.backend)
             x, v = seed_particles(scene, self.model.solids, self.model.solid_params)
         self.warnings = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]

@@ -55,7 +55,7 @@ def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float)
 
 
 @lru_cache(maxsize=16)
-def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
+def expansion_sigma(spacing: float, support: float, expansion: float, held: float) -> float:
     """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.objective.bulk)
     on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
     if expansion == 0.0:
@@ -65,5 +65,5 @@ def expansion_sigma(spacing: float, support: float, expansion: float) -> float:
     total = 0.0
     for depth in range(int(np.ceil(support / spacing)) + 1):
         deficit = w[offsets[:, 2] > depth].sum() / w.sum()  # the neighbours above the surface are missing
-        total += expansion_energy(float(deficit), float(expansion)) * spacing**3
+        total += expansion_energy(float(deficit), float(expansion), float(held)) * spacing**3
     return total / spacing**2

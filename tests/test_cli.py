@@ -49,10 +49,7 @@ BAD_SCENES = {
     "broken toml": (SMALL_SCENE.replace("frames = 2", "frames = = 2"), "not valid TOML", "line"),
     "missing mesh file": (SMALL_SCENE.replace('shape = "plane"', 'mesh = "nothere.obj"'), "solid[0].mesh", "not found"),
     "contact angle without cohesion": (SMALL_SCENE + "contact_angle = 90.0\n", "solid[0].contact_angle", "cohesion"),
-    "contact angle out of range": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 1.0\n",
-                                   "solid[0].contact_angle", "calibrated range"),
-    "contact angle in the wetting gap": ("[surface_tension]\ncohesion = 0.05\n" + SMALL_SCENE + "contact_angle = 20.0\n",
-                                         "solid[0].contact_angle", "wetting transition"),
+    "contact angle out of range": (SMALL_SCENE + "contact_angle = 180.0\n", "solid[0].contact_angle", "less than 180"),
     "adhesion and contact angle": (SMALL_SCENE + "adhesion = 0.1\ncontact_angle = 90.0\n", "solid[0]", "not both"),
     "flat tolerance too large": (SMALL_SCENE + "flat_tolerance = 0.5\n", "solid[0].flat_tolerance", "less than or equal to 0.1"),
 }

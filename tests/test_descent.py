@@ -33,10 +33,11 @@ def gradient_at(sim: Simulation, x: np.ndarray) -> np.ndarray:
     return m.grad.numpy().astype(np.float64)
 
 
-def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85) -> tuple[np.ndarray, np.ndarray]:
-    """Disordered positions near the floor (compressed in z by `stretch` < 1), and a target x* off them."""
+def perturbed(sim: Simulation, seed: int = 0, stretch: float = 0.85, noise: float = 0.0012) -> tuple[np.ndarray, np.ndarray]:
+    """Disordered positions near the floor (compressed in z by `stretch` < 1, jittered by `noise` m),
+    and a target x* off them."""
     rng = np.random.default_rng(seed)
-    x = sim.positions() * np.array([1.0, 1.0, stretch]) + rng.normal(0, 0.0012 * min(stretch, 1.0), (sim.count, 3))
+    x = sim.positions() * np.array([1.0, 1.0, stretch]) + rng.normal(0, noise * min(stretch, 1.0), (sim.count, 3))
     x[:, 2] = np.abs(x[:, 2]) + 1e-4
     sim.solver.objective.x_pred.assign((x + rng.normal(0, 0.0004, x.shape)).astype(np.float32))
     return x, sim.solver.objective.x_pred.numpy()
@@ -55,11 +56,12 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
         sim = make_sim()
         x, _ = perturbed(sim)
     elif case == "bulk resisting expansion in a tank":  # unstretched: particles in every part of f
-        sim = make_sim(expansion_stiffness=2e5)
-        x, _ = perturbed(sim, stretch=1.0)
+        sim = make_sim(cohesion=0.05)  # cohesion calls for the expansion side
+        x, _ = perturbed(sim, stretch=1.0, noise=0.0003)
         energy_at(sim, x)
         deficit = 1.0 - sim.densities() / 1000.0
-        assert np.histogram(deficit, [-1.0, 0.0, 0.02, 0.05, 1.0])[0].min() >= 1
+        held = sim.params.expansion_held
+        assert np.histogram(deficit, [-1.0, 0.0, held, 2.0 * held, 1.0])[0].min() >= 1
     else:  # stretched so that the bulk term is nearly off and the surface terms dominate the gradient
         wide = 0.625 if "colour support" in case else 0.5  # Psi (pairs and the solid's) out to 1.25 h; W still h
         sim = make_sim(solids=(FLOOR,) if "floor" in case else (CEILING,), cohesion=0.05, colour_support=wide)
@@ -80,28 +82,38 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
             assert g[i, k] == pytest.approx(fd, rel=2e-2, abs=2e-3 * np.abs(g).max())
 
 
-def expansion_by_quadrature(deficit: np.ndarray, mu: float) -> np.ndarray:
-    """The expansion energy as the integral of its force: mu d up to 2%, faded smoothly to 0 at 5%."""
-    t = np.linspace(0.0, 1.0, 20001)
-    force = np.where(t <= 0.02, mu * t, mu * 0.02 * (1 - 3 * ((t - 0.02) / 0.03) ** 2 + 2 * ((t - 0.02) / 0.03) ** 3))
-    force[t >= 0.05] = 0.0
+def expansion_by_quadrature(deficit: np.ndarray, mu: float, held: float) -> np.ndarray:
+    """The expansion energy as the integral of its force: mu d up to held, faded smoothly to 0 at 2 held."""
+    t = np.linspace(0.0, 1.0, 200001)
+    force = np.where(t <= held, mu * t, mu * held * (1 - 3 * ((t - held) / held) ** 2 + 2 * ((t - held) / held) ** 3))
+    force[t >= 2.0 * held] = 0.0
     energy = np.concatenate([[0.0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(t))])
     return np.interp(deficit, t, energy)
 
 
-@pytest.mark.parametrize("expansion", [0.0, 3e5])
-def test_energy_matches_independent_evaluation_without_solids(expansion):
-    sim = make_sim(solids=(), expansion_stiffness=expansion)
-    x, xp = perturbed(sim, seed=1, stretch=1.0 if expansion else 0.85)
+@pytest.mark.parametrize("stretch", [0.85, 1.0])
+def test_energy_matches_independent_evaluation_without_solids(stretch):
+    """Inertia, bulk (compression, and the expansion side that cohesion calls for) and cohesion, each
+    summed here from its formula (the expansion energy as the integral of its force)."""
+    from meniscus.surface_units import psi_numpy
+
+    sim = make_sim(solids=(), cohesion=0.05)
+    x, xp = perturbed(sim, seed=1, stretch=stretch)
     e = energy_at(sim, x)
+    assert sim.params.expansion > 0.0
     d0, h = 0.005, 0.012
     m = 1000.0 * d0**3
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     rho = m * lattice_correction(d0, h) * spline_w(r, h).sum(axis=1)
     s = np.maximum(rho / 1000.0, 1.0)
-    bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(1.0 - rho / 1000.0, expansion))
+    bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(1.0 - rho / 1000.0, sim.params.expansion,
+                                                                                        sim.params.expansion_held))
     inertia = 0.5 * sim.params.inertia_weight * ((x - xp.astype(np.float64)) ** 2).sum(axis=1)
-    assert e == pytest.approx((bulk + inertia).sum(), rel=1e-4)
+    h_psi = sim.params.psi.support
+    psi = psi_numpy(r / h_psi) / h_psi**5
+    np.fill_diagonal(psi, 0.0)  # no self term: a constant
+    cohesion = sim.params.cohesion_weight * psi.sum(axis=1)
+    assert e == pytest.approx((bulk + inertia + cohesion).sum(), rel=1e-4)
 
 
 def test_each_descent_lowers_the_objective_as_an_independent_evaluation_finds_it():

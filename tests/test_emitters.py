@@ -181,7 +181,10 @@ WET = {"shape": "plane", "size": [0.04, 0.04], "segments": 20, "contact_angle": 
 def test_wetness_rises_under_the_liquid_and_dries_at_its_rate():
     s = scene({"center": [0.0, 0.0, 0.006], "speed": 0.3, "stop": 0.02}, solid=[WET])
     sim = Simulation(s)
-    sim.advance(3)
+    reach = 0.0  # how far from the axis any particle has come
+    for _ in range(3):
+        sim.advance(1)
+        reach = max(reach, float(np.hypot(*sim.positions()[:, :2].T).max()))
     wet = sim.wet.per_solid()["plane0"]
     solid = sim.wet.solids[0]
     verts = solid.vertices
@@ -196,8 +199,8 @@ def test_wetness_rises_under_the_liquid_and_dries_at_its_rate():
     v = (edge1[:, 0] * rel[..., 1] - edge1[:, 1] * rel[..., 0]) / det
     under = ((u >= -1e-9) & (v >= -1e-9) & (u + v <= 1.0 + 1e-9)).argmax(axis=1)  # (particles,)
     assert len(x) >= 5 and wet[solid.faces[under]].max(axis=1).min() > 0.66
-    far = np.linalg.norm(verts[:, :2], axis=1) > 0.015
-    assert wet[far].max() == 0.0
+    far = np.linalg.norm(verts[:, :2], axis=1) > reach + 0.004  # beyond every particle by two triangles (2 mm each)
+    assert far.sum() > 0.2 * len(verts) and wet[far].max() == 0.0
     # lift the liquid away: what was wet dries by exp(-t / drying_time)
     before = wet.copy()
     sim.x.assign(sim.x.numpy() + np.array([0.0, 0.0, 0.1], np.float32))

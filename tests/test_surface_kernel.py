@@ -168,7 +168,7 @@ def test_gradient_of_adhesion_integral_is_minus_n_psi():
         assert np.allclose(-psi_terms[:, k], fd, atol=2e-3 * np.abs(psi_terms[:, :3]).max(), rtol=2e-2)
 
 
-@pytest.mark.parametrize("colour_support", [0.5, 0.625])
+@pytest.mark.parametrize("colour_support", [0.5, 0.75])
 def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma(colour_support):
     """The half-space sum of meniscus.surface_units against a brute-force lattice slab energy, with
     Psi of support h_psi = 2 colour_support h."""
@@ -197,7 +197,8 @@ def test_sigma_key_gives_the_cohesion_whose_flat_surface_energy_is_sigma(colour_
     assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(per_kappa, rel=1e-3)
     scene = Scene.from_dict({"surface_tension": {"sigma": 0.5, "colour_support": colour_support},
                              "fluid": [{"shape": "sphere", "radius": 0.01}]})
-    assert scene.cohesion == pytest.approx(0.5 / per_kappa)
+    bulk = scene._bulk_sigma(scene._cohesive_sigma)  # the bulk term's own share (tests/test_bulk.py)
+    assert scene.cohesion == pytest.approx((0.5 - bulk) / per_kappa)
 
 
 def psi_hat_beyond_lattice(colour_support: float) -> float:
@@ -213,9 +214,11 @@ def psi_hat_beyond_lattice(colour_support: float) -> float:
     return float(np.abs(hat[k >= 2 * np.pi]).max() / hat.max())
 
 
-def test_psi_keeps_fourier_content_at_the_particle_spacing_below_colour_support_0_71():
-    """docs/method.md, "Colour kernel support": the Fourier content of Psi at the lattice's
-    wavenumbers, which gives a particle arrangement its shear stiffness, against the support."""
+def test_default_colour_support_is_the_criterions():
+    """docs/method.md: the default is the narrowest support whose Psi keeps under 1e-4 of its Fourier
+    maximum at the lattice's wavenumbers, with room to spare; 0.7 h would not meet it."""
+    from meniscus.scene import COLOUR_SUPPORT
+
+    assert psi_hat_beyond_lattice(COLOUR_SUPPORT) < 2e-5
+    assert psi_hat_beyond_lattice(0.7) > 1e-4
     assert psi_hat_beyond_lattice(0.625) == pytest.approx(4.0e-3, rel=0.05)
-    assert psi_hat_beyond_lattice(0.7) > 1e-4 > psi_hat_beyond_lattice(0.72)
-    assert psi_hat_beyond_lattice(0.75) < 2e-5

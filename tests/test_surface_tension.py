@@ -85,8 +85,10 @@ def test_a_plane_of_2_triangles_and_one_of_20000_give_the_same_contact_angle(tmp
     coarse = run_case(tmp_path / "coarse", 1, merge=True, frames=45, threads=2)
     fine = run_case(tmp_path / "fine", 100, merge=False, frames=45, threads=2)
     assert (coarse["simulated_triangles"], fine["simulated_triangles"]) == (2, 20000)
-    assert abs(fine["gravity_corrected"] - coarse["gravity_corrected"]) < 2.0, (coarse, fine)
-    assert 90.0 < coarse["gravity_corrected"] < 115.0  # a drop standing at about 100 degrees, not a film
+    # the cap fits compared (both drops sag alike; over 45 frames a drop need not count as settled,
+    # and an unsettled one gets no gravity-corrected angle)
+    assert abs(fine["contact_angle"] - coarse["contact_angle"]) < 2.0, (coarse, fine)
+    assert 90.0 < coarse["contact_angle"] < 115.0  # a drop standing at about 100 degrees, not a film
 
 
 def test_the_boundary_model_departs_from_the_integrals_alike_on_2_and_on_20000_triangles():

@@ -83,10 +83,10 @@ def density_energy(
     normal_integral[i] = b.n_w
     f_solid = compression_derivative(r, P.rho0, P.stiffness)
     fp_solid[i] = f_solid
-    fp[i] = f_solid + expansion_derivative(r_fluid, P.rho0, P.expansion)
-    fpp[i] = bulk_curvature(r, r_fluid, P.rho0, P.stiffness, P.expansion)
+    fp[i] = f_solid + expansion_derivative(r_fluid, P.rho0, P.expansion, P.expansion_held)
+    fpp[i] = bulk_curvature(r, r_fluid, P.rho0, P.stiffness, P.expansion, P.expansion_held)
     e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, r_fluid, P.rho0, P.stiffness,
-                                                                                 P.expansion)
+                                                                                 P.expansion, P.expansion_held)
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
         cohesion_grad[i] = wp.vec3(pairs[1], pairs[2], pairs[3])

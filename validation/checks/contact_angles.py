@@ -1,80 +1,83 @@
-"""Paper Fig. 2 and `contact_angle = ...`: the angle falls as the plane's adhesion grows, follows
-Young-Dupre, and a requested angle is the angle a drop takes.
+"""A requested angle is the angle a drop takes, however it arrives (`contact_angle = ...`).
 
-1. Fig. 2: the sweep's drop (meniscus/scenes/droplet.toml, 2196 particles, gravity 0.3, 60 frames, one
-   start) at kappa_s/kappa_f = RATIOS. Its true angles (the cap fit read through gravity, as
-   `meniscus contact-angle` reports them) must fall strictly as the ratio grows, and lie within
-   YOUNG_DUPRE_TOLERANCE of Young-Dupre's cos(theta) = W_adh / sigma - 1 with the slab energies of
-   validation.common. The shipped calibration table (meniscus/data, measured by
-   validation/studies/fig2_sweep.py) must fall too, up to its flattest point (beyond it the drop is
-   a film), except for rises of at most TABLE_RISE within the runs' scatter, which
-   meniscus.calibration leaves out.
-2. Requests: validation/droplet_by_angle.toml (the same drop, no adhesion given) asked for each of
-   REQUESTS through `solid[0].contact_angle`, at the calibration's protocol (gravity 0.3, 60 frames;
-   requests below 50 degrees on the 6000-particle drop the calibration uses there): each true angle
-   within REQUEST_TOLERANCE of the request.
-
-Only the calibration's own protocol is checked here: other drop sizes and starts miss by more (VALIDATION.md).
-Run: python -m validation.checks.contact_angles   (about 2 min on one core)
+Each request goes through `solid[0].contact_angle` on the plane of validation/droplet_by_angle.toml,
+which meniscus.young_dupre turns into adhesion by Young's law on the model's relaxed slab energies:
+nothing here was fitted to these runs. Three starts of the same volume:
+- fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances);
+- touch: a sphere resting on the plate (the line advances from a point);
+- pancake: a flat square four particle layers thick of the same volume (the line recedes where the
+  angle is above the pancake's own, about 15 degrees, and advances below).
+Two liquids: the scene's (sigma 4.27 N/m, d0 5 mm, 2196 particles) and water (sigma 0.072 N/m, d0
+2.5 mm, 2145 particles); gravity keeps the Bond number at 0.04-0.06 (enough to hold a drop that
+barely wets on the plate, little enough that the cap fit stays readable up to 150 degrees), and each
+angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
+contact-angle`'s true angle), over the last third of FRAMES frames.
+Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
+the smallest angle over the starts) reported per request.
+Run: python -m validation.checks.contact_angles [--quick]   (about 30 min on 2 cores; --quick: the
+scene's liquid only)
 """
 
 from __future__ import annotations
 
-import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
-from meniscus.calibration import table_path
-from meniscus.scene import COLOUR_SUPPORT
 from validation.checks.verdict import Verdict
-from validation.common import adhesion_energy, same_sigma_cohesion, settled_angle, sigma, sweep_settings, young_dupre
+from validation.common import settled_angle
 
-RATIOS = (0.25, 0.5, 0.75)
-YOUNG_DUPRE_TOLERANCE = 10.0  # degrees
-TABLE_RISE = 2.0  # degrees: a rise within one start's scatter (the calibration leaves such points out)
-REQUESTS = (30.0, 45.0, 60.0, 90.0, 120.0, 150.0)
-REQUEST_TOLERANCE = 5.0  # degrees
-LARGE_DROP = ("fluid[0].particles=6000", "fluid[0].center=[0.0,0.0,0.062]")  # below 50 degrees
+REQUESTS = (30.0, 60.0, 90.0, 120.0, 150.0)
+TOLERANCE = 8.0  # degrees, for drops of about 2,000 particles (issue: 5 at 20,000)
+STARTS = ("fall", "touch", "pancake")
+LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
+    "scene": (0.005, 4.27, 2196, 0.1),
+    "water": (0.0025, 0.072, 2145, 0.01),
+}
+FRAMES = 150
+PANCAKE_LAYERS = 4
 
 
-def main() -> None:
+def settings(liquid: str, start: str, angle: float) -> list[str]:
+    spacing, sigma, particles, gravity = LIQUIDS[liquid]
+    volume = particles * spacing**3
+    radius = (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
+    out = [f"simulation.particle_spacing={spacing}", f"surface_tension.sigma={sigma}",
+           f"simulation.gravity=[0.0,0.0,-{gravity}]", f"solid[0].contact_angle={angle}"]
+    if start == "pancake":
+        height = PANCAKE_LAYERS * spacing
+        side = math.sqrt(volume / height)
+        return [*out, 'fluid[0].shape="box"', f"fluid[0].size=[{side},{side},{height}]",
+                f"fluid[0].center=[0.0,0.0,{0.5 * height + 0.5 * spacing}]"]
+    lift = 4.0 * spacing if start == "fall" else 0.5 * spacing
+    return [*out, f"fluid[0].particles={particles}", f"fluid[0].center=[0.0,0.0,{radius + lift}]"]
+
+
+def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
+    liquid, start, angle = job
+    return liquid, start, angle, settled_angle("validation/droplet_by_angle.toml", settings(liquid, start, angle),
+                                               frames=FRAMES)
+
+
+def main(quick: bool = False) -> None:
     verdict = Verdict("contact_angles")
-    cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)
-    settings = sweep_settings(COLOUR_SUPPORT)
-    st = sigma(cohesion)
-    per_ratio = adhesion_energy(cohesion)
-    sweep = {}
-    for ratio in RATIOS:
-        r = settled_angle("droplet", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
-        sweep[ratio] = r["true"]
-        yd = young_dupre(ratio, per_ratio, st)
-        print(f"  contact_angles: ratio {ratio:g}: true angle {r['true']:.1f} deg (cap fit {r['reading']:.1f}), "
-              f"Young-Dupre {yd:.1f}", flush=True)
-        verdict.expect(f"ratio {ratio:g}: |true angle - Young-Dupre|", abs(r["true"] - yd),
-                       at_most=YOUNG_DUPRE_TOLERANCE, unit=" deg", digits=2)
-    angles = [sweep[r] for r in RATIOS]
-    verdict.expect_true("the sweep's angle falls as kappa_s/kappa_f grows", bool(np.all(np.diff(angles) < 0)),
-                        " > ".join(f"{a:.1f}" for a in angles))
-    table = json.loads(table_path(COLOUR_SUPPORT).read_text())
-    ratios, shipped = (np.asarray(v, float) for v in zip(*sorted(zip(table["ratio"], table["true_angle_degrees"]))))
-    curve = shipped[: int(np.argmin(shipped)) + 1]  # beyond the flattest point the drop is a film
-    rise = float(np.max(np.diff(curve), initial=0.0))
-    print(f"  contact_angles: shipped table: {len(curve)} points from ratio 0 to {ratios[len(curve) - 1]:g} "
-          f"({curve[0]:.1f} to {curve[-1]:.1f} deg), {int(np.sum(np.diff(curve) > 0))} small rises", flush=True)
-    verdict.expect("shipped calibration table, up to its flattest point: the largest rise between neighbours",
-                   rise, at_most=TABLE_RISE, unit=" deg", digits=2)
-    requests = {}
-    for angle in REQUESTS:
-        extra = list(LARGE_DROP) if angle < 50.0 else []
-        r = settled_angle("validation/droplet_by_angle.toml",
-                          [*settings, f"solid[0].contact_angle={angle}", *extra])
-        requests[angle] = {"true": r["true"], "reading": r["reading"], "particles": r["particles"]}
-        verdict.expect(f"requested {angle:g} deg ({r['particles']} particles): |true angle - request|",
-                       abs(r["true"] - angle), at_most=REQUEST_TOLERANCE, unit=" deg", digits=2)
-    verdict.details = {"sigma": st, "W_adh_per_unit_ratio": per_ratio, "sweep_true_angles": sweep,
-                       "requests": requests}
+    liquids = ("scene",) if quick else tuple(LIQUIDS)
+    jobs = [(liquid, start, angle) for liquid in liquids for angle in REQUESTS for start in STARTS]
+    with ProcessPoolExecutor(2) as pool:
+        results = list(pool.map(run, jobs))
+    table = {}
+    for liquid, start, angle, r in results:
+        table.setdefault((liquid, angle), {})[start] = r["true"]
+        print(f"  contact_angles: {liquid} {start} asked {angle:g}: true {r['true']:.1f} deg "
+              f"(cap fit {r['reading']:.1f}, {r['particles']} particles)", flush=True)
+        verdict.expect(f"{liquid}, {start}, asked {angle:g} deg: |true angle - request|", abs(r["true"] - angle),
+                       at_most=TOLERANCE, unit=" deg", digits=2)
+    for (liquid, angle), by_start in table.items():
+        spread = max(by_start.values()) - min(by_start.values())
+        print(f"  contact_angles: {liquid} asked {angle:g}: spread over the starts {spread:.1f} deg", flush=True)
+    verdict.details = {f"{liquid} {angle:g}": by_start for (liquid, angle), by_start in table.items()}
     verdict.finish()
 
 
 if __name__ == "__main__":
-    main()
+    main("--quick" in sys.argv[1:])

@@ -1,89 +1,91 @@
-"""A drop's l = 2 oscillation period against Rayleigh's omega^2 = 8 sigma / (rho R^3): goal within 10%.
+"""A drop's l = 2 oscillation period against Rayleigh's omega^2 = 8 sigma / (rho R^3): within 10%.
 
-The 2196-particle drop of meniscus/scenes/droplet.toml settles in zero gravity for SETTLE frames, then gets the
-l = 2 velocity field v = (u/R) (-x/2, -y/2, z) (divergence-free; u = KICK_FRACTION omega R, a few
-percent of deformation), set through the public state()/restore() that checkpoints use. The period
-is read from the zero crossings of the second-moment difference I_zz - (I_xx + I_yy)/2 about its
-mean; fewer than two crossings give no period (NaN), which fails. sigma is the slab energies'
-(validation.common.sigma). (A drop started stretched instead compresses the particle arrangement
-across the stretch: its first swing is an elastic recoil, not the capillary mode.)
+A free drop of the scene's liquid (sigma 4.27 N/m, d0 5 mm) at two sizes (SIZES particles) settles
+in zero gravity for SETTLE frames, then gets the l = 2 velocity field v = (u/R) (-x/2, -y/2, z)
+(divergence-free; u = KICK_FRACTION omega R, a few percent of deformation), set through the public
+state()/restore() that checkpoints use. The period is read from the zero crossings of the
+second-moment difference I_zz - (I_xx + I_yy)/2 about its mean; fewer than two crossings give no
+period (NaN), which fails. sigma is the scene's, the value a user asks for.
 
-Known to fail at the defaults (issue 31: the particle arrangement keeps a shear stiffness, so the
-drop swings once and creeps instead of ringing); `python -m validation.checks` reports it as a
-known failure.
-
-Run: python -m validation.checks.rayleigh [frames] [colour_support] [kick=F] [KEY=VALUE ...]   (about 10 s;
-kick: u / (omega R), default KICK_FRACTION; KEY=VALUE as `meniscus run --set`, e.g.
-fluid[0].particles=20000; another colour support takes the kappa_f of the same sigma)
+Also reported, not asserted: the amplitude's decay rate (a line through the log of the successive
+extrema) beside Lamb's viscous rate (l - 1)(2l + 1) nu / R^2 = 5 nu / R^2 for the kinematic viscosity
+that the XSPH smoothing amounts to, nu = c M2 / (6 dt) (c the XSPH factor, M2 = int r^2 W dV the
+kernel's second moment, dt the step: the smoothing is a velocity Laplacian of that weight per step).
+Run: python -m validation.checks.rayleigh [--quick]   (about 6 min on 2 cores; --quick: the small drop)
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from scipy.integrate import quad
 
-from meniscus.scene import COLOUR_SUPPORT, Scene
+from meniscus.kernels import spline_w_numpy
+from meniscus.scene import Scene
 from meniscus.simulation import Simulation
 from validation.checks.verdict import Verdict
-from validation.common import same_sigma_cohesion, sigma
 
+SIZES = (2196, 17000)
 SETTLE = 30  # frames
+FRAMES = 60
 KICK_FRACTION = 0.05
 TOLERANCE = 0.10  # |measured / Rayleigh - 1|
 
 
-def main(frames: int = 60, colour_support: float = COLOUR_SUPPORT, kick_fraction: float = KICK_FRACTION,
-         settings: tuple[str, ...] = ()) -> None:
-    verdict = Verdict("rayleigh")
-    cohesion = same_sigma_cohesion(colour_support)
-    scene = Scene.load("droplet", ['simulation.device="cpu"', "simulation.gravity=[0.0,0.0,0.0]",
-                                               f"surface_tension.cohesion={cohesion}",
-                                               f"surface_tension.colour_support={colour_support}", "solid=[]",
-                                               *settings])
+def xsph_viscosity(scene: Scene) -> float:
+    """nu (m^2/s) of the XSPH smoothing at the scene's longest step."""
+    h = scene.support
+    w = lambda r: 8.0 / (math.pi * h**3) * float(spline_w_numpy(np.array(r / h)))  # noqa: E731
+    second_moment = quad(lambda r: 4 * math.pi * r**4 * w(r), 0.0, h)[0]
+    return scene.model.solver.viscosity * second_moment / (6.0 * scene.model.simulation.time_step)
+
+
+def ring(particles: int) -> dict:
+    scene = Scene.load("droplet", ['simulation.device="cpu"', "simulation.threads=1", "simulation.gravity=[0.0,0.0,0.0]",
+                                   "solid=[]", f"fluid[0].particles={particles}"])
     sim = Simulation(scene)
-    st = sigma(cohesion, colour_support, scene.model.solver.expansion_stiffness)
     radius = (3 * sim.count * scene.spacing**3 / (4 * math.pi)) ** (1 / 3)
     rho0 = scene.model.simulation.rest_density
-    omega = math.sqrt(8 * st / (rho0 * radius**3))
+    omega = math.sqrt(8 * scene.sigma / (rho0 * radius**3))
     sim.advance(SETTLE)
-    settled = interior_density(sim, rho0)
     d = sim.positions() - sim.positions().mean(axis=0)
-    kick = kick_fraction * omega * d * np.array([-0.5, -0.5, 1.0])
     state = sim.state()
-    state["v"] = (state["v"] + kick).astype(np.float32)
+    state["v"] = (state["v"] + KICK_FRACTION * omega * d * np.array([-0.5, -0.5, 1.0])).astype(np.float32)
     sim.restore(state)
     signal, times = [], []
-    for _ in range(frames):
+    for _ in range(FRAMES):
         sim.advance(1)
         d = sim.positions() - sim.positions().mean(axis=0)
         signal.append(float((d[:, 2] ** 2).mean() - 0.5 * ((d[:, 0] ** 2).mean() + (d[:, 1] ** 2).mean())))
         times.append(sim.time)
-    sig = np.array(signal) - np.mean(signal)
-    crossings = [times[k] - sig[k] * (times[k + 1] - times[k]) / (sig[k + 1] - sig[k])
-                 for k in range(len(sig) - 1) if sig[k] * sig[k + 1] < 0]
+    sig, t = np.array(signal) - np.mean(signal), np.array(times)
+    crossings = [t[k] - sig[k] * (t[k + 1] - t[k]) / (sig[k + 1] - sig[k]) for k in range(len(sig) - 1) if sig[k] * sig[k + 1] < 0]
     period = 2 * float(np.mean(np.diff(crossings))) if len(crossings) >= 2 else float("nan")
-    predicted = 2 * math.pi / omega
-    print(f"  rayleigh: {sim.count} particles, R {radius:.4f} m, sigma {st:.3f} N/m: period {period:.3f} s "
-          f"against Rayleigh's {predicted:.3f} s, {len(crossings)} zero crossings", flush=True)
-    verdict.expect("|measured period / Rayleigh's - 1|", abs(period / predicted - 1), at_most=TOLERANCE, digits=2)
-    verdict.details = {"sigma": st, "radius": radius, "period_measured": period, "period_rayleigh": predicted,
-                       "ratio": period / predicted, "interior_density": [settled, interior_density(sim, rho0)],
-                       "crossings": crossings, "signal": signal[::3], "settings": list(settings)}
+    peaks = [k for k in range(1, len(sig) - 1) if abs(sig[k]) >= abs(sig[k - 1]) and abs(sig[k]) >= abs(sig[k + 1])]
+    decay = float(-np.polyfit(t[peaks], np.log(np.abs(sig[peaks])), 1)[0]) if len(peaks) >= 2 else float("nan")
+    return {"particles": sim.count, "radius": radius, "sigma": scene.sigma, "period": period,
+            "rayleigh": 2 * math.pi / omega, "crossings": len(crossings), "decay_rate": decay,
+            "lamb_rate": 5.0 * xsph_viscosity(scene) / radius**2, "nu_xsph": xsph_viscosity(scene)}
+
+
+def main(quick: bool = False) -> None:
+    verdict = Verdict("rayleigh")
+    sizes = SIZES[:1] if quick else SIZES
+    with ProcessPoolExecutor(len(sizes)) as pool:
+        runs = list(pool.map(ring, sizes))
+    for r in runs:
+        print(f"  rayleigh: {r['particles']} particles, R {r['radius']:.4f} m, sigma {r['sigma']:.3f} N/m: period "
+              f"{r['period']:.3f} s against Rayleigh's {r['rayleigh']:.3f} s ({r['crossings']} zero crossings); decay "
+              f"{r['decay_rate']:.2f}/s against Lamb's {r['lamb_rate']:.2f}/s for the XSPH nu {r['nu_xsph']:.2e} m^2/s",
+              flush=True)
+        verdict.expect(f"{r['particles']} particles: |measured period / Rayleigh's - 1|", abs(r["period"] / r["rayleigh"] - 1),
+                       at_most=TOLERANCE, digits=3)
+    verdict.details = {"runs": runs}
     verdict.finish()
 
 
-def interior_density(sim: Simulation, rho0: float) -> float:
-    """Median rho / rho0 of the 30% of particles nearest the centroid (the free drop's interior)."""
-    d = np.linalg.norm(sim.positions() - sim.positions().mean(axis=0), axis=1)
-    inner = d <= np.quantile(d, 0.3)
-    return float(np.median(sim.densities()[inner]) / rho0)
-
-
 if __name__ == "__main__":
-    kick = [float(a.split("=", 1)[1]) for a in sys.argv[1:] if a.startswith("kick=")]
-    settings = tuple(a for a in sys.argv[1:] if "=" in a and not a.startswith("kick="))
-    args = [a for a in sys.argv[1:] if "=" not in a]
-    main(int(args[0]) if args else 60, float(args[1]) if len(args) > 1 else COLOUR_SUPPORT,
-         kick[0] if kick else KICK_FRACTION, settings)
+    main("--quick" in sys.argv[1:])

@@ -10,16 +10,14 @@ readings must lie within TOLERANCE of that prediction: an independent test of th
 correction that every `true angle` in the project goes through. The prediction's readings of other
 true angles are printed.
 
-Run: python -m validation.checks.sessile_drop [colour_support]   (default the scene's; about 20 s)
+Run: python -m validation.checks.sessile_drop   (about 1 min)
 """
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 
-from meniscus.scene import COLOUR_SUPPORT
 from validation.checks.verdict import Verdict
 from validation.common import STARTS, settled_angle, sweep_drop, sweep_settings
 
@@ -27,13 +25,13 @@ TOLERANCE = 5.0  # degrees
 RUNS = 3  # starts
 
 
-def main(colour_support: float = COLOUR_SUPPORT) -> None:
+def main() -> None:
     verdict = Verdict("sessile_drop")
-    drop = sweep_drop(colour_support)
+    drop = sweep_drop()
     predicted = drop.reading(180.0)
     readings = []
     for start in STARTS[:RUNS]:
-        r = settled_angle("droplet", [*sweep_settings(colour_support), "solid[0].adhesion=0.0",
+        r = settled_angle("droplet", [*sweep_settings(), "solid[0].adhesion=0.0",
                                                   f"fluid[0].center={start}"])
         readings.append(r["reading"])
         print(f"  sessile_drop: no adhesion, start {start}: cap fit {r['reading']:.1f} deg", flush=True)
@@ -48,4 +46,4 @@ def main(colour_support: float = COLOUR_SUPPORT) -> None:
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else COLOUR_SUPPORT)
+    main()

@@ -2,7 +2,7 @@
 
 The energy of a particle arrangement (docs/method.md) is, per particle i,
     V0 f(rho_i) + K_f/2 V0^2 sum_j Psi(|x_i - x_j|),
-f = (lambda/4)(s^2 - 1)^2, s = max(rho/rho0, 1), rho_i = m sum_j W(r_ij) (cubic spline of support
+f the two-sided bulk energy of meniscus.objective.bulk (its window set for the sigma studied), rho_i = m sum_j W(r_ij) (cubic spline of support
 h = 2.4 d0, self term included, lattice-corrected mass), Psi the autocorrelation of grad W_c for a
 colour kernel W_c of support h/2 (meniscus/surface_tables.py), K_f = kappa_f rho0 d0^4 / (1 ms)^2.
 A liquid has no static shear modulus; this energy may: in the continuum limit both terms depend on
@@ -51,6 +51,8 @@ from scipy.optimize import brentq, minimize, minimize_scalar
 from scipy.special import spherical_jn
 
 from meniscus.kernels import lattice_correction
+from meniscus.objective.bulk import bulk_window
+from meniscus.young_dupre import bulk_numpy
 from meniscus.surface_tables import DPSI
 from meniscus.surface_units import REFERENCE_STEP, psi_numpy, sigma_per_kappa
 
@@ -197,9 +199,18 @@ def lattice_offsets(kind: str, reach: float) -> np.ndarray:
     return pts[(r > 0) & (r < reach)]
 
 
+HELD = [bulk_window(0.0, D0, 2.0 * STIFFNESS)]  # the bulk window; set for the sigma being studied (main)
+
+
 def bulk_f(rho):
-    s = np.maximum(rho / RHO0, 1.0)
-    return 0.25 * STIFFNESS * (s * s - 1.0) ** 2
+    """f of the two-sided bulk energy (meniscus.objective.bulk) on a fluid-only density."""
+    return bulk_numpy(rho, rho, RHO0, STIFFNESS, 2.0 * STIFFNESS, HELD[0])[0]
+
+
+def bulk_fp(rho):
+    """df/drho of bulk_f."""
+    _, f_rho, f_fluid = bulk_numpy(rho, rho, RHO0, STIFFNESS, 2.0 * STIFFNESS, HELD[0])
+    return f_rho + f_fluid
 
 
 class Lattice:
@@ -302,8 +313,7 @@ class Box:
             return np.array([eb, ec])
         if not grad:
             return eb + ec
-        s = rho / RHO0
-        fp = np.where(s > 1, STIFFNESS * s * (s * s - 1) / RHO0, 0.0)
+        fp = bulk_fp(rho)
         coef = V0 * (fp[i] + fp[j]) * MASS * 8 / (np.pi * H**4) * dw_q(q) + self.K * V0**2 * self.psi.slope(q) / H**6
         f = d * (coef / np.maximum(r, 1e-30))[:, None]
         g = np.zeros_like(X)
