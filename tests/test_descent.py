@@ -83,10 +83,12 @@ def test_gradient_matches_finite_differences_of_total_energy(case):
 
 
 def expansion_by_quadrature(deficit: np.ndarray, mu: float, held: float) -> np.ndarray:
-    """The expansion energy as the integral of its force: mu d up to held, faded smoothly to 0 at 2 held."""
+    """The expansion energy as the integral of its force: mu d up to held, faded smoothly to 0 at 2
+    held, and the binding's 24 sigma_c / d0 = 2 mu held per unit deficit past 0.3 (meniscus.objective.bulk)."""
     t = np.linspace(0.0, 1.0, 200001)
     force = np.where(t <= held, mu * t, mu * held * (1 - 3 * ((t - held) / held) ** 2 + 2 * ((t - held) / held) ** 3))
     force[t >= 2.0 * held] = 0.0
+    force += 2.0 * mu * held * np.maximum(t - 0.3, 0.0)
     energy = np.concatenate([[0.0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(t))])
     return np.interp(deficit, t, energy)
 
@@ -172,14 +174,15 @@ def test_a_drop_in_zero_gravity_keeps_its_momentum():
     assert sim.descent_report()["stopped_converged"] < 120  # some steps stopped short of convergence
 
 
-def drop_on_ball(update: str) -> Simulation:
+def drop_on_ball(update: str, speed: float = 0.0) -> Simulation:
     """A drop touching a 1280-triangle ball with adhesion (a curved mesh: no two triangles coplanar),
-    with a descent run far past its usual cap so that the step's minimiser is what is compared."""
+    moving onto it at `speed` (m/s), with a descent run far past its usual cap so that the step's
+    minimiser is what is compared."""
     return Simulation(Scene.from_dict({
         "simulation": {"particle_spacing": 0.002},
         "surface_tension": {"cohesion": 0.05},
         "solver": {"boundary_update": update, "max_iterations": 400, "tolerance": 1e-6},
-        "fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0285]}],
+        "fluid": [{"shape": "sphere", "particles": 300, "center": [0.0, 0.0, 0.0285], "velocity": [0.0, 0.0, -speed]}],
         "solid": [{"shape": "sphere", "radius": 0.02, "segments": 1, "adhesion": 0.08}],
     }), threads=1)
 
@@ -188,7 +191,7 @@ def test_the_per_step_boundary_model_follows_the_exact_integrals():
     """solver.boundary_update = "every_step" integrates the triangles once a step and descends on a
     first-order model of Phi and the adhesion energy within the trust region: one step from the same
     state lands within a small fraction of d0 of the exact step, and the energy never climbs."""
-    exact, model = drop_on_ball("every_iteration"), drop_on_ball("every_step")
+    exact, model = drop_on_ball("every_iteration", 0.2), drop_on_ball("every_step", 0.2)
     exact.step()
     model.step()
     d0 = 0.002
