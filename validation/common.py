@@ -105,4 +105,5 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60) -> dic
     true = drop.true_angle(cap) if drop is not None and cap is not None else None
     return {"reading": reading, "reading_std": float(np.std(caps or heights)),
             "true": reading if true is None else true,  # a drop too flat for the correction keeps its reading
-            "particles": sim.count, "mean_iterations": sim.descent_report()["mean_iterations"]}
+            "particles": sim.count, "mean_iterations": sim.descent_report()["mean_iterations"],
+            "positions": sim.positions()}

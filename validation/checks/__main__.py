@@ -21,16 +21,13 @@ CHECKS = (
     ("cube_to_sphere", ("60",)),
     ("plane_triangles", ()),
     ("sessile_drop", ()),
-    ("contact_angles", ()),
     ("contact_angle_starts", ()),
-    ("rayleigh", ("60",)),
+    ("rayleigh", ()),
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
-    "contact_angle_starts": "issue 31: off the calibration's protocol (other starts, water at 2.5 mm) requests "
-                            "miss by 10-50 degrees",
-    "rayleigh": "issue 31: at the defaults the drop rings at about 0.6 of Rayleigh's period "
-                "(the particle arrangement's shear stiffness)",
+    "contact_angle_starts": "issue 31: pancakes stop short of their angle (the contact line pins as it recedes), "
+                            "and some falling or placed drops miss by more than 8 degrees",
 }
 
 

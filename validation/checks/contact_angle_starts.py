@@ -1,8 +1,8 @@
 """A requested angle is the angle a drop takes, however it arrives and whatever the liquid (issue 31).
 
-Each request goes through `solid[0].contact_angle` on the plane of validation/droplet_by_angle.toml
-(the liquid given by its sigma). The contact_angles check holds requests on the calibration's own
-protocol; this one asks the same of other starts and another liquid. Three starts of the same volume:
+Each request goes through `solid[0].contact_angle` on the plane of validation/droplet_by_angle.toml,
+which meniscus.young_dupre turns into adhesion by Young's law on the model's relaxed slab energies:
+nothing here was fitted to these runs. Three starts of the same volume:
 - fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances);
 - touch: a sphere resting on the plate (the line advances from a point);
 - pancake: a flat square four particle layers thick of the same volume (the line recedes where the
@@ -24,7 +24,6 @@ import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-import tempfile
 from pathlib import Path
 
 from validation.checks.verdict import Verdict
@@ -59,13 +58,8 @@ def settings(liquid: str, start: str, angle: float) -> list[str]:
 
 
 def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
-    """One run, on the scene with its liquid given by sigma instead of cohesion."""
     liquid, start, angle = job
-    with tempfile.TemporaryDirectory() as tmp:
-        scene = Path(tmp) / "drop.toml"
-        lines = [line for line in SCENE.read_text().splitlines() if not line.startswith("cohesion")]
-        scene.write_text("\n".join(lines) + "\n")
-        return liquid, start, angle, settled_angle(str(scene), settings(liquid, start, angle), frames=FRAMES)
+    return liquid, start, angle, settled_angle(str(SCENE), settings(liquid, start, angle), frames=FRAMES)
 
 
 def main(quick: bool = False) -> None:

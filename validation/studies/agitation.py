@@ -1,7 +1,7 @@
 """Is a settled drop's angle pinned? Shake it and see where it settles again.
 
-The Fig. 2 drop (meniscus/scenes/droplet.toml in the sweep's set-up: sigma 4.268 N/m at the default colour
-support, gravity 0.3, one thread) settles for SETTLE frames; then every step adds to each
+The Fig. 2 drop (meniscus/scenes/droplet.toml in the set-up of validation.common: sigma 4.27 N/m,
+gravity 0.3, one thread) settles for SETTLE frames; then every step adds to each
 particle's velocity a random kick (normal, `amplitude` m/s per component), scaled down linearly to
 zero over RAMP frames, and the drop is left QUIET frames more. A contact line held by the particle
 arrangement (contact-angle hysteresis, VALIDATION.md "Advancing and receding") is shaken loose and
@@ -11,7 +11,7 @@ last 20 frames before the kicks and the last 20 of the run.
 
 Run: python -m validation.studies.agitation RATIO AMPLITUDE [PARTICLES [SEED [START]]]   (kappa_s/kappa_f,
 m/s; default 2196 particles, the droplet's, about 1 min; 6000 take about 7; SEED of the kicks, 1;
-START, for the 2196-particle drop, the index of its centre in fig2_sweep's STARTS, 0)
+START, for the 2196-particle drop, the index of its centre in validation.common's STARTS, 0)
 Prints one JSON line: the angles before and after (cap reading, true angle) and every fifth frame's reading.
 """
 
@@ -23,9 +23,9 @@ import sys
 import numpy as np
 
 from meniscus.analysis.contact_angle import drop_angle, sessile_drop
-from meniscus.scene import COLOUR_SUPPORT, Scene
+from meniscus.scene import Scene
 from meniscus.simulation import Simulation
-from validation.common import STARTS, same_sigma_cohesion, sweep_settings
+from validation.common import STARTS, sweep_settings
 
 SETTLE, RAMP, QUIET = 60, 30, 30  # frames
 WINDOW = 20  # frames averaged
@@ -34,7 +34,7 @@ DROPLET, D0 = 2196, 0.005  # meniscus/scenes/droplet.toml's particles and spacin
 
 def drop_settings(particles: int, start: int = 0) -> list[str]:
     """A drop of `particles` whose sphere starts with its bottom where the 2196-particle drop's is
-    (that drop from fig2_sweep's STARTS[start])."""
+    (that drop from validation.common's STARTS[start])."""
     if particles == DROPLET:
         return [f"fluid[0].center={STARTS[start]}"]
     if start != 0:
@@ -44,9 +44,8 @@ def drop_settings(particles: int, start: int = 0) -> list[str]:
 
 
 def agitated_drop(ratio: float, amplitude: float, particles: int = DROPLET, seed: int = 1, start: int = 0) -> dict:
-    settings = [*sweep_settings(COLOUR_SUPPORT), 'simulation.device="cpu"', "simulation.threads=1",
-                *drop_settings(particles, start)]
-    cohesion = round(same_sigma_cohesion(COLOUR_SUPPORT), 5)  # the sweep's kappa_f (sweep_settings)
+    settings = [*sweep_settings(), 'simulation.device="cpu"', "simulation.threads=1", *drop_settings(particles, start)]
+    cohesion = Scene.load("droplet", settings).cohesion  # the kappa_f of the sweep's sigma
     scene = Scene.load("droplet", [*settings, f"solid[0].adhesion={ratio * cohesion}"])
     sim = Simulation(scene)
     rng = np.random.default_rng(seed)

@@ -2,38 +2,51 @@
 
 The energy of a particle arrangement (docs/method.md) is, per particle i,
     V0 f(rho_i) + K_f/2 V0^2 sum_j Psi(|x_i - x_j|),
-f the two-sided bulk energy of meniscus.objective.bulk (its window set for the sigma studied), rho_i = m sum_j W(r_ij) (cubic spline of support
-h = 2.4 d0, self term included, lattice-corrected mass), Psi the autocorrelation of grad W_c for a
-colour kernel W_c of support h/2 (meniscus/surface_tables.py), K_f = kappa_f rho0 d0^4 / (1 ms)^2.
+f the two-sided bulk energy of meniscus.objective.bulk (meniscus.young_dupre.bulk_numpy: compression
+stiffness lambda, expansion stiffness mu held to the deficit HELD, the binding past BOUND), rho_i =
+m sum_j W(r_ij) (cubic spline of support h = 2.4 d0, self term included, lattice-corrected mass; no
+solid, so the fluid density is rho_i), Psi the autocorrelation of grad W_c for a colour kernel W_c of
+support c h (meniscus/surface_tables.py at c = 1/2), K_f = kappa_f rho0 d0^4 / (1 ms)^2.
+Every colour support is studied at the same sigma, the shipped liquid's (SIGMA): its cohesion's share
+sigma_c, kappa_f and mu are the scene's (meniscus.scene.Scene.cohesion, _sigma_per_kappa,
+expansion_stiffness = HOLD_FACTOR sigma_c / (d0 HELD)); sigma_c does not depend on c (the bulk term's
+own surface energy depends on h only), so mu is the same at every c and kappa_f scales as 1 / (the
+support's sigma per kappa). Beyond the widest colour support a scene takes, kappa_f is sigma_c over
+this study's own sigma per kappa.
 A liquid has no static shear modulus; this energy may: in the continuum limit both terms depend on
 the volume only (int Psi dV = 0), so any shear stiffness is the particle scale's lumpiness.
 
-What is computed (numpy, float64, one thread; about five minutes on one core, six with --large):
-1. Infinite simple cubic, BCC and FCC lattices at the same number density: the energy per particle
-   e(F) under an affine deformation F by direct lattice sums; the spacing that minimises e under
-   isotropic scaling; there C44 = (1/V) d2e/dgamma2 for the simple shear x += gamma y (and again
-   from the 45-degree pure shear), C' = (C11 - C12)/2 from the axis-aligned pure shear, the bulk
-   modulus, each split into the density term and the cohesion term, by central differences at
-   several steps (convergence); the isotropic (Voigt, Reuss, Hill) averages; the largest stress
-   along the simple-shear path (the ideal shear strength).
-2. The same with a colour kernel of support h instead of h/2, and a scan of supports 0.5-1 h
-   (Psi computed here by the radial convolution, exact Gauss-Legendre on each polynomial piece,
-   checked against the shipped table first), with kappa_f scaled to give the same sigma, at the
-   drop's Laplace pressure 2 sigma/R (with a wide colour kernel the lattice has no equilibrium
-   spacing of its own: the cohesion barely depends on the spacing and the density term is one-sided).
-3. Disordered packings: periodic boxes of 216 particles from random positions (four seeds), relaxed to a local
-   minimum at zero pressure, with G from the Born (affine) term minus the non-affine relaxation
-   (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), and its stress under a growing shear
-   (a yield stress); a box whose relaxation crystallises (q6 > 0.48, BCC-like) is reported but left
-   out of the mean. Also the unrelaxed affine G of a jittered simple cubic lattice.
-4. The capillary stresses sigma/R and 2 sigma/R, the strains sigma/(R G), and the l = 2 mode of an
-   elastic sphere with surface tension (Lamb 1882, with the capillary normal stress added),
-   against the measured 0.148 s and Rayleigh's period; the G that the measured period implies.
+What is computed (numpy, float64, one thread):
+1. Infinite simple cubic, BCC and FCC lattices at the same number density, colour support h/2: the
+   energy per particle e(F) under an affine deformation F by direct lattice sums; the spacing that
+   minimises e under isotropic scaling; there C44 = (1/V) d2e/dgamma2 for the simple shear
+   x += gamma y (and again from the 45-degree pure shear), C' = (C11 - C12)/2 from the axis-aligned
+   pure shear, the bulk modulus, each split into the density term and the cohesion term, by central
+   differences at several steps (convergence); the isotropic (Voigt, Reuss, Hill) averages; the
+   largest stress along the simple-shear path (the ideal shear strength).
+2. The same with a colour kernel of support h, and a scan of supports 0.5-1 h (Psi computed here by
+   the radial convolution, exact Gauss-Legendre on each polynomial piece, checked against the
+   shipped table first), each with its kappa_f for the same sigma, at the drop's Laplace pressure
+   2 sigma/R.
+3. Disordered packings at the colour supports DISORDERED_SUPPORTS (the old default 0.625 h and the
+   default 0.75 h): periodic cubes from random positions (four seeds each), of the fewest particles
+   (at least 216) whose cell stays wider than twice the interaction reach under the shear applied,
+   relaxed to a local minimum at the volume of least energy, with G from the Born (affine) term
+   minus the non-affine relaxation (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), and its
+   stress under a growing shear (a yield stress); a box whose relaxation crystallises (q6 > 0.48,
+   BCC-like) is reported but left out of the mean and spread. Also the unrelaxed affine G of a
+   jittered simple cubic lattice (colour support h/2).
+4. The capillary stresses sigma/R and 2 sigma/R, the elastocapillary numbers G R / sigma for the
+   2196-particle drop (R = 8 d0) and a drop of about 20,000 particles (R = 17 d0), the strains
+   sigma/(R G), and the l = 2 mode of an elastic sphere with surface tension (Lamb 1882, with the
+   capillary normal stress added), against the measured period (MEASURED_PERIOD,
+   validation/checks/rayleigh.py) and Rayleigh's; the G that the measured period implies.
 5. If validation/out/fig2/run_000/particles/00060.ply exists (a settled 2196-particle droplet from
    validation/studies/fig2_sweep.py), the local bond order (Steinhardt q4, q6) of its interior.
 
 Run: python -m validation.studies.shear_rigidity   (prints the tables; --json for all numbers,
---quick for one disordered packing instead of four, --large to add one of 512 particles)
+--quick for one disordered packing per colour support instead of four, --large to add one at the
+default colour support with two more particles per side)
 """
 
 from __future__ import annotations
@@ -42,7 +55,9 @@ import itertools
 import json
 import math
 import sys
+from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -51,17 +66,20 @@ from scipy.optimize import brentq, minimize, minimize_scalar
 from scipy.special import spherical_jn
 
 from meniscus.kernels import lattice_correction
-from meniscus.objective.bulk import bulk_window
-from meniscus.young_dupre import bulk_numpy
+from meniscus.objective.bulk import HELD, expansion_stiffness
+from meniscus.scene import COLOUR_SUPPORT, WIDEST_COLOUR_SUPPORT, Scene
 from meniscus.surface_tables import DPSI
 from meniscus.surface_units import REFERENCE_STEP, psi_numpy, sigma_per_kappa
+from meniscus.young_dupre import bulk_numpy
 
 D0 = 0.005
 RATIO = 2.4
 H = RATIO * D0
 RHO0 = 1000.0
 STIFFNESS = 2.0e5  # lambda, Pa
-KAPPA_F = 0.05
+SIGMA = 4.27  # N/m, the shipped liquid's: every colour support is studied at this sigma
+DISORDERED_SUPPORTS = (0.625, COLOUR_SUPPORT)  # the old default and the default, in h
+MAX_SHEAR = 0.2  # the largest strain the disordered boxes are sheared to
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
@@ -179,6 +197,48 @@ def sigma_per_kappa_for(psi: Psi) -> float:
     return float(-0.5 * UNIT * D0**6 * missing / D0**2)
 
 
+# --- the liquid at one colour support ---------------------------------------------------------
+
+@lru_cache(maxsize=None)
+def psi_for(colour_support: float) -> Psi:
+    return Psi(colour_support)
+
+
+class Liquid(NamedTuple):
+    colour_support: float  # in h
+    psi: Psi
+    kappa: float  # kappa_f
+    mu: float  # the expansion stiffness, Pa
+    cohesive_sigma: float  # sigma_c, N/m
+
+
+def shipped_scene(colour_support: float) -> Scene:
+    return Scene.from_dict({"simulation": {"particle_spacing": D0}, "surface_tension": {"sigma": SIGMA, "colour_support": colour_support},
+                            "fluid": [{"shape": "sphere", "particles": DROPLET_PARTICLES}]})
+
+
+@lru_cache(maxsize=None)
+def liquid(colour_support: float) -> Liquid:
+    """kappa_f and mu for the shipped liquid (sigma = SIGMA) at this colour support: the scene's,
+    or, beyond the widest support a scene takes, sigma_c (the widest scene's: it does not depend on
+    the colour support) over this study's sigma per kappa."""
+    psi = psi_for(colour_support)
+    scene = shipped_scene(min(colour_support, WIDEST_COLOUR_SUPPORT))
+    assert scene.spacing == D0 and scene.support == H and scene.model.simulation.rest_density == RHO0
+    assert scene.model.solver.bulk_stiffness == STIFFNESS and scene.expansion_held == HELD
+    sigma_c = scene.cohesion * scene._sigma_per_kappa
+    mu = expansion_stiffness(sigma_c, D0)
+    assert abs(mu - scene.expansion_stiffness) < 1e-9 * mu, (mu, scene.expansion_stiffness)
+    if colour_support <= WIDEST_COLOUR_SUPPORT:
+        kappa = scene.cohesion
+        # this study's Psi (a spline of the exact convolution) against the scene's (the table, scaled)
+        mine = sigma_per_kappa_for(psi)
+        assert abs(mine - scene._sigma_per_kappa) < 1e-4 * mine, (colour_support, mine, scene._sigma_per_kappa)
+    else:
+        kappa = sigma_c / sigma_per_kappa_for(psi)
+    return Liquid(colour_support, psi, kappa, mu, sigma_c)
+
+
 # --- the energy of one particle in an infinite lattice ----------------------------------------
 
 def lattice_offsets(kind: str, reach: float) -> np.ndarray:
@@ -199,23 +259,22 @@ def lattice_offsets(kind: str, reach: float) -> np.ndarray:
     return pts[(r > 0) & (r < reach)]
 
 
-HELD = [bulk_window(0.0, D0, 2.0 * STIFFNESS)]  # the bulk window; set for the sigma being studied (main)
+def bulk_f(rho, mu: float):
+    """f of the two-sided bulk energy (meniscus.objective.bulk, binding included) on a fluid-only
+    density, expansion stiffness mu."""
+    return bulk_numpy(rho, rho, RHO0, STIFFNESS, mu, HELD)[0]
 
 
-def bulk_f(rho):
-    """f of the two-sided bulk energy (meniscus.objective.bulk) on a fluid-only density."""
-    return bulk_numpy(rho, rho, RHO0, STIFFNESS, 2.0 * STIFFNESS, HELD[0])[0]
-
-
-def bulk_fp(rho):
+def bulk_fp(rho, mu: float):
     """df/drho of bulk_f."""
-    _, f_rho, f_fluid = bulk_numpy(rho, rho, RHO0, STIFFNESS, 2.0 * STIFFNESS, HELD[0])
+    _, f_rho, f_fluid = bulk_numpy(rho, rho, RHO0, STIFFNESS, mu, HELD)
     return f_rho + f_fluid
 
 
 class Lattice:
-    def __init__(self, kind: str, psi: Psi, kappa: float):
-        self.kind, self.psi, self.weight = kind, psi, 0.5 * kappa * UNIT * V0**2
+    def __init__(self, kind: str, liq: Liquid):
+        psi = liq.psi
+        self.kind, self.psi, self.mu, self.weight = kind, psi, liq.mu, 0.5 * liq.kappa * UNIT * V0**2
         # reach: the longer of the two supports, with room for strains up to about 60 %
         self.offsets = lattice_offsets(kind, 1.7 * RATIO * max(1.0, psi.support))
 
@@ -224,7 +283,7 @@ class Lattice:
         r = np.linalg.norm(self.offsets @ F.T, axis=1) * a
         rho = MASS * 8 / (np.pi * H**3) * (1.0 + w_q(r / H).sum())
         coh = self.weight * (self.psi.value(r / H).sum() + self.psi.value(np.zeros(1))[0]) / H**5
-        return np.array([V0 * bulk_f(rho), coh])
+        return np.array([V0 * bulk_f(rho, self.mu), coh])
 
     def density(self, a: float) -> float:
         r = np.linalg.norm(self.offsets, axis=1) * a
@@ -286,34 +345,50 @@ def lattice_moduli(lat: Lattice, pressure: float = 0.0) -> dict:
 # --- disordered packings: a periodic box ------------------------------------------------------
 
 class Box:
-    """n particles in a periodic cell (columns = cell vectors), minimum image (cell > 2 x cut-off)."""
+    """n particles in a periodic cell (columns = cell vectors), minimum image (the cell's widths
+    across each pair of faces above twice the cut-off, asserted), with a Verlet list: the pairs
+    within the cut-off plus a skin and their images, kept while the cell stays the same and no
+    particle has moved by half the skin."""
 
-    def __init__(self, psi: Psi, kappa: float, n: int):
-        self.psi, self.K, self.n = psi, kappa * UNIT, n
-        self.cut = H * max(1.0, psi.support)
+    def __init__(self, liq: Liquid, n: int):
+        self.psi, self.K, self.mu, self.n = liq.psi, liq.kappa * UNIT, liq.mu, n
+        self.cut = interaction_reach(liq.psi)
         self.i, self.j = np.triu_indices(n, 1)
+        self._list = None
+
+    def _build(self, X, cell):
+        inv = np.linalg.inv(cell)
+        widths = 1.0 / np.linalg.norm(inv, axis=1)  # the distances between opposite faces
+        assert widths.min() > 2 * self.cut, f"cell {widths.min() / D0:.3f} d0 wide, reach {self.cut / D0:.3f} d0"
+        skin = 0.999 * min(0.3 * D0, 0.5 * widths.min() - self.cut)  # every pair within cut + skin is a minimum image
+        ds = (X @ inv.T)[self.i] - (X @ inv.T)[self.j]
+        shift = -np.round(ds)
+        r = np.linalg.norm((ds + shift) @ cell.T, axis=1)
+        k = r < self.cut + skin
+        self._list = (X.copy(), cell.copy(), skin, self.i[k], self.j[k], shift[k] @ cell.T)
 
     def pairs(self, X, cell):
-        S = X @ np.linalg.inv(cell).T
-        ds = S[self.i] - S[self.j]
-        ds -= np.round(ds)
-        d = ds @ cell.T
+        if (self._list is None or not np.array_equal(cell, self._list[1])
+                or np.abs(X - self._list[0]).max() >= 0.5 * self._list[2]):
+            self._build(X, cell)
+        _, _, _, i, j, image = self._list
+        d = X[i] - X[j] + image
         r = np.sqrt((d * d).sum(1))
         k = r < self.cut
-        return self.i[k], self.j[k], d[k], r[k]
+        return i[k], j[k], d[k], r[k]
 
     def energy(self, X, cell, grad: bool = False, parts: bool = False):
         i, j, d, r = self.pairs(X, cell)
         q = r / H
         wv = w_q(q)
         rho = MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, self.n) + np.bincount(j, wv, self.n))
-        eb = V0 * bulk_f(rho).sum()
+        eb = V0 * bulk_f(rho, self.mu).sum()
         ec = self.K * V0**2 * (self.psi.value(q).sum() + 0.5 * self.n * self.psi.value(np.zeros(1))[0]) / H**5
         if parts:
             return np.array([eb, ec])
         if not grad:
             return eb + ec
-        fp = bulk_fp(rho)
+        fp = bulk_fp(rho, self.mu)
         coef = V0 * (fp[i] + fp[j]) * MASS * 8 / (np.pi * H**4) * dw_q(q) + self.K * V0**2 * self.psi.slope(q) / H**6
         f = d * (coef / np.maximum(r, 1e-30))[:, None]
         g = np.zeros_like(X)
@@ -334,14 +409,29 @@ def simple_shear(t: float) -> np.ndarray:
     return PATHS["C44 simple shear"](t)
 
 
-def disordered_packing(seed: int, n_side: int = 6, strain_steps: int = 40, d_gamma: float = 0.005,
-                       psi: Psi | None = None, kappa: float = KAPPA_F) -> dict:
-    """Random positions in a periodic cube, relaxed to a local minimum at the volume of least energy;
-    the Born and relaxed shear moduli (Hessian by central differences of the exact gradient); the
-    relaxed moduli again from energies at +-2e-3; the stress under a quasi-static simple shear."""
-    psi = psi or Psi(0.5)
+def interaction_reach(psi: Psi) -> float:
+    """The longer of the density kernel's and Psi's supports (m)."""
+    return H * max(1.0, psi.support)
+
+
+def box_side(liq: Liquid) -> int:
+    """The fewest particles per side (at least 6) at which a cube of spacing down to 0.96 d0 (the
+    volume search's bound), sheared up to MAX_SHEAR, stays wider than twice the interaction reach."""
+    n = 6
+    while n * 0.96 * D0 / math.sqrt(1 + MAX_SHEAR**2) <= 2 * interaction_reach(liq.psi):
+        n += 1
+    return n
+
+
+def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamma: float = 0.005) -> dict:
+    """Random positions in a periodic cube (box_side particles per side unless given), relaxed to a
+    local minimum at the volume of least energy; the Born and relaxed shear moduli (Hessian by
+    central differences of the exact gradient); the relaxed moduli again from energies at +-2e-3;
+    the stress under a quasi-static simple shear up to MAX_SHEAR."""
+    n_side = n_side or box_side(liq)
+    strain_steps = round(MAX_SHEAR / d_gamma)
     n = n_side**3
-    box = Box(psi, kappa, n)
+    box = Box(liq, n)
     rng = np.random.default_rng(seed)
     L = n_side * D0
     X, _ = box.relax(rng.uniform(0, L, (n, 3)), np.eye(3) * L)
@@ -397,7 +487,7 @@ def disordered_packing(seed: int, n_side: int = 6, strain_steps: int = 40, d_gam
         curve.append([k * d_gamma, float(stress(Y, simple_shear(k * d_gamma) @ cell))])
     taus = np.array(curve)
     drop = next((k for k in range(1, len(taus)) if taus[k, 1] < taus[k - 1, 1] - 5.0), len(taus) - 1)
-    return {"seed": seed, "particles": n, "a/d0": float(L * sc / n_side / D0),
+    return {"colour_support": liq.colour_support, "seed": seed, "particles": n, "a/d0": float(L * sc / n_side / D0),
             "rho_mean/rho0": float(box_density(box, X, cell).mean() / RHO0),
             "energy_per_particle_J": float(E0 / n),
             "born_G_density": float(born[0]), "born_G_cohesion": float(born[1]),
@@ -418,9 +508,9 @@ def box_density(box: Box, X, cell):
 
 def jittered_lattice(amplitude: float, seeds=(0, 1, 2), n_side: int = 6) -> dict:
     """Affine (unrelaxed) G of a simple cubic lattice with each particle moved by a uniform random
-    offset of up to +-amplitude*d0 per axis, at the lattice's equilibrium spacing."""
-    a = Lattice("sc", Psi(0.5), KAPPA_F).equilibrium()
-    box = Box(Psi(0.5), KAPPA_F, n_side**3)
+    offset of up to +-amplitude*d0 per axis, at the lattice's equilibrium spacing (colour support h/2)."""
+    a = Lattice("sc", liquid(0.5)).equilibrium()
+    box = Box(liquid(0.5), n_side**3)
     k = np.arange(n_side)
     base = np.array(np.meshgrid(k, k, k, indexing="ij")).reshape(3, -1).T * a
     cell = np.eye(3) * n_side * a
@@ -471,7 +561,7 @@ def bond_order(X, cell=None, cutoff: float = 1.35 * D0, select=None) -> list[flo
 
 
 def lattice_bond_order(kind: str) -> list[float]:
-    lat = Lattice(kind, Psi(0.5), KAPPA_F)
+    lat = Lattice(kind, liquid(0.5))
     a = lat.equilibrium()
     pts = np.vstack([np.zeros(3), lat.offsets * a])
     return bond_order(pts, select=np.arange(len(pts)) == 0)
@@ -561,78 +651,93 @@ def g_for_period(period, sigma, rho, R, bulk=None) -> float:
 
 # --- the report -------------------------------------------------------------------------------
 
+def summarise(packings: list[dict]) -> dict:
+    """Means and spreads (standard deviation over the seeds) of the packings that did not crystallise."""
+    amorphous = [d for d in packings if not d["crystallised"]]
+    out = {"packings": len(packings), "crystallised (left out)": len(packings) - len(amorphous),
+           "particles": sorted({d["particles"] for d in packings})}
+    for k in ("G_relaxed", "born_G_density", "born_G_cohesion", "nonaffine_Pa", "first_yield_stress_Pa",
+              "first_yield_strain", "mean_flow_stress_Pa"):
+        v = [d[k] for d in amorphous]
+        out[k] = float(np.mean(v)) if v else float("nan")
+        out[k + " std"] = float(np.std(v)) if v else float("nan")
+    return out
+
+
 def main(argv: list[str] | None = None) -> dict:
     argv = sys.argv[1:] if argv is None else argv
     out: dict = {"psi_check": check_psi_table(), "sphere_mode_check": check_sphere_modes()}
-    psi_half = Psi(0.5)
-    sig_per_kappa = sigma_per_kappa_for(psi_half)
-    assert abs(sig_per_kappa - sigma_per_kappa(D0, RATIO, RHO0)) < 1e-9 * sig_per_kappa
-    sigma = sig_per_kappa * KAPPA_F
+    half = liquid(0.5)
+    assert abs(sigma_per_kappa_for(half.psi) - sigma_per_kappa(D0, RATIO, RHO0)) < 1e-9 * sigma_per_kappa(D0, RATIO, RHO0)
+    sigma = SIGMA
     r_drop = (3 * DROPLET_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
     r_cube = (3 * CUBE_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
     laplace = 2 * sigma / r_drop
     out["sigma_N_per_m"], out["R_droplet"], out["R_cube_ball"] = sigma, r_drop, r_cube
+    out["cohesive sigma_c N/m"], out["mu_Pa"], out["HELD"] = half.cohesive_sigma, half.mu, HELD
 
-    lattices = {}
+    lattices = {"kappa_f": half.kappa}
     for kind in ("sc", "bcc", "fcc"):
-        lattices[kind] = lattice_moduli(Lattice(kind, psi_half, KAPPA_F))
-        lattices[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, psi_half, KAPPA_F), laplace)
+        lattices[kind] = lattice_moduli(Lattice(kind, half))
+        lattices[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, half), laplace)
     for kind in ("sc", "bcc", "fcc"):
         m = lattices[kind]["moduli_Pa"]
         assert abs(m["C44 simple shear"]["total"] - m["C44 45-deg pure shear"]["total"]) < 1e-3 * abs(m["C44 simple shear"]["total"]) + 1e-3
     out["lattices colour support h/2"] = lattices
 
-    psi_full = Psi(1.0)
-    sig_full = sigma_per_kappa_for(psi_full)
-    kappa_full = sigma / sig_full  # the same sigma as kappa_f = 0.05 with support h/2
-    wide = {"sigma_per_kappa": sig_full, "kappa_f for the same sigma": kappa_full}
+    full = liquid(1.0)
+    wide = {"sigma_per_kappa": sigma_per_kappa_for(full.psi), "kappa_f for the same sigma": full.kappa}
     for kind in ("sc", "bcc", "fcc"):
-        wide[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, psi_full, kappa_full), laplace)
+        wide[kind + " at 2 sigma/R"] = lattice_moduli(Lattice(kind, full), laplace)
     out["lattices colour support h"] = wide
 
     scan = {}
     for beta in (0.5, 0.625, 0.75, 0.875, 1.0):
-        psi_b = psi_half if beta == 0.5 else (psi_full if beta == 1.0 else Psi(beta))
-        kap = sigma / sigma_per_kappa_for(psi_b)
-        row = {"kappa_f": kap}
-        for kind in ("sc", "bcc"):
-            r = lattice_moduli(Lattice(kind, psi_b, kap), laplace)
+        liq = liquid(beta)
+        row = {"kappa_f": liq.kappa, "mu": liq.mu}
+        for kind in ("sc", "bcc", "fcc"):
+            r = lattice_moduli(Lattice(kind, liq), laplace)
             row[kind] = {"C44": r["moduli_Pa"]["C44 simple shear"]["total"], "Cprime": r["moduli_Pa"]["C' pure shear"]["total"],
-                         "C44 cohesion": r["moduli_Pa"]["C44 simple shear"]["cohesion"], "G_voigt": r["G_voigt"]}
+                         "C44 cohesion": r["moduli_Pa"]["C44 simple shear"]["cohesion"], "G_voigt": r["G_voigt"],
+                         "G_hill": r["G_hill"], "a/d0": r["a/d0"]}
         scan[beta] = row
     out["colour support scan (same sigma, at 2 sigma/R)"] = scan
 
     out["jittered sc (affine)"] = [jittered_lattice(a) for a in (0.05, 0.1)]
     seeds = (1, 2, 3, 4) if "--quick" not in argv else (1,)
-    out["disordered"] = [disordered_packing(s) for s in seeds]
-    for d in out["disordered"]:  # a relaxation from random positions sometimes crystallises (BCC q6 = 0.51)
-        d["crystallised"] = bool(d["q4_q6"][1] > 0.48)
-    if "--large" in argv:  # the size check: 512 particles
-        out["disordered 512"] = disordered_packing(1, n_side=8)
+    out["disordered"], out["disordered summary"] = {}, {}
+    for beta in DISORDERED_SUPPORTS:
+        liq = liquid(beta)
+        packings = [disordered_packing(s, liq) for s in seeds]
+        for d in packings:  # a relaxation from random positions sometimes crystallises (BCC q6 = 0.51)
+            d["crystallised"] = bool(d["q4_q6"][1] > 0.48)
+        out["disordered"][beta] = packings
+        out["disordered summary"][beta] = {"kappa_f": liq.kappa, "mu": liq.mu, **summarise(packings)}
+    if "--large" in argv:  # the size check: two more particles per side at the default colour support
+        liq = liquid(COLOUR_SUPPORT)
+        out["disordered large"] = disordered_packing(1, liq, n_side=box_side(liq) + 2)
     out["bond_order reference (q4, q6)"] = {k: lattice_bond_order(k) for k in ("sc", "bcc", "fcc")}
     out["droplet bond order"] = droplet_bond_order(Path("validation/out/fig2/run_000/particles/00060.ply"))
 
     # stresses, strains, periods
     bcc = lattices["bcc"]
-    amorphous = [d for d in out["disordered"] if not d["crystallised"]] or out["disordered"]
-    if "disordered 512" in out:
-        amorphous = [*amorphous, out["disordered 512"]]
-    out["disordered mean (not crystallised)"] = {k: float(np.mean([d[k] for d in amorphous])) for k in (
-        "G_relaxed", "born_G_density", "born_G_cohesion", "first_yield_stress_Pa", "first_yield_strain", "mean_flow_stress_Pa")}
-    g_values = {"BCC Hill": bcc["G_hill"], "disordered relaxed": out["disordered mean (not crystallised)"]["G_relaxed"],
-                "colour support h, BCC Voigt": wide["bcc at 2 sigma/R"]["G_voigt"]}
+    g_values = {"BCC Hill, h/2": bcc["G_hill"]}
+    for beta in DISORDERED_SUPPORTS:
+        g_values[f"BCC Hill at 2 sigma/R, {beta} h"] = scan[beta]["bcc"]["G_hill"]
+        g_values[f"disordered relaxed, {beta} h"] = out["disordered summary"][beta]["G_relaxed"]
+    g_values["BCC Voigt at 2 sigma/R, h"] = wide["bcc at 2 sigma/R"]["G_voigt"]
+    out["G R / sigma"] = {k: {"R = 8 d0": g * 8 * D0 / sigma, "R = 17 d0": g * 17 * D0 / sigma} for k, g in g_values.items()}
     stresses = {"sigma/R (R = 0.040)": sigma / 0.040, "2 sigma/R (R = 0.040)": 2 * sigma / 0.040,
                 "sigma/R droplet": sigma / r_drop, "sigma/R cube ball": sigma / r_cube}
     out["capillary_stress_Pa"] = stresses
     out["strain sigma/(R G), R = 0.040"] = {k: sigma / (0.040 * g) if g > 0 else float("nan") for k, g in g_values.items()}
     periods = {"Rayleigh": 2 * math.pi / rayleigh_omega(sigma, RHO0, 0.040), "measured": MEASURED_PERIOD}
     for k, g in g_values.items():
-        if g <= 0:
+        if not g > 0:
             continue
         periods[f"elastic only, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, 0.0)
         if g * 0.040 / sigma < 1:  # capillary-dominated: the lowest root is then a slow shear mode, not
             continue  # the drop's capillary oscillation, which stays near Rayleigh's period
-        periods[f"elastic only, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, 0.0)
         periods[f"elastic + capillary, {k}"] = 2 * math.pi / lowest_mode(2, g, RHO0, 0.040, sigma)
         periods[f"elastic + capillary, compressible K, {k}"] = 2 * math.pi / lowest_mode(
             2, g, RHO0, 0.040, sigma, bulk=bcc["moduli_Pa"]["bulk modulus"]["total"])
@@ -648,7 +753,8 @@ def main(argv: list[str] | None = None) -> dict:
 def report(out: dict) -> None:
     print(f"psi table vs convolution: {out['psi_check']['max_rel_error_psi']:.1e} (values), "
           f"{out['psi_check']['max_rel_error_dpsi']:.1e} (slopes); Lamb check: {out['sphere_mode_check']}")
-    print(f"sigma = {out['sigma_N_per_m']:.4f} N/m; R droplet {out['R_droplet']:.4f} m, cube ball {out['R_cube_ball']:.4f} m")
+    print(f"sigma = {out['sigma_N_per_m']:.4f} N/m (cohesion's share {out['cohesive sigma_c N/m']:.4f}), "
+          f"mu = {out['mu_Pa']:.1f} Pa, HELD = {out['HELD']}; R droplet {out['R_droplet']:.4f} m, cube ball {out['R_cube_ball']:.4f} m")
     for title in ("lattices colour support h/2", "lattices colour support h"):
         print(f"\n{title}")
         for kind, r in out[title].items():
@@ -665,16 +771,22 @@ def report(out: dict) -> None:
               [(c[0], round(c[3], 3)) for c in conv["moduli_Pa"]["C44 simple shear"]["convergence [step, density, cohesion, total]"]])
     print("\ncolour support scan (kappa_f for the same sigma; moduli at 2 sigma/R):")
     for beta, row in out["colour support scan (same sigma, at 2 sigma/R)"].items():
-        print(f"  support {beta} h: kappa_f {row['kappa_f']:.4f}  " + "  ".join(
-            f"{k}: C44 {v['C44']:.1f} (cohesion {v['C44 cohesion']:.1f}) C' {v['Cprime']:.1f} G_V {v['G_voigt']:.1f}"
-            for k, v in row.items() if k != "kappa_f"))
+        print(f"  support {beta} h: kappa_f {row['kappa_f']:.4f} mu {row['mu']:.0f}  " + "  ".join(
+            f"{k}: C44 {v['C44']:.2f} (cohesion {v['C44 cohesion']:.2f}) C' {v['Cprime']:.2f} G_V {v['G_voigt']:.2f} G_H {v['G_hill']:.2f}"
+            for k, v in row.items() if isinstance(v, dict)))
     print("\njittered sc, affine:", out["jittered sc (affine)"])
     print("\ndisordered packings:")
-    for d in out["disordered"] + ([out["disordered 512"]] if "disordered 512" in out else []):
+    large = [out["disordered large"]] if "disordered large" in out else []
+    for d in [d for packings in out["disordered"].values() for d in packings] + large:
         print({k: v for k, v in d.items() if k != "stress_curve [gamma, tau]"})
-        print("  stress curve:", " ".join(f"{g:.3f}:{t:.0f}" for g, t in d["stress_curve [gamma, tau]"]))
-    print("\ndisordered mean (not crystallised):", out["disordered mean (not crystallised)"])
+        print("  stress curve:", " ".join(f"{g:.3f}:{t:.1f}" for g, t in d["stress_curve [gamma, tau]"]))
+    print("\ndisordered, the packings that did not crystallise (mean, std over seeds):")
+    for beta, summary in out["disordered summary"].items():
+        print(f"  support {beta} h:", summary)
     print("\nbond order (q4, q6):", out["bond_order reference (q4, q6)"], out["droplet bond order"])
+    print("\nG R / sigma:")
+    for k, v in out["G R / sigma"].items():
+        print(f"  {k}: " + "  ".join(f"{r} {x:.4g}" for r, x in v.items()))
     for key in ("capillary_stress_Pa", "strain sigma/(R G), R = 0.040", "l2_period_s (R = 0.040)"):
         print(f"\n{key}:")
         for k, v in out[key].items():
