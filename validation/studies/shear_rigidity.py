@@ -155,7 +155,10 @@ def psi_convolution(q, colour_support: float) -> np.ndarray:
 
 class Psi:
     """psi(q), dpsi/dq for a colour support (in h): the shipped table at 1/2, a C2 spline of the
-    exact convolution otherwise (its support is 2 * colour_support)."""
+    exact convolution otherwise (its support is 2 * colour_support), evaluated on its uniform knots
+    directly (the boxes evaluate it on every pair at every step)."""
+
+    KNOTS = 4000
 
     def __init__(self, colour_support: float = 0.5):
         self.colour_support = colour_support
@@ -163,11 +166,23 @@ class Psi:
         if colour_support == 0.5:
             self.value, self.slope = psi_numpy, dpsi_table
         else:
-            q = np.linspace(0.0, self.support, 4001)
+            q = np.linspace(0.0, self.support, self.KNOTS + 1)
             spline = CubicSpline(q, psi_convolution(q, colour_support), bc_type=((1, 0.0), (1, 0.0)))
-            ds = spline.derivative()
-            self.value = lambda x: np.where(np.asarray(x) < self.support, spline(np.minimum(x, self.support)), 0.0)
-            self.slope = lambda x: np.where(np.asarray(x) < self.support, ds(np.minimum(x, self.support)), 0.0)
+            self._step, self._coeffs = q[1] - q[0], np.ascontiguousarray(spline.c.T)  # (KNOTS, 4), highest power first
+            self.value, self.slope = self._value, self._slope
+
+    def _piece(self, x):
+        x = np.asarray(x, dtype=np.float64)
+        k = np.minimum((np.minimum(x, self.support) / self._step).astype(int), self.KNOTS - 1)
+        return x, x - k * self._step, self._coeffs[k]
+
+    def _value(self, x):
+        x, t, c = self._piece(x)
+        return np.where(x < self.support, ((c[..., 0] * t + c[..., 1]) * t + c[..., 2]) * t + c[..., 3], 0.0)
+
+    def _slope(self, x):
+        x, t, c = self._piece(x)
+        return np.where(x < self.support, (3 * c[..., 0] * t + 2 * c[..., 1]) * t + c[..., 2], 0.0)
 
 
 def check_psi_table() -> dict:
