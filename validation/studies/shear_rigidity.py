@@ -80,6 +80,7 @@ STIFFNESS = 2.0e5  # lambda, Pa
 SIGMA = 4.27  # N/m, the shipped liquid's: every colour support is studied at this sigma
 DISORDERED_SUPPORTS = (0.625, COLOUR_SUPPORT)  # the old default and the default, in h
 MAX_SHEAR = 0.2  # the largest strain the disordered boxes are sheared to
+RELAX_GTOL = 1e-9  # J/m: a relaxed box's |grad E| (a particle's capillary force is of order sigma d0, 2e-2)
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
@@ -118,6 +119,19 @@ def dpsi_table(q):
     return np.where(q < 1.0, out, 0.0)
 
 
+def d2psi_table(q):
+    """d2 psi/dq2: the derivative of the DPSI polynomial (t = 4q - piece)."""
+    q = np.asarray(q, dtype=np.float64)
+    x = np.clip(q, 0.0, 1.0) * 4.0
+    k = np.minimum(x.astype(int), 3)
+    t = x - k
+    c = np.asarray(DPSI)[k]
+    out = np.zeros_like(q)
+    for m in range(c.shape[-1] - 1, 0, -1):
+        out = out * t + m * c[..., m]
+    return np.where(q < 1.0, 4.0 * out, 0.0)
+
+
 _GX, _GW = np.polynomial.legendre.leggauss(8)  # exact for the degree-7 integrand on each piece
 
 
@@ -154,7 +168,7 @@ def psi_convolution(q, colour_support: float) -> np.ndarray:
 
 
 class Psi:
-    """psi(q), dpsi/dq for a colour support (in h): the shipped table at 1/2, a C2 spline of the
+    """psi(q), dpsi/dq, d2psi/dq2 for a colour support (in h): the shipped table at 1/2, a C2 spline of the
     exact convolution otherwise (its support is 2 * colour_support), evaluated on its uniform knots
     directly (the boxes evaluate it on every pair at every step)."""
 
@@ -164,12 +178,12 @@ class Psi:
         self.colour_support = colour_support
         self.support = 2 * colour_support
         if colour_support == 0.5:
-            self.value, self.slope = psi_numpy, dpsi_table
+            self.value, self.slope, self.curvature = psi_numpy, dpsi_table, d2psi_table
         else:
             q = np.linspace(0.0, self.support, self.KNOTS + 1)
             spline = CubicSpline(q, psi_convolution(q, colour_support), bc_type=((1, 0.0), (1, 0.0)))
             self._step, self._coeffs = q[1] - q[0], np.ascontiguousarray(spline.c.T)  # (KNOTS, 4), highest power first
-            self.value, self.slope = self._value, self._slope
+            self.value, self.slope, self.curvature = self._value, self._slope, self._curvature
 
     def _piece(self, x):
         x = np.asarray(x, dtype=np.float64)
@@ -183,6 +197,10 @@ class Psi:
     def _slope(self, x):
         x, t, c = self._piece(x)
         return np.where(x < self.support, (3 * c[..., 0] * t + 2 * c[..., 1]) * t + c[..., 2], 0.0)
+
+    def _curvature(self, x):
+        x, t, c = self._piece(x)
+        return np.where(x < self.support, 6 * c[..., 0] * t + 2 * c[..., 1], 0.0)
 
 
 def check_psi_table() -> dict:
@@ -411,12 +429,50 @@ class Box:
             g[:, c] = np.bincount(i, f[:, c], self.n) - np.bincount(j, f[:, c], self.n)
         return eb + ec, g
 
-    def relax(self, X, cell):
+    def hessian(self, X, cell) -> np.ndarray:
+        """d2E/dx2 (3n x 3n, J/m^2), exact: each pair's radial term with the bulk's f' of both
+        particles, and V0 sum_k f''(rho_k) (d rho_k/dx)(d rho_k/dx)^T (f'' by central differences
+        of bulk_numpy's derivative)."""
+        i, j, d, r = self.pairs(X, cell)
+        n, q, u = self.n, r / H, d / r[:, None]
+        A = MASS * 8 / (np.pi * H**3)
+        wv = w_q(q)
+        rho = A * (1.0 + np.bincount(i, wv, n) + np.bincount(j, wv, n))
+        fp, step = bulk_fp(rho, self.mu), 1e-7 * RHO0
+        fpp = (bulk_fp(rho + step, self.mu) - bulk_fp(rho - step, self.mu)) / (2 * step)
+        a = A * dw_q(q) / H  # d rho_i / d r = d rho_j / d r for the pair
+        slope = V0 * (fp[i] + fp[j]) * a + self.K * V0**2 * self.psi.slope(q) / H**6
+        curv = V0 * (fp[i] + fp[j]) * A * d2w_q(q) / H**2 + self.K * V0**2 * self.psi.curvature(q) / H**7
+        uu = u[:, :, None] * u[:, None, :]
+        block = curv[:, None, None] * uu + (slope / r)[:, None, None] * (np.eye(3) - uu)
+        hess = np.zeros((n * n, 3, 3))
+        grad_rho = np.zeros((n * n, 3))  # [k * n + l]: d rho_k / d x_l
+        for rows, cols, sign in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
+            flat = rows * n + cols
+            for b in range(3):
+                for c in range(3):
+                    hess[:, b, c] += np.bincount(flat, sign * block[:, b, c], n * n)
+        for rows, cols, sign in ((i, i, 1.0), (j, i, 1.0), (i, j, -1.0), (j, j, -1.0)):  # d r / d x_i = u = -d r / d x_j
+            flat = rows * n + cols
+            for b in range(3):
+                grad_rho[:, b] += np.bincount(flat, (sign * a) * u[:, b], n * n)
+        hess = hess.reshape(n, n, 3, 3).transpose(0, 2, 1, 3).reshape(3 * n, 3 * n)
+        g = grad_rho.reshape(n, 3 * n)
+        hess += V0 * g.T @ (fpp[:, None] * g)
+        return 0.5 * (hess + hess.T)
+
+    def relax(self, X, cell, gtol: float = RELAX_GTOL):
+        """A local minimum: L-BFGS, then the exact Hessian's trust region (the landscape of a wide
+        colour kernel is too flat for L-BFGS alone to reach one) to |grad E| < gtol."""
         def fun(v):
             e, g = self.energy(v.reshape(-1, 3), cell, grad=True)
             return e, g.ravel()
         res = minimize(fun, X.ravel(), jac=True, method="L-BFGS-B",
-                       options={"maxiter": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+                       options={"maxiter": 3000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+        if np.linalg.norm(res.jac) >= gtol:
+            res = minimize(fun, res.x, jac=True, method="trust-exact", hess=lambda v: self.hessian(v.reshape(-1, 3), cell),
+                           options={"gtol": gtol, "maxiter": 500})
+        assert np.linalg.norm(res.jac) < gtol, f"relaxation stopped at |grad E| {np.linalg.norm(res.jac):.2e}: {res.message}"
         return res.x.reshape(-1, 3), float(res.fun)
 
 
@@ -440,8 +496,9 @@ def box_side(liq: Liquid) -> int:
 
 def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamma: float = 0.005) -> dict:
     """Random positions in a periodic cube (box_side particles per side unless given), relaxed to a
-    local minimum at the volume of least energy; the Born and relaxed shear moduli (Hessian by
-    central differences of the exact gradient); the relaxed moduli again from energies at +-2e-3;
+    local minimum at the volume of least energy; the Born and relaxed shear moduli (the exact
+    Hessian, checked against central differences of the gradient); the relaxed moduli again from
+    energies at +-2e-3;
     the stress under a quasi-static simple shear up to MAX_SHEAR."""
     n_side = n_side or box_side(liq)
     strain_steps = round(MAX_SHEAR / d_gamma)
@@ -471,14 +528,14 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     st = 1e-6
     xi = ((box.energy(X @ simple_shear(st).T, simple_shear(st) @ cell, grad=True)[1]
            - box.energy(X @ simple_shear(-st).T, simple_shear(-st) @ cell, grad=True)[1]) / (2 * st)).ravel()
+    hess = box.hessian(X, cell)
     hs, x0 = 1e-9, X.ravel()
-    hess = np.empty((3 * n, 3 * n))
-    for k in range(3 * n):
+    for k in np.random.default_rng(seed).choice(3 * n, 6, replace=False):  # against the gradient's differences
         dx = np.zeros(3 * n)
         dx[k] = hs
-        hess[k] = (box.energy((x0 + dx).reshape(-1, 3), cell, grad=True)[1]
-                   - box.energy((x0 - dx).reshape(-1, 3), cell, grad=True)[1]).ravel() / (2 * hs)
-    hess = 0.5 * (hess + hess.T)
+        fd = (box.energy((x0 + dx).reshape(-1, 3), cell, grad=True)[1]
+              - box.energy((x0 - dx).reshape(-1, 3), cell, grad=True)[1]).ravel() / (2 * hs)
+        assert np.abs(fd - hess[k]).max() < 1e-4 * np.abs(hess[k]).max(), (k, np.abs(fd - hess[k]).max(), np.abs(hess[k]).max())
     ev, U = np.linalg.eigh(hess)
     keep = ev > 1e-6 * ev[-1]  # the three translations are the zero modes
     c = U.T @ xi
