@@ -31,11 +31,13 @@ What is computed (numpy, float64, one thread):
 3. Disordered packings at the colour supports DISORDERED_SUPPORTS (the old default 0.625 h and the
    default 0.75 h): periodic cubes from random positions (four seeds each), of the fewest particles
    (at least 216) whose cell stays wider than twice the interaction reach under the shear applied,
-   relaxed to a local minimum at the volume of least energy, with G from the Born (affine) term
-   minus the non-affine relaxation (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), and its
-   stress under a growing shear (a yield stress); a box whose relaxation crystallises (q6 > 0.48,
-   BCC-like) is reported but left out of the mean and spread. Also the unrelaxed affine G of a
-   jittered simple cubic lattice (colour support h/2).
+   relaxed to a local minimum over the positions and the volume (L-BFGS, then Newton steps on the
+   exact Hessian), with G from the Born (affine) term minus the non-affine relaxation
+   (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), again from the relaxed energies at
+   strains of +-2e-3 (which differ where so small a strain already rearranges the packing), and its
+   stress under a growing quasi-static shear (a yield stress); a box whose relaxation crystallises
+   (q6 > 0.48, BCC-like) is reported but left out of the mean and spread. Also the unrelaxed affine
+   G of a jittered simple cubic lattice (colour support h/2).
 4. The capillary stresses sigma/R and 2 sigma/R, the elastocapillary numbers G R / sigma for the
    2196-particle drop (R = 8 d0) and a drop of about 20,000 particles (R = 17 d0), the strains
    sigma/(R G), and the l = 2 mode of an elastic sphere with surface tension (Lamb 1882, with the
@@ -81,6 +83,7 @@ STIFFNESS = 2.0e5  # lambda, Pa
 SIGMA = 4.27  # N/m, the shipped liquid's: every colour support is studied at this sigma
 DISORDERED_SUPPORTS = (0.625, COLOUR_SUPPORT)  # the old default and the default, in h
 MAX_SHEAR = 0.2  # the largest strain the disordered boxes are sheared to
+SCALE_RANGE = (0.96, 1.04)  # the disordered boxes' isotropic scaling from spacing d0, searched within
 RELAX_GTOL = 1e-9  # J/m: a relaxed box's |grad E| (a particle's capillary force is of order sigma d0, 2e-2)
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
@@ -476,35 +479,46 @@ class Box:
         hess += V0 * g.T @ (fpp[:, None] * g)
         return 0.5 * (hess + hess.T)
 
-    def relax(self, X, cell, polish: bool = False):
-        """A local minimum at this cell by L-BFGS; with polish, then by Newton steps on the exact
-        Hessian to |grad E| < RELAX_GTOL (the landscape of a wide colour kernel is too flat for
-        L-BFGS alone to get there)."""
+    def lbfgs(self, X, cell):
         def fun(v):
             e, g = self.energy(v.reshape(-1, 3) * D0, cell, grad=True)
             return e, g.ravel() * D0
         res = minimize(fun, X.ravel() / D0, jac=True, method="L-BFGS-B",
                        options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
-        X, E = res.x.reshape(-1, 3) * D0, float(res.fun)
-        return self.newton(X, cell) if polish else (X, E)
+        return res.x.reshape(-1, 3) * D0
+
+    def relax(self, X, cell, rounds: int = 4):
+        """A local minimum at this cell, to |grad E| < RELAX_GTOL: Newton steps on the exact Hessian
+        (from a minimum strained a little they stay in its basin, where L-BFGS's long trial steps
+        may jump out), and where they do not get there, L-BFGS and Newton again (the landscape of a
+        wide colour kernel is too flat for L-BFGS alone to reach a minimum). Returns X, E."""
+        for _ in range(rounds):
+            X, E, done = self.newton(X, cell)
+            if done:
+                return X, E
+            X = self.lbfgs(X, cell)
+        raise AssertionError(f"no minimum in {rounds} rounds of Newton and L-BFGS")
 
     def relax_volume(self, X, cell):
         """A local minimum over the positions and an isotropic scaling of the cell (L-BFGS, the
-        scaling's derivative the virial), polished at that cell. Returns X, cell, E."""
+        scaling's derivative the virial), then at that cell by relax. Returns X, cell, E."""
         def fun(v):
             f = math.exp(v[-1])
             e, g, w = self.energy(v[:-1].reshape(-1, 3) * D0 * f, cell * f, grad=True, virial=True)
             return e, np.append(g.ravel() * D0 * f, w)
-        res = minimize(fun, np.append(X.ravel() / D0, 0.0), jac=True, method="L-BFGS-B",
+        bounds = [(None, None)] * X.size + [(math.log(SCALE_RANGE[0]), math.log(SCALE_RANGE[1]))]
+        res = minimize(fun, np.append(X.ravel() / D0, 0.0), jac=True, method="L-BFGS-B", bounds=bounds,
                        options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
         f = math.exp(res.x[-1])
-        X, E = self.newton(res.x[:-1].reshape(-1, 3) * D0 * f, cell * f)
+        assert SCALE_RANGE[0] < f < SCALE_RANGE[1], f"the volume of least energy is out of range: scale {f}"
+        X, E = self.relax(res.x[:-1].reshape(-1, 3) * D0 * f, cell * f)
         return X, cell * f, E
 
-    def newton(self, X, cell, steps: int = 100):
+    def newton(self, X, cell, steps: int = 60):
         """Newton steps on the exact Hessian (the three translations pinned by a penalty on the
-        centroid), with a backtracking line search; where the Hessian is not positive definite, the
-        step of its eigenvectors' absolute eigenvalues (saddle-free Newton). Asserts |grad E| < RELAX_GTOL."""
+        centroid), with a backtracking line search and no particle moved more than 0.1 d0 in a step;
+        where the Hessian is not positive definite, the step of its eigenvectors' absolute
+        eigenvalues (saddle-free Newton). Returns X, E and whether |grad E| < RELAX_GTOL."""
         n = len(X)
         pin = np.kron(np.ones((n, n)), np.eye(3)) / n**2  # d2/dx2 of |centroid displacement|^2 / 2
         e, g = self.energy(X, cell, grad=True)
@@ -519,7 +533,7 @@ class Box:
                 ev, U = np.linalg.eigh(hess)
                 step = -U @ ((U.T @ g.ravel()) / np.maximum(np.abs(ev), 1e-8 * ev[-1]))
             step = step.reshape(-1, 3)
-            scale = min(1.0, 0.1 * D0 / np.abs(step).max())  # no particle moves more than 0.1 d0 in a step
+            scale = min(1.0, 0.1 * D0 / np.abs(step).max())
             for _ in range(40):
                 e_new, g_new = self.energy(X + scale * step, cell, grad=True)
                 if e_new <= e:
@@ -528,8 +542,7 @@ class Box:
             else:
                 break  # no decrease along the step: at the round-off of the energy
             X, e, g = X + scale * step, e_new, g_new
-        assert np.linalg.norm(g) < RELAX_GTOL, f"relaxation stopped at |grad E| {np.linalg.norm(g):.2e} J/m"
-        return X, float(e)
+        return X, float(e), bool(np.linalg.norm(g) < RELAX_GTOL)
 
 
 def simple_shear(t: float) -> np.ndarray:
@@ -542,10 +555,10 @@ def interaction_reach(psi: Psi) -> float:
 
 
 def box_side(liq: Liquid) -> int:
-    """The fewest particles per side (at least 6) at which a cube of spacing down to 0.96 d0 (the
-    volume search's bound), sheared up to MAX_SHEAR, stays wider than twice the interaction reach."""
+    """The fewest particles per side (at least 6) at which a cube of spacing down to SCALE_RANGE[0] d0,
+    sheared up to MAX_SHEAR, stays wider than twice the interaction reach."""
     n = 6
-    while n * 0.96 * D0 / math.sqrt(1 + MAX_SHEAR**2) <= 2 * interaction_reach(liq.psi):
+    while n * SCALE_RANGE[0] * D0 / math.sqrt(1 + MAX_SHEAR**2) <= 2 * interaction_reach(liq.psi):
         n += 1
     return n
 
@@ -555,14 +568,14 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     local minimum over the positions and the volume (Box.relax_volume); the Born and relaxed shear
     moduli (the exact Hessian, checked against central differences of the gradient); the relaxed
     modulus again from energies at +-2e-3; the stress under a quasi-static simple shear up to
-    MAX_SHEAR in steps of d_gamma (L-BFGS relaxations)."""
+    MAX_SHEAR in steps of d_gamma."""
     n_side = n_side or box_side(liq)
     strain_steps = round(MAX_SHEAR / d_gamma)
     n = n_side**3
     box = Box(liq, n)
     rng = np.random.default_rng(seed)
     L = n_side * D0
-    X, _ = box.relax(rng.uniform(0, L, (n, 3)), np.eye(3) * L)
+    X = box.lbfgs(rng.uniform(0, L, (n, 3)), np.eye(3) * L)
     X, cell, E0 = box.relax_volume(X, np.eye(3) * L)
     sc = cell[0, 0] / L
     V = float(np.linalg.det(cell))
@@ -591,7 +604,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     g_relaxed = float(born.sum() - nonaffine)
     finite = []
     for st in (2e-3, -2e-3):
-        Y, e = box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell, polish=True)
+        Y, e = box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell)
         finite.append(e)
     g_finite = (finite[0] + finite[1] - 2 * E0) / (2e-3) ** 2 / V
     # within 2% unless the strain of 2e-3 already rearranges the packing (reported, not asserted)
@@ -776,7 +789,8 @@ def summarise(packings: list[dict]) -> dict:
     """Means and spreads (standard deviation over the seeds) of the packings that did not crystallise."""
     amorphous = [d for d in packings if not d["crystallised"]]
     out = {"packings": len(packings), "crystallised (left out)": len(packings) - len(amorphous),
-           "particles": sorted({d["particles"] for d in packings})}
+           "particles": sorted({d["particles"] for d in packings}),
+           "finite strain disagrees": sum(not d["finite_strain_agrees"] for d in amorphous)}
     for k in ("G_relaxed", "born_G_density", "born_G_cohesion", "nonaffine_Pa", "first_yield_stress_Pa",
               "first_yield_strain", "mean_flow_stress_Pa"):
         v = [d[k] for d in amorphous]
