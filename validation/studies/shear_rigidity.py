@@ -85,6 +85,7 @@ DISORDERED_SUPPORTS = (0.625, COLOUR_SUPPORT)  # the old default and the default
 MAX_SHEAR = 0.2  # the largest strain the disordered boxes are sheared to
 SCALE_RANGE = (0.96, 1.04)  # the disordered boxes' isotropic scaling from spacing d0, searched within
 RELAX_GTOL = 1e-9  # J/m: a relaxed box's |grad E| (a particle's capillary force is of order sigma d0, 2e-2)
+STRESS_GTOL = 1e-7  # J/m: the same along the stress curve (a stress error of order 1e-5 Pa)
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
@@ -479,25 +480,27 @@ class Box:
         hess += V0 * g.T @ (fpp[:, None] * g)
         return 0.5 * (hess + hess.T)
 
-    def lbfgs(self, X, cell):
+    def lbfgs(self, X, cell, evaluations: int = 20000):
         def fun(v):
             e, g = self.energy(v.reshape(-1, 3) * D0, cell, grad=True)
             return e, g.ravel() * D0
         res = minimize(fun, X.ravel() / D0, jac=True, method="L-BFGS-B",
-                       options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+                       options={"maxiter": evaluations, "maxfun": evaluations, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
         return res.x.reshape(-1, 3) * D0
 
-    def relax(self, X, cell, rounds: int = 4):
-        """A local minimum at this cell, to |grad E| < RELAX_GTOL: Newton steps on the exact Hessian
-        (from a minimum strained a little they stay in its basin, where L-BFGS's long trial steps
-        may jump out), and where they do not get there, L-BFGS and Newton again (the landscape of a
-        wide colour kernel is too flat for L-BFGS alone to reach a minimum). Returns X, E."""
+    def relax(self, X, cell, gtol: float = RELAX_GTOL, rounds: int = 4, required: bool = True):
+        """A local minimum at this cell, to |grad E| < gtol: Newton steps on the exact Hessian (from
+        a minimum strained a little they stay in its basin, where L-BFGS's long trial steps may jump
+        out), and where they do not get there, L-BFGS and Newton again (the landscape of a wide
+        colour kernel is too flat for L-BFGS alone to reach a minimum). Returns X, E, |grad E|;
+        asserts |grad E| < gtol if required."""
         for _ in range(rounds):
-            X, E, done = self.newton(X, cell)
-            if done:
-                return X, E
+            X, E, residual = self.newton(X, cell, gtol)
+            if residual < gtol:
+                break
             X = self.lbfgs(X, cell)
-        raise AssertionError(f"no minimum in {rounds} rounds of Newton and L-BFGS")
+        assert residual < gtol or not required, f"no minimum in {rounds} rounds of Newton and L-BFGS: |grad E| {residual:.2e} J/m"
+        return X, E, residual
 
     def relax_volume(self, X, cell):
         """A local minimum over the positions and an isotropic scaling of the cell (L-BFGS, the
@@ -511,19 +514,19 @@ class Box:
                        options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
         f = math.exp(res.x[-1])
         assert SCALE_RANGE[0] < f < SCALE_RANGE[1], f"the volume of least energy is out of range: scale {f}"
-        X, E = self.relax(res.x[:-1].reshape(-1, 3) * D0 * f, cell * f)
+        X, E, _ = self.relax(res.x[:-1].reshape(-1, 3) * D0 * f, cell * f)
         return X, cell * f, E
 
-    def newton(self, X, cell, steps: int = 60):
+    def newton(self, X, cell, gtol: float, steps: int = 60):
         """Newton steps on the exact Hessian (the three translations pinned by a penalty on the
         centroid), with a backtracking line search and no particle moved more than 0.1 d0 in a step;
         where the Hessian is not positive definite, the step of its eigenvectors' absolute
-        eigenvalues (saddle-free Newton). Returns X, E and whether |grad E| < RELAX_GTOL."""
+        eigenvalues (saddle-free Newton), until |grad E| < gtol. Returns X, E, |grad E|."""
         n = len(X)
         pin = np.kron(np.ones((n, n)), np.eye(3)) / n**2  # d2/dx2 of |centroid displacement|^2 / 2
         e, g = self.energy(X, cell, grad=True)
         for _ in range(steps):
-            if np.linalg.norm(g) < RELAX_GTOL:
+            if np.linalg.norm(g) < gtol:
                 break
             hess = self.hessian(X, cell)
             hess += (1e-3 * np.abs(np.diag(hess)).mean() * n) * pin
@@ -542,7 +545,7 @@ class Box:
             else:
                 break  # no decrease along the step: at the round-off of the energy
             X, e, g = X + scale * step, e_new, g_new
-        return X, float(e), bool(np.linalg.norm(g) < RELAX_GTOL)
+        return X, float(e), float(np.linalg.norm(g))
 
 
 def simple_shear(t: float) -> np.ndarray:
@@ -575,7 +578,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     box = Box(liq, n)
     rng = np.random.default_rng(seed)
     L = n_side * D0
-    X = box.lbfgs(rng.uniform(0, L, (n, 3)), np.eye(3) * L)
+    X = box.lbfgs(rng.uniform(0, L, (n, 3)), np.eye(3) * L, evaluations=5000)  # out of the overlaps first
     X, cell, E0 = box.relax_volume(X, np.eye(3) * L)
     sc = cell[0, 0] / L
     V = float(np.linalg.det(cell))
@@ -604,8 +607,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     g_relaxed = float(born.sum() - nonaffine)
     finite = []
     for st in (2e-3, -2e-3):
-        Y, e = box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell)
-        finite.append(e)
+        finite.append(box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell)[1])
     g_finite = (finite[0] + finite[1] - 2 * E0) / (2e-3) ** 2 / V
     # within 2% unless the strain of 2e-3 already rearranges the packing (reported, not asserted)
     finite_agrees = bool(abs(g_finite - g_relaxed) < 0.02 * abs(g_relaxed))
@@ -615,9 +617,12 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
         Fp, Fm = simple_shear(d), simple_shear(-d)
         return (box.energy(Y @ Fp.T, Fp @ c_now) - box.energy(Y @ Fm.T, Fm @ c_now)) / (2 * d) / V
 
-    curve, Y = [[0.0, float(stress(X, cell))]], X.copy()
+    curve, Y, unrelaxed = [[0.0, float(stress(X, cell))]], X.copy(), []
     for k in range(1, strain_steps + 1):
-        Y, _ = box.relax(Y @ simple_shear(d_gamma).T, simple_shear(k * d_gamma) @ cell)
+        Y, _, residual = box.relax(Y @ simple_shear(d_gamma).T, simple_shear(k * d_gamma) @ cell, STRESS_GTOL,
+                                   rounds=2, required=False)
+        if residual >= STRESS_GTOL:  # a step whose relaxation found no minimum: its stress is kept, and reported
+            unrelaxed.append([k * d_gamma, residual])
         curve.append([k * d_gamma, float(stress(Y, simple_shear(k * d_gamma) @ cell))])
     taus = np.array(curve)
     drop = next((k for k in range(1, len(taus)) if taus[k, 1] < taus[k - 1, 1] - 5.0), len(taus) - 1)
@@ -631,7 +636,8 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
             "first_yield_stress_Pa": float(taus[drop - 1, 1] - taus[0, 1]),
             "first_yield_strain": float(taus[drop - 1, 0]),
             "mean_flow_stress_Pa": float(taus[len(taus) // 2:, 1].mean() - taus[0, 1]),
-            "stress_curve [gamma, tau]": curve, "q4_q6": bond_order(X, cell)}
+            "stress_curve [gamma, tau]": curve, "stress curve unrelaxed [gamma, |grad E|]": unrelaxed,
+            "q4_q6": bond_order(X, cell)}
 
 
 def box_density(box: Box, X, cell):
