@@ -111,13 +111,17 @@ def d2w_q(q):
     return np.where(q <= 0.5, 36 * q - 12, np.where(q < 1.0, 12 * (1 - q), 0.0))
 
 
-def dpsi_table(q):
-    """d psi/dq from the shipped DPSI table (the fitted polynomial that meniscus.surface_kernel resamples)."""
+def _dpsi_piece(q):
+    """q as float64, and for each q its DPSI piece's coefficients and local variable t = 4q - piece."""
     q = np.asarray(q, dtype=np.float64)
     x = np.clip(q, 0.0, 1.0) * 4.0
     k = np.minimum(x.astype(int), 3)
-    t = x - k
-    c = np.asarray(DPSI)[k]
+    return q, x - k, np.asarray(DPSI)[k]
+
+
+def dpsi_table(q):
+    """d psi/dq from the shipped DPSI table (the fitted polynomial that meniscus.surface_kernel resamples)."""
+    q, t, c = _dpsi_piece(q)
     out = np.zeros_like(q)
     for m in range(c.shape[-1] - 1, -1, -1):
         out = out * t + c[..., m]
@@ -126,11 +130,7 @@ def dpsi_table(q):
 
 def d2psi_table(q):
     """d2 psi/dq2: the derivative of the DPSI polynomial (t = 4q - piece)."""
-    q = np.asarray(q, dtype=np.float64)
-    x = np.clip(q, 0.0, 1.0) * 4.0
-    k = np.minimum(x.astype(int), 3)
-    t = x - k
-    c = np.asarray(DPSI)[k]
+    q, t, c = _dpsi_piece(q)
     out = np.zeros_like(q)
     for m in range(c.shape[-1] - 1, 0, -1):
         out = out * t + m * c[..., m]
