@@ -34,8 +34,9 @@ What is computed (numpy, float64, one thread):
    relaxed to a local minimum over the positions and the volume (L-BFGS, then Newton steps on the
    exact Hessian), with G from the Born (affine) term minus the non-affine relaxation
    (G = (1/V)[d2E/dgamma2 - Xi . H^+ Xi], H the Hessian), again from the relaxed energies at
-   strains of +-2e-3 (which differ where so small a strain already rearranges the packing), and its
-   stress under a growing quasi-static shear (a yield stress); a box whose relaxation crystallises
+   strains of +-FINITE_STRAINS (which differ where so small a strain already rearranges the
+   packing), and its stress under a growing quasi-static shear (a yield stress: the first drop by a
+   tenth of the curve's range); a box whose relaxation crystallises
    (q6 > 0.48, BCC-like) is reported but left out of the mean and spread. Also the unrelaxed affine
    G of a jittered simple cubic lattice (colour support h/2).
 4. The capillary stresses sigma/R and 2 sigma/R, the elastocapillary numbers G R / sigma for the
@@ -85,6 +86,8 @@ DISORDERED_SUPPORTS = (0.625, COLOUR_SUPPORT)  # the old default and the default
 MAX_SHEAR = 0.2  # the largest strain the disordered boxes are sheared to
 SCALE_RANGE = (0.96, 1.04)  # the disordered boxes' isotropic scaling from spacing d0, searched within
 RELAX_GTOL = 1e-9  # J/m: a relaxed box's |grad E| (a particle's capillary force is of order sigma d0, 2e-2)
+PRESSURE_TOL = 0.5  # Pa: a relaxed box's residual pressure
+FINITE_STRAINS = (1e-4, 2e-3)  # the relaxed modulus again from energies at +- these strains
 STRESS_GTOL = 1e-7  # J/m: the same along the stress curve (a stress error of order 1e-5 Pa)
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
 V0 = D0**3
@@ -504,7 +507,8 @@ class Box:
 
     def relax_volume(self, X, cell):
         """A local minimum over the positions and an isotropic scaling of the cell (L-BFGS, the
-        scaling's derivative the virial), then at that cell by relax. Returns X, cell, E."""
+        scaling's derivative the virial), then at that cell by relax, and the scaling corrected to
+        a residual pressure below PRESSURE_TOL. Returns X, cell, E."""
         def fun(v):
             f = math.exp(v[-1])
             e, g, w = self.energy(v[:-1].reshape(-1, 3) * D0 * f, cell * f, grad=True, virial=True)
@@ -512,10 +516,29 @@ class Box:
         bounds = [(None, None)] * X.size + [(math.log(SCALE_RANGE[0]), math.log(SCALE_RANGE[1]))]
         res = minimize(fun, np.append(X.ravel() / D0, 0.0), jac=True, method="L-BFGS-B", bounds=bounds,
                        options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
-        f = math.exp(res.x[-1])
+        s = float(res.x[-1])
+        X, E, _ = self.relax(res.x[:-1].reshape(-1, 3) * D0 * math.exp(s), cell * math.exp(s))
+        # L-BFGS leaves the volume near, not at, the least energy: secant steps in ln(scale) on the
+        # relaxed pressure, from the affine dP/d ln(scale)
+        p = self.pressure(X, cell * math.exp(s))
+        eps = 1e-6
+        slope = (self.pressure(X * math.exp(eps), cell * math.exp(s + eps))
+                 - self.pressure(X * math.exp(-eps), cell * math.exp(s - eps))) / (2 * eps)
+        for _ in range(8):
+            if abs(p) < PRESSURE_TOL:
+                break
+            ds = -p / slope
+            Y, E_new, _ = self.relax(X * math.exp(ds), cell * math.exp(s + ds))
+            p_new = self.pressure(Y, cell * math.exp(s + ds))
+            slope = (p_new - p) / ds if p_new != p else slope
+            X, E, p, s = Y, E_new, p_new, s + ds
+        f = math.exp(s)
         assert SCALE_RANGE[0] < f < SCALE_RANGE[1], f"the volume of least energy is out of range: scale {f}"
-        X, E, _ = self.relax(res.x[:-1].reshape(-1, 3) * D0 * f, cell * f)
         return X, cell * f, E
+
+    def pressure(self, X, cell) -> float:
+        """-dE/dV at fixed fractional positions (Pa)."""
+        return -self.energy(X, cell, grad=True, virial=True)[2] / (3 * abs(np.linalg.det(cell)))
 
     def newton(self, X, cell, gtol: float, steps: int = 60):
         """Newton steps on the exact Hessian (the three translations pinned by a penalty on the
@@ -570,7 +593,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     """Random positions in a periodic cube (box_side particles per side unless given), relaxed to a
     local minimum over the positions and the volume (Box.relax_volume); the Born and relaxed shear
     moduli (the exact Hessian, checked against central differences of the gradient); the relaxed
-    modulus again from energies at +-2e-3; the stress under a quasi-static simple shear up to
+    modulus again from energies at +-FINITE_STRAINS; the stress under a quasi-static simple shear up to
     MAX_SHEAR in steps of d_gamma."""
     n_side = n_side or box_side(liq)
     strain_steps = round(MAX_SHEAR / d_gamma)
@@ -582,7 +605,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     X, cell, E0 = box.relax_volume(X, np.eye(3) * L)
     sc = cell[0, 0] / L
     V = float(np.linalg.det(cell))
-    pressure = -box.energy(X, cell, grad=True, virial=True)[2] / (3 * V)  # what the polish at a fixed cell leaves
+    pressure = box.pressure(X, cell)  # what the volume's relaxation leaves
     born_parts = {}
     for st in (1e-3, 1e-4, 1e-5):
         born_parts[st] = (box.energy(X @ simple_shear(st).T, simple_shear(st) @ cell, parts=True)
@@ -605,12 +628,12 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
     c = U.T @ xi
     nonaffine = float((c[keep] ** 2 / ev[keep]).sum() / V)
     g_relaxed = float(born.sum() - nonaffine)
-    finite = []
-    for st in (2e-3, -2e-3):
-        finite.append(box.relax(X @ simple_shear(st).T, simple_shear(st) @ cell)[1])
-    g_finite = (finite[0] + finite[1] - 2 * E0) / (2e-3) ** 2 / V
-    # within 2% unless the strain of 2e-3 already rearranges the packing (reported, not asserted)
-    finite_agrees = bool(abs(g_finite - g_relaxed) < 0.02 * abs(g_relaxed))
+    g_finite = {}
+    for st in FINITE_STRAINS:
+        plus, minus = (box.relax(X @ simple_shear(t).T, simple_shear(t) @ cell)[1] for t in (st, -st))
+        g_finite[st] = float((plus + minus - 2 * E0) / st**2 / V)
+    # the smallest strain's within 2% unless even it rearranges the packing (reported, not asserted)
+    finite_agrees = bool(abs(g_finite[FINITE_STRAINS[0]] - g_relaxed) < 0.02 * abs(g_relaxed))
 
     def stress(Y, c_now):
         d = 1e-6
@@ -625,15 +648,17 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
             unrelaxed.append([k * d_gamma, residual])
         curve.append([k * d_gamma, float(stress(Y, simple_shear(k * d_gamma) @ cell))])
     taus = np.array(curve)
-    drop = next((k for k in range(1, len(taus)) if taus[k, 1] < taus[k - 1, 1] - 5.0), len(taus) - 1)
+    threshold = 0.1 * np.abs(taus[:, 1] - taus[0, 1]).max()  # a yield: a drop by a tenth of the curve's range
+    drop = next((k for k in range(1, len(taus)) if taus[k, 1] < taus[k - 1, 1] - threshold), len(taus) - 1)
     return {"colour_support": liq.colour_support, "seed": seed, "particles": n, "a/d0": float(L * sc / n_side / D0),
             "rho_mean/rho0": float(box_density(box, X, cell).mean() / RHO0),
             "energy_per_particle_J": float(E0 / n), "residual_pressure_Pa": float(pressure),
             "born_G_density": float(born[0]), "born_G_cohesion": float(born[1]),
             "born_G_convergence [step, density, cohesion]": [[k, float(v[0]), float(v[1])] for k, v in born_parts.items()],
-            "nonaffine_Pa": nonaffine, "G_relaxed": g_relaxed, "G_relaxed_finite_strain": float(g_finite), "finite_strain_agrees": finite_agrees,
+            "nonaffine_Pa": nonaffine, "G_relaxed": g_relaxed, "G_relaxed_finite_strain [strain, G]": list(g_finite.items()),
+            "finite_strain_agrees": finite_agrees,
             "lowest_hessian_eigenvalues": [float(v) for v in ev[:5]],
-            "first_yield_stress_Pa": float(taus[drop - 1, 1] - taus[0, 1]),
+            "first_yield_stress_Pa": float(taus[drop - 1, 1] - taus[0, 1]), "yield_drop_threshold_Pa": float(threshold),
             "first_yield_strain": float(taus[drop - 1, 0]),
             "mean_flow_stress_Pa": float(taus[len(taus) // 2:, 1].mean() - taus[0, 1]),
             "stress_curve [gamma, tau]": curve, "stress curve unrelaxed [gamma, |grad E|]": unrelaxed,
@@ -920,7 +945,7 @@ def report(out: dict) -> None:
     large = [out["disordered large"]] if "disordered large" in out else []
     for d in [d for packings in out["disordered"].values() for d in packings] + large:
         print({k: v for k, v in d.items() if k != "stress_curve [gamma, tau]"})
-        print("  stress curve:", " ".join(f"{g:.3f}:{t:.1f}" for g, t in d["stress_curve [gamma, tau]"]))
+        print("  stress curve:", " ".join(f"{g:.3f}:{t:.2f}" for g, t in d["stress_curve [gamma, tau]"]))
     print("\ndisordered, the packings that did not crystallise (mean, std over seeds):")
     for beta, summary in out["disordered summary"].items():
         print(f"  support {beta} h:", summary)
