@@ -122,6 +122,11 @@ def spline_w_numpy(q: np.ndarray) -> np.ndarray:
     return np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
 
 
+def spline_dw_numpy(q: np.ndarray) -> np.ndarray:
+    """dw/dq of `spline_w_numpy`."""
+    return np.where(q <= 0.5, 18 * q**2 - 12 * q, np.where(q < 1.0, -6 * (1 - q) ** 2, 0.0))
+
+
 def lattice_correction(spacing: float, h: float) -> float:
     """Factor that makes a perfect cubic lattice at `spacing` sum to exactly 1/spacing^3.
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import warp as wp
 
-from meniscus.kernels import dw_of_q, eta_of_q, g_of_q, kernel_dw, kernel_w, lattice_correction, pf_of_q, wt_of_q
+from meniscus.kernels import (dw_of_q, eta_of_q, g_of_q, kernel_dw, kernel_w, lattice_correction, pf_of_q, spline_dw_numpy,
+                              spline_w_numpy, wt_of_q)
 from tests.helpers import H, quad_w, spline_w
 
 QS = np.linspace(0.0, 1.0, 41)
@@ -44,6 +45,13 @@ def test_w_matches_reference_and_derivative(table):
     fd = (spline_w(QS * H + eps) - spline_w(QS * H - eps)) / (2 * eps)
     inner = (QS > 0.01) & (QS < 0.99)
     assert np.allclose(table[inner, 1], fd[inner], rtol=2e-4, atol=1e-2 * np.abs(fd).max() * 1e-3)
+
+
+def test_numpy_spline_and_its_derivative_match_the_device_kernel(table):
+    """The host's w(q) and dw/dq (studies, lattice sums) against Warp's kernel_w and kernel_dw."""
+    norm = 8.0 / (np.pi * H**3)
+    assert np.allclose(norm * spline_w_numpy(QS), table[:, 0], rtol=1e-5, atol=1e-3)
+    assert np.allclose(norm / H * spline_dw_numpy(QS), table[:, 1], rtol=1e-4, atol=1e-6 * np.abs(table[:, 1]).max())
 
 
 def test_g_is_minus_tail_integral_and_four_pi_g0(table):

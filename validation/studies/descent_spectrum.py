@@ -9,11 +9,18 @@ residual). This study runs a scene for STEPS steps and at the end of the last on
   particles far enough apart not to feel one another) against D, which is their trace-like bound;
 - the extreme eigenvalues of D^-1/2 H D^-1/2 (Lanczos, scipy's eigsh, on Hessian-vector products
   from central differences of the gradient), and kappa = largest / smallest positive;
-- how compressive the lowest modes are: |J v| / |J u|, J the Jacobian of the fluid's density sums,
-  v the mode and u a random field of the same norm (small: the mode moves the particles without
-  changing their densities, so only the inertia term resists it).
+- how compressive the lowest modes are: |J v| / |J u|, J the Jacobian of the densities (the fluid's
+  pairs within h and the solid's -rho0 N), v the mode and u a random field of the same norm (small:
+  the mode moves the particles without changing their densities, so only the inertia term resists
+  it);
+- with --woodbury, the same spectrum preconditioned instead by the inverse of the bulk term's
+  Gauss-Newton Hessian M + J^T K J (M = m/dt^2, K = V0 f''), written by Woodbury's identity as
+  M^-1 - M^-1 A^T S^-1 A M^-1 with A = K^1/2 J and the pressure-like S = I + A M^-1 A^T (n x n):
+  with S^-1 exact (sparse LU), and with S replaced by its absolute row sums, the cheapest choice
+  that keeps the preconditioner positive definite (a diagonal above S in the Loewner order has an
+  inverse below S^-1). It says what a pressure-type preconditioner could gain.
 
-Run: python -m validation.studies.descent_spectrum [SCENE [STEPS [KEY=VALUE ...]]]
+Run: python -m validation.studies.descent_spectrum [--woodbury] [SCENE [STEPS [KEY=VALUE ...]]]
 (a built-in scene or a scene file, default droplet; 100 steps; --set style overrides).
 With PYTHONPATH set to another checkout it measures that tree's model (the API used here is the
 Simulation's, its solver's objective and minimiser). Prints one JSON document. A minute or two.
@@ -29,13 +36,51 @@ import numpy as np
 FD_STEP = 1e-3  # the finite-difference step, in units of d0 per particle (RMS)
 
 
+def density_jacobian(x: np.ndarray, h: float, mass: float, rho0: float, normal_integral: np.ndarray):
+    """J = d rho_i / d x_k (n x 3n, scipy sparse): the fluid's pairs within h and the solid's share,
+    whose gradient is -rho0 N_i (meniscus.boundary)."""
+    import scipy.sparse as sp
+    from scipy.spatial import cKDTree
+
+    from meniscus.kernels import SIGMA, spline_dw_numpy
+
+    n = len(x)
+    pairs = cKDTree(x).query_pairs(h, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = x[i] - x[j]
+    r = np.linalg.norm(d, axis=1)
+    grad_w = (SIGMA / h**4 * spline_dw_numpy(r / h) / r)[:, None] * d  # grad_i W(x_i - x_j)
+    own = np.zeros((n, 3))
+    np.add.at(own, i, mass * grad_w)
+    np.add.at(own, j, -mass * grad_w)
+    own -= rho0 * normal_integral
+    rows, cols, vals = [], [], []
+    for k in range(3):
+        rows += [i, j, np.arange(n)]
+        cols += [3 * j + k, 3 * i + k, 3 * np.arange(n) + k]
+        vals += [-mass * grad_w[:, k], mass * grad_w[:, k], own[:, k]]
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, 3 * n))
+
+
+def extremes(apply, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The largest and smallest real parts of the eigenvalues of the operator `apply` (ARPACK)."""
+    from scipy.sparse.linalg import LinearOperator, eigs
+
+    op = LinearOperator((size, size), matvec=apply, dtype=np.float64)
+    hi = eigs(op, k=3, which="LR", tol=1e-3, maxiter=400, return_eigenvectors=False).real
+    lo = eigs(op, k=4, which="SR", tol=1e-3, maxiter=800, return_eigenvectors=False).real
+    return np.sort(hi), np.sort(lo)
+
+
 def main(argv: list[str]) -> dict:
-    from scipy.sparse.linalg import LinearOperator, eigsh
+    from scipy.sparse.linalg import LinearOperator, eigsh, splu
     from scipy.spatial import cKDTree
 
     from meniscus.scene import Scene, find_scene
     from meniscus.simulation import Simulation
 
+    woodbury = "--woodbury" in argv
+    argv = [a for a in argv if a != "--woodbury"]
     scene_name = argv[0] if argv else "droplet"
     steps = int(argv[1]) if len(argv) > 1 else 100
     scene = Scene.load(find_scene(scene_name), ["simulation.graph=off", "simulation.threads=1", *argv[2:]])
@@ -104,7 +149,7 @@ def main(argv: list[str]) -> dict:
         u = random_field * np.linalg.norm(v) / np.linalg.norm(random_field)
         compressive.append(density_change(v) / density_change(u))
     iterations = sim.descent_report()
-    return {
+    out = {
         "scene": scene_name, "steps": steps, "particles": n,
         "descent iterations per step (mean over the run)": round(iterations["mean_iterations"], 2),
         "inertia m/dt^2": params.inertia_weight,
@@ -119,6 +164,31 @@ def main(argv: list[str]) -> dict:
         "kappa (largest / smallest positive)": float(largest[-1] / positive[0]) if len(positive) else None,
         "lowest modes' |J v| / |J u| (u random)": [round(c, 4) for c in compressive],
     }
+    if woodbury:
+        import scipy.sparse as sp
+
+        jac = density_jacobian(x0, params.h, params.mass, params.rho0,
+                               objective.fields.normal_integral.numpy()[:n].astype(np.float64))
+        sim_rho = []
+        for sign in (1, -1):  # J against the solver's own density change
+            gradient(x0 + sign * 1e-4 * d0 * random_field)
+            sim_rho.append(objective.fields.rho.numpy()[:n].astype(np.float64))
+        gradient(x0)
+        change = 0.5 * (sim_rho[0] - sim_rho[1])
+        out["J against the solver's densities (relative error)"] = float(
+            np.linalg.norm(change - jac @ (1e-4 * d0 * random_field).ravel()) / np.linalg.norm(change))
+        inertia = params.inertia_weight
+        a = sp.diags(np.sqrt(np.maximum(params.volume * objective.fields.fpp.numpy()[:n].astype(np.float64), 0.0))) @ jac
+        s_matrix = (sp.identity(n) + (a @ a.T) / inertia).tocsc()
+        inner = {"S exact": splu(s_matrix).solve,
+                 "S by its absolute row sums": lambda y, rows=np.asarray(abs(s_matrix).sum(axis=1)).ravel(): y / rows}
+        for name, solve in inner.items():
+            def apply(v, solve=solve):
+                g = hessian_times(v.reshape(n, 3)).ravel() / inertia
+                return g - a.T @ solve(a @ g) / inertia
+            hi, lo = extremes(apply, 3 * n)
+            out[f"Woodbury, {name}: largest, smallest"] = [[float(v) for v in hi], [float(v) for v in lo]]
+    return out
 
 
 if __name__ == "__main__":
