@@ -50,6 +50,9 @@ What is computed (numpy, float64, one thread):
 Run: python -m validation.studies.shear_rigidity   (prints the tables; --json for all numbers,
 --quick for one disordered packing per colour support instead of four, --large to add one at the
 default colour support with two more particles per side)
+     python -m validation.studies.shear_rigidity --box SUPPORT SEED   (one disordered packing at
+colour support SUPPORT (in h) from random positions of seed SEED, as JSON: about half an hour on
+one core at 0.75 h)
 """
 
 from __future__ import annotations
@@ -830,8 +833,22 @@ def summarise(packings: list[dict]) -> dict:
     return out
 
 
+def one_box(support: float, seed: int) -> dict:
+    """The disordered packing of `seed` at colour support `support` (h), printed as JSON, with
+    G R / sigma at the droplet's radius and at 20 d0."""
+    box = disordered_packing(seed, liquid(support))
+    r_drop = (3 * DROPLET_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
+    box["G R / sigma (droplet, 20 d0)"] = [box["G_relaxed"] * r / SIGMA for r in (r_drop, 20 * D0)]
+    box["first yield stress / (sigma / R_droplet)"] = box["first_yield_stress_Pa"] * r_drop / SIGMA
+    print(json.dumps(box, indent=1, default=float))
+    return box
+
+
 def main(argv: list[str] | None = None) -> dict:
     argv = sys.argv[1:] if argv is None else argv
+    if "--box" in argv:
+        k = argv.index("--box")
+        return one_box(float(argv[k + 1]), int(argv[k + 2]))
     out: dict = {"psi_check": check_psi_table(), "sphere_mode_check": check_sphere_modes()}
     half = liquid(0.5)
     assert abs(sigma_per_kappa_for(half.psi) - sigma_per_kappa(D0, RATIO, RHO0)) < 1e-9 * sigma_per_kappa(D0, RATIO, RHO0)
