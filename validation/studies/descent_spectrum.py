@@ -23,7 +23,8 @@ residual). This study runs a scene for STEPS steps and at the end of the last on
 Run: python -m validation.studies.descent_spectrum [--woodbury] [SCENE [STEPS [KEY=VALUE ...]]]
 (a built-in scene or a scene file, default droplet; 100 steps; --set style overrides).
 With PYTHONPATH set to another checkout it measures that tree's model (the API used here is the
-Simulation's, its solver's objective and minimiser). Prints one JSON document. A minute or two.
+Simulation's, its solver's objective and minimiser). Prints one JSON document: a minute or two for
+the droplet, four with --woodbury, on a 2-core machine.
 """
 
 from __future__ import annotations
