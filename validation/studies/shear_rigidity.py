@@ -72,7 +72,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq, minimize, minimize_scalar
 from scipy.special import spherical_jn
 
-from meniscus.kernels import lattice_correction
+from meniscus.kernels import lattice_correction, spline_dw_numpy, spline_w_numpy
 from meniscus.objective.bulk import HELD, expansion_stiffness
 from meniscus.scene import COLOUR_SUPPORT, WIDEST_COLOUR_SUPPORT, Scene
 from meniscus.surface_tables import DPSI
@@ -102,17 +102,8 @@ CUBE_PARTICLES = 1728
 
 # --- kernels ---------------------------------------------------------------------------------
 
-def w_q(q):
-    q = np.asarray(q, dtype=np.float64)
-    return np.where(q <= 0.5, 6 * q**3 - 6 * q**2 + 1, np.where(q < 1.0, 2 * (1 - q) ** 3, 0.0))
-
-
-def dw_q(q):
-    q = np.asarray(q, dtype=np.float64)
-    return np.where(q <= 0.5, 18 * q**2 - 12 * q, np.where(q < 1.0, -6 * (1 - q) ** 2, 0.0))
-
-
 def d2w_q(q):
+    """d2w/dq2 of meniscus.kernels.spline_w_numpy (only the exact Hessians here need it)."""
     q = np.asarray(q, dtype=np.float64)
     return np.where(q <= 0.5, 36 * q - 12, np.where(q < 1.0, 12 * (1 - q), 0.0))
 
@@ -153,9 +144,9 @@ def psi_convolution(q, colour_support: float) -> np.ndarray:
     8-point Gauss-Legendre rule per piece is exact."""
     hc = colour_support
     s3, s4, s5 = 8 / (np.pi * hc**3), 8 / (np.pi * hc**4), 8 / (np.pi * hc**5)
-    W = lambda r: s3 * w_q(r / hc)
-    Q = lambda r: r * s4 * dw_q(r / hc) + W(r)
-    dQ = lambda r: r * s5 * d2w_q(r / hc) + 2 * s4 * dw_q(r / hc)  # r Lap W
+    W = lambda r: s3 * spline_w_numpy(r / hc)
+    Q = lambda r: r * s4 * spline_dw_numpy(r / hc) + W(r)
+    dQ = lambda r: r * s5 * d2w_q(r / hc) + 2 * s4 * spline_dw_numpy(r / hc)  # r Lap W
     out = []
     for d in np.atleast_1d(np.asarray(q, dtype=np.float64)):
         if d >= 2 * hc:
@@ -325,13 +316,13 @@ class Lattice:
     def energy(self, F: np.ndarray, a: float) -> np.ndarray:
         """[density term, cohesion term] per particle (J) at spacing a and deformation F."""
         r = np.linalg.norm(self.offsets @ F.T, axis=1) * a
-        rho = MASS * 8 / (np.pi * H**3) * (1.0 + w_q(r / H).sum())
+        rho = MASS * 8 / (np.pi * H**3) * (1.0 + spline_w_numpy(r / H).sum())
         coh = self.weight * (self.psi.value(r / H).sum() + self.psi.value(np.zeros(1))[0]) / H**5
         return np.array([V0 * bulk_f(rho, self.mu), coh])
 
     def density(self, a: float) -> float:
         r = np.linalg.norm(self.offsets, axis=1) * a
-        return float(MASS * 8 / (np.pi * H**3) * (1.0 + w_q(r / H).sum()))
+        return float(MASS * 8 / (np.pi * H**3) * (1.0 + spline_w_numpy(r / H).sum()))
 
     def equilibrium(self, pressure: float = 0.0) -> float:
         """The spacing that minimises e + pressure * a^3 under isotropic scaling."""
@@ -436,7 +427,7 @@ class Box:
         """E (J); with grad, (E, dE/dX); with virial as well, dE/d ln(scale) under an isotropic scaling."""
         i, j, d, r = self.pairs(X, cell)
         q = r / H
-        wv = w_q(q)
+        wv = spline_w_numpy(q)
         rho = MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, self.n) + np.bincount(j, wv, self.n))
         eb = V0 * bulk_f(rho, self.mu).sum()
         ec = self.K * V0**2 * (self.psi.value(q).sum() + 0.5 * self.n * self.psi.value(np.zeros(1))[0]) / H**5
@@ -445,7 +436,7 @@ class Box:
         if not grad:
             return eb + ec
         fp = bulk_fp(rho, self.mu)
-        coef = V0 * (fp[i] + fp[j]) * MASS * 8 / (np.pi * H**4) * dw_q(q) + self.K * V0**2 * self.psi.slope(q) / H**6
+        coef = V0 * (fp[i] + fp[j]) * MASS * 8 / (np.pi * H**4) * spline_dw_numpy(q) + self.K * V0**2 * self.psi.slope(q) / H**6
         f = d * (coef / np.maximum(r, 1e-30))[:, None]
         g = np.zeros_like(X)
         for c in range(3):
@@ -461,11 +452,11 @@ class Box:
         i, j, d, r = self.pairs(X, cell)
         n, q, u = self.n, r / H, d / r[:, None]
         A = MASS * 8 / (np.pi * H**3)
-        wv = w_q(q)
+        wv = spline_w_numpy(q)
         rho = A * (1.0 + np.bincount(i, wv, n) + np.bincount(j, wv, n))
         fp, step = bulk_fp(rho, self.mu), 1e-7 * RHO0
         fpp = (bulk_fp(rho + step, self.mu) - bulk_fp(rho - step, self.mu)) / (2 * step)
-        a = A * dw_q(q) / H  # d rho_i / d r = d rho_j / d r for the pair
+        a = A * spline_dw_numpy(q) / H  # d rho_i / d r = d rho_j / d r for the pair
         slope = V0 * (fp[i] + fp[j]) * a + self.K * V0**2 * self.psi.slope(q) / H**6
         curv = V0 * (fp[i] + fp[j]) * A * d2w_q(q) / H**2 + self.K * V0**2 * self.psi.curvature(q) / H**7
         uu = u[:, :, None] * u[:, None, :]
@@ -491,7 +482,7 @@ class Box:
             e, g = self.energy(v.reshape(-1, 3) * D0, cell, grad=True)
             return e, g.ravel() * D0
         res = minimize(fun, X.ravel() / D0, jac=True, method="L-BFGS-B",
-                       options={"maxiter": evaluations, "maxfun": evaluations, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+                       options=lbfgs_options(evaluations))
         return res.x.reshape(-1, 3) * D0
 
     def relax(self, X, cell, gtol: float = RELAX_GTOL, rounds: int = 4, required: bool = True):
@@ -518,7 +509,7 @@ class Box:
             return e, np.append(g.ravel() * D0 * f, w)
         bounds = [(None, None)] * X.size + [(math.log(SCALE_RANGE[0]), math.log(SCALE_RANGE[1]))]
         res = minimize(fun, np.append(X.ravel() / D0, 0.0), jac=True, method="L-BFGS-B", bounds=bounds,
-                       options={"maxiter": 20000, "maxfun": 20000, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30})
+                       options=lbfgs_options(20000))
         s = float(res.x[-1])
         X, E, _ = self.relax(res.x[:-1].reshape(-1, 3) * D0 * math.exp(s), cell * math.exp(s))
         # L-BFGS leaves the volume near, not at, the least energy: secant steps in ln(scale) on the
@@ -572,6 +563,12 @@ class Box:
                 break  # no decrease along the step: at the round-off of the energy
             X, e, g = X + scale * step, e_new, g_new
         return X, float(e), float(np.linalg.norm(g))
+
+
+def lbfgs_options(evaluations: int) -> dict:
+    """scipy's L-BFGS-B options for the boxes: up to `evaluations` evaluations, stopped by them
+    rather than by its own tolerances (the relaxations' tolerances are checked here)."""
+    return {"maxiter": evaluations, "maxfun": evaluations, "gtol": 1e-12, "ftol": 1e-16, "maxcor": 30}
 
 
 def simple_shear(t: float) -> np.ndarray:
@@ -670,7 +667,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
 
 def box_density(box: Box, X, cell):
     i, j, _, r = box.pairs(X, cell)
-    wv = w_q(r / H)
+    wv = spline_w_numpy(r / H)
     return MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, box.n) + np.bincount(j, wv, box.n))
 
 
@@ -833,11 +830,16 @@ def summarise(packings: list[dict]) -> dict:
     return out
 
 
+def drop_radius(particles: int) -> float:
+    """The radius of a sphere of `particles` particle volumes V0 (m)."""
+    return (3 * particles * V0 / (4 * math.pi)) ** (1 / 3)
+
+
 def one_box(support: float, seed: int) -> dict:
     """The disordered packing of `seed` at colour support `support` (h), printed as JSON, with
     G R / sigma at the droplet's radius and at 20 d0."""
     box = disordered_packing(seed, liquid(support))
-    r_drop = (3 * DROPLET_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
+    r_drop = drop_radius(DROPLET_PARTICLES)
     box["G R / sigma (droplet, 20 d0)"] = [box["G_relaxed"] * r / SIGMA for r in (r_drop, 20 * D0)]
     box["first yield stress / (sigma / R_droplet)"] = box["first_yield_stress_Pa"] * r_drop / SIGMA
     print(json.dumps(box, indent=1, default=float))
@@ -853,8 +855,7 @@ def main(argv: list[str] | None = None) -> dict:
     half = liquid(0.5)
     assert abs(sigma_per_kappa_for(half.psi) - sigma_per_kappa(D0, RATIO, RHO0)) < 1e-9 * sigma_per_kappa(D0, RATIO, RHO0)
     sigma = SIGMA
-    r_drop = (3 * DROPLET_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
-    r_cube = (3 * CUBE_PARTICLES * V0 / (4 * math.pi)) ** (1 / 3)
+    r_drop, r_cube = drop_radius(DROPLET_PARTICLES), drop_radius(CUBE_PARTICLES)
     laplace = 2 * sigma / r_drop
     out["sigma_N_per_m"], out["R_droplet"], out["R_cube_ball"] = sigma, r_drop, r_cube
     out["cohesive sigma_c N/m"], out["mu_Pa"], out["HELD"] = half.cohesive_sigma, half.mu, HELD
