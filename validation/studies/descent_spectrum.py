@@ -103,8 +103,16 @@ def main(argv: list[str]) -> dict:
         objective.gradient(x_arr, minimizer.grad, minimizer.diag, minimizer.sums)
         return minimizer.grad.numpy()[:n].astype(np.float64), minimizer.diag.numpy()[:n].astype(np.float64)
 
+    def densities_at(x: np.ndarray) -> np.ndarray:
+        gradient(x)
+        return objective.fields.rho.numpy()[:n].astype(np.float64)
+
+    def fd_step(v: np.ndarray) -> float:
+        """The finite-difference step along the field v: FD_STEP d0 per particle, RMS."""
+        return FD_STEP * d0 / max(np.sqrt((v**2).sum(1).mean()), 1e-30)
+
     def hessian_times(v: np.ndarray) -> np.ndarray:
-        e = FD_STEP * d0 / max(np.sqrt((v**2).sum(1).mean()), 1e-30)
+        e = fd_step(v)
         return (gradient(x0 + e * v)[0] - gradient(x0 - e * v)[0]) / (2 * e)
 
     _, diag = gradient(x0)
@@ -137,9 +145,8 @@ def main(argv: list[str]) -> dict:
     def density_change(v: np.ndarray) -> float:
         """|J v|: the fluid density sums' change per unit of the displacement field v (one-sided
         differences are enough for a ratio)."""
-        e = FD_STEP * d0 / max(np.sqrt((v**2).sum(1).mean()), 1e-30)
-        gradient(x0 + e * v)
-        moved = objective.fields.rho.numpy()[:n].astype(np.float64)
+        e = fd_step(v)
+        moved = densities_at(x0 + e * v)
         gradient(x0)
         return float(np.linalg.norm(moved - rho) / e)
 
@@ -170,14 +177,11 @@ def main(argv: list[str]) -> dict:
 
         jac = density_jacobian(x0, params.h, params.mass, params.rho0,
                                objective.fields.normal_integral.numpy()[:n].astype(np.float64))
-        sim_rho = []
-        for sign in (1, -1):  # J against the solver's own density change
-            gradient(x0 + sign * 1e-4 * d0 * random_field)
-            sim_rho.append(objective.fields.rho.numpy()[:n].astype(np.float64))
+        probe = 1e-4 * d0 * random_field  # J against the solver's own density change
+        change = 0.5 * (densities_at(x0 + probe) - densities_at(x0 - probe))
         gradient(x0)
-        change = 0.5 * (sim_rho[0] - sim_rho[1])
         out["J against the solver's densities (relative error)"] = float(
-            np.linalg.norm(change - jac @ (1e-4 * d0 * random_field).ravel()) / np.linalg.norm(change))
+            np.linalg.norm(change - jac @ probe.ravel()) / np.linalg.norm(change))
         inertia = params.inertia_weight
         a = sp.diags(np.sqrt(np.maximum(params.volume * objective.fields.fpp.numpy()[:n].astype(np.float64), 0.0))) @ jac
         s_matrix = (sp.identity(n) + (a @ a.T) / inertia).tocsc()
