@@ -63,13 +63,18 @@ def density_jacobian(x: np.ndarray, h: float, mass: float, rho0: float, normal_i
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, 3 * n))
 
 
+def lanczos_start(size: int) -> np.ndarray:
+    """ARPACK's starting vector, seeded, so that a run repeats (its own is random)."""
+    return np.random.default_rng(2).normal(size=size)
+
+
 def extremes(apply, size: int) -> tuple[np.ndarray, np.ndarray]:
     """The largest and smallest real parts of the eigenvalues of the operator `apply` (ARPACK)."""
     from scipy.sparse.linalg import LinearOperator, eigs
 
     op = LinearOperator((size, size), matvec=apply, dtype=np.float64)
-    hi = eigs(op, k=3, which="LR", tol=1e-3, maxiter=400, return_eigenvectors=False).real
-    lo = eigs(op, k=4, which="SR", tol=1e-3, maxiter=800, return_eigenvectors=False).real
+    hi = eigs(op, k=3, which="LR", tol=1e-3, maxiter=400, v0=lanczos_start(size), return_eigenvectors=False).real
+    lo = eigs(op, k=4, which="SR", tol=1e-3, maxiter=800, v0=lanczos_start(size), return_eigenvectors=False).real
     return np.sort(hi), np.sort(lo)
 
 
@@ -136,8 +141,9 @@ def main(argv: list[str]) -> dict:
     scale = 1.0 / np.sqrt(diag)
     op = LinearOperator((3 * n, 3 * n), dtype=np.float64,
                         matvec=lambda v: (hessian_times(v.reshape(n, 3) * scale[:, None]) * scale[:, None]).ravel())
-    largest = np.sort(eigsh(op, k=4, which="LA", tol=1e-3, maxiter=400, return_eigenvectors=False))
-    smallest, modes = eigsh(op, k=6, which="SA", tol=1e-3, maxiter=800)
+    largest = np.sort(eigsh(op, k=4, which="LA", tol=1e-3, maxiter=400, v0=lanczos_start(3 * n),
+                            return_eigenvectors=False))
+    smallest, modes = eigsh(op, k=6, which="SA", tol=1e-3, maxiter=800, v0=lanczos_start(3 * n))
     order = np.argsort(smallest)
     smallest, modes = smallest[order], modes[:, order]
     positive = smallest[smallest > 0]
