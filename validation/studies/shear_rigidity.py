@@ -93,6 +93,7 @@ PRESSURE_TOL = 0.5  # Pa: a relaxed box's residual pressure
 FINITE_STRAINS = (1e-4, 2e-3)  # the relaxed modulus again from energies at +- these strains
 STRESS_GTOL = 1e-7  # J/m: the same along the stress curve (a stress error of order 1e-5 Pa)
 MASS = RHO0 * D0**3 * lattice_correction(D0, H)
+DENSITY_SCALE = MASS * 8 / (np.pi * H**3)  # m W(0): rho = DENSITY_SCALE (1 + sum_j w(q_ij))
 V0 = D0**3
 UNIT = RHO0 * D0**4 / REFERENCE_STEP**2  # K = kappa * UNIT
 MEASURED_PERIOD = 0.148  # s, validation/checks/rayleigh.py (VALIDATION.md)
@@ -316,13 +317,17 @@ class Lattice:
     def energy(self, F: np.ndarray, a: float) -> np.ndarray:
         """[density term, cohesion term] per particle (J) at spacing a and deformation F."""
         r = np.linalg.norm(self.offsets @ F.T, axis=1) * a
-        rho = MASS * 8 / (np.pi * H**3) * (1.0 + spline_w_numpy(r / H).sum())
+        rho = self._density_at(r)
         coh = self.weight * (self.psi.value(r / H).sum() + self.psi.value(np.zeros(1))[0]) / H**5
         return np.array([V0 * bulk_f(rho, self.mu), coh])
 
     def density(self, a: float) -> float:
-        r = np.linalg.norm(self.offsets, axis=1) * a
-        return float(MASS * 8 / (np.pi * H**3) * (1.0 + spline_w_numpy(r / H).sum()))
+        return float(self._density_at(np.linalg.norm(self.offsets, axis=1) * a))
+
+    @staticmethod
+    def _density_at(r: np.ndarray) -> float:
+        """rho of a lattice site whose neighbours are at distances r."""
+        return DENSITY_SCALE * (1.0 + spline_w_numpy(r / H).sum())
 
     def equilibrium(self, pressure: float = 0.0) -> float:
         """The spacing that minimises e + pressure * a^3 under isotropic scaling."""
@@ -423,12 +428,16 @@ class Box:
         k = r < self.cut
         return i[k], j[k], d[k], r[k]
 
+    def densities(self, i, j, wv):
+        """rho of every particle from its pairs' w(q) (self term included)."""
+        return DENSITY_SCALE * (1.0 + np.bincount(i, wv, self.n) + np.bincount(j, wv, self.n))
+
     def energy(self, X, cell, grad: bool = False, parts: bool = False, virial: bool = False):
         """E (J); with grad, (E, dE/dX); with virial as well, dE/d ln(scale) under an isotropic scaling."""
         i, j, d, r = self.pairs(X, cell)
         q = r / H
         wv = spline_w_numpy(q)
-        rho = MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, self.n) + np.bincount(j, wv, self.n))
+        rho = self.densities(i, j, wv)
         eb = V0 * bulk_f(rho, self.mu).sum()
         ec = self.K * V0**2 * (self.psi.value(q).sum() + 0.5 * self.n * self.psi.value(np.zeros(1))[0]) / H**5
         if parts:
@@ -451,9 +460,8 @@ class Box:
         of bulk_numpy's derivative)."""
         i, j, d, r = self.pairs(X, cell)
         n, q, u = self.n, r / H, d / r[:, None]
-        A = MASS * 8 / (np.pi * H**3)
-        wv = spline_w_numpy(q)
-        rho = A * (1.0 + np.bincount(i, wv, n) + np.bincount(j, wv, n))
+        A = DENSITY_SCALE
+        rho = self.densities(i, j, spline_w_numpy(q))
         fp, step = bulk_fp(rho, self.mu), 1e-7 * RHO0
         fpp = (bulk_fp(rho + step, self.mu) - bulk_fp(rho - step, self.mu)) / (2 * step)
         a = A * spline_dw_numpy(q) / H  # d rho_i / d r = d rho_j / d r for the pair
@@ -667,8 +675,7 @@ def disordered_packing(seed: int, liq: Liquid, n_side: int | None = None, d_gamm
 
 def box_density(box: Box, X, cell):
     i, j, _, r = box.pairs(X, cell)
-    wv = spline_w_numpy(r / H)
-    return MASS * 8 / (np.pi * H**3) * (1.0 + np.bincount(i, wv, box.n) + np.bincount(j, wv, box.n))
+    return box.densities(i, j, spline_w_numpy(r / H))
 
 
 def jittered_lattice(amplitude: float, seeds=(0, 1, 2), n_side: int = 6) -> dict:
