@@ -83,18 +83,25 @@ def sweep_drop() -> SessileDrop:
     return sessile_drop(Scene.load("droplet", sweep_settings()), 2196)
 
 
-def settled_angle(scene_path: str, settings: list[str], frames: int = 60) -> dict:
+def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=None) -> dict:
     """Run a drop on the plane at z = 0 for `frames` frames on one CPU thread and read its angle as
     `meniscus contact-angle` does: the spherical-cap fit over the last third of the frames (2
     atan(h/r) where the drop is too flat for a cap), and that reading as the true angle of a drop
     sagging at the scene's gravity (the reading itself where there is nothing to correct, or the drop
-    is too flat to)."""
+    is too flat to). `watch(sim, frame)`, if given, is called after every frame."""
     scene = Scene.load(scene_path, ['simulation.device="cpu"', "simulation.threads=1", *settings])
     sim = Simulation(scene)
-    sim.advance(frames - frames // 3)
+    if watch is None:
+        sim.advance(frames - frames // 3)
+    else:
+        for frame in range(1, frames - frames // 3 + 1):
+            sim.advance(1)
+            watch(sim, frame)
     caps, heights = [], []
-    for _ in range(frames // 3):
+    for k in range(frames // 3):
         sim.advance(1)
+        if watch is not None:
+            watch(sim, frames - frames // 3 + k + 1)
         est = drop_angle(sim.positions().astype(np.float64), 0.0, scene.spacing, scene.support)
         heights.append(est.height_degrees)
         if est.cap_degrees is not None:
