@@ -11,6 +11,7 @@ def test_the_patch_applies_to_the_package_as_it_is(tmp_path):
     root = patched_package(tmp_path)
     assert "offset[i]" in (root / "meniscus/objective/total.py").read_text()
     assert "self.offset" in (root / "meniscus/objective/evaluate.py").read_text()
+    assert "return 0.0" in (root / "meniscus/scene.py").read_text()  # the candidate's calibration
 
 
 def test_a_uniform_liquid_misses_half_its_kernel_at_the_surface_and_nothing_a_support_deep():

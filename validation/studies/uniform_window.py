@@ -9,10 +9,13 @@ has at the particle's place: the first moment of its neighbours, b_i = V0 sum_j 
 (V = m / rho0) gives its depth below a flat surface, and the half-space integral of W gives a uniform liquid's
 deficit D at that depth (`half_space_map`); the expansion side then acts on rho_fluid + rho0 D
 instead of rho_fluid. Here D is computed once per descent, from the positions it starts at (on the
-host: `install_offsets`), and held through the descent; a built-in version would take b's
-gradient too, and recalibrate sigma's split and the slab energies that `contact_angle` is mapped
-through (both still assume the expansion side as shipped, so the angles here are read against each
-other, not against the request).
+host: `install_offsets`), and held through the descent. The calibration follows the candidate: on
+a flat lattice surface (or a lattice on a flat solid) each layer's deficit is at or below a
+uniform liquid's there (the outer layer's 0.209 against 0.251), so the expansion side pays nothing,
+and sigma's split gives the bulk term no share (Scene._bulk_sigma) and the slabs that
+`contact_angle` is mapped through carry no expansion energy (InterfaceModel._bulk). With
+--uncalibrated the scene keeps the shipped split and slabs (the liquid's sigma is then 0.806 of
+the one asked for).
 
 The solver is changed on a copy of the package made for the run (PATCH: the density pass's energy
 kernel takes the offset), so the package itself has no switch for it. Each run prints the settled
@@ -20,9 +23,10 @@ angle as validation.common.settled_angle reads it and the layering measure of
 validation.studies.layering at the end; --shipped runs the same driver on the package as it is
 (both with captured steps off, as the host hook needs).
 
-Run: python -m validation.studies.uniform_window START ANGLE [--frames F] [--liquid scene|water] [--shipped]
-(START fall, touch or pancake, the starts check's settings; default 150 frames; one CPU thread,
-2-4 min at 2,196 particles). Prints one JSON line.
+Run: python -m validation.studies.uniform_window START ANGLE [--frames F] [--liquid scene|water] [--particles N] [--shipped | --uncalibrated]
+(START fall, touch or pancake, the starts check's settings; --particles N: the shipped liquid at N
+particles with validation.studies.drop_size's settings, its pancake eight layers thick; default 150
+frames; one CPU thread, 2-4 min at 2,196 particles, about 30 at 17,000). Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -40,6 +44,16 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 ROOT = Path(__file__).resolve().parents[2]
+CALIBRATION = {  # the candidate's calibration (the module docstring), as PATCH
+    "meniscus/scene.py": [
+        ("        return expansion_sigma(self.spacing, self.support, expansion_stiffness(cohesive_sigma, self.spacing), HELD)",
+         "        return 0.0"),
+    ],
+    "meniscus/young_dupre.py": [
+        ("        return bulk_numpy(rho, rho_fluid, self.rest_density, self.stiffness, self.expansion, self.held)",
+         "        return bulk_numpy(rho, rho_fluid, self.rest_density, self.stiffness, 0.0, self.held)"),
+    ],
+}
 PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly once
     "meniscus/objective/total.py": [
         ("    solid_far: wp.array(dtype=wp.int32),\n    chunks: int,\n    chunk: int,\n):\n    \"\"\"Density (fluid sum",
@@ -59,11 +73,11 @@ PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly o
 }
 
 
-def patched_package(dest: Path) -> Path:
-    """A copy of the package under `dest` with PATCH applied (the study fails loudly where the code
-    it patches has changed)."""
+def patched_package(dest: Path, calibrated: bool = True) -> Path:
+    """A copy of the package under `dest` with PATCH applied, and CALIBRATION unless not
+    `calibrated` (the study fails loudly where the code it patches has changed)."""
     shutil.copytree(ROOT / "meniscus", dest / "meniscus", ignore=shutil.ignore_patterns("__pycache__"))
-    for name, edits in PATCH.items():
+    for name, edits in [*PATCH.items(), *(CALIBRATION.items() if calibrated else [])]:
         path = dest / name
         text = path.read_text()
         for old, new in edits:
@@ -126,9 +140,14 @@ def child(args: argparse.Namespace) -> dict:
     import validation.checks.contact_angle_starts as starts
     from meniscus.scene import Scene
     from validation.common import settled_angle
+    from validation.studies import drop_size
     from validation.studies.layering import measure
 
-    settings = ['simulation.graph="off"', *starts.settings(args.liquid, args.start, args.angle)]
+    if args.particles is not None:
+        starts.PANCAKE_LAYERS = 8  # drop_size's pancake
+        settings = ['simulation.graph="off"', *drop_size.settings(args.angle, args.start, args.particles)]
+    else:
+        settings = ['simulation.graph="off"', *starts.settings(args.liquid, args.start, args.angle)]
     if not args.shipped:
         from meniscus.kernels import lattice_correction
 
@@ -139,7 +158,8 @@ def child(args: argparse.Namespace) -> dict:
     x = result.pop("positions").astype(np.float64)
     spacing = starts.LIQUIDS[args.liquid][0]
     layering = measure(x / spacing, 0.0)
-    return {"model": "shipped" if args.shipped else "candidate", "start": args.start, "asked": args.angle,
+    model = "shipped" if args.shipped else "candidate, uncalibrated" if args.uncalibrated else "candidate"
+    return {"model": model, "start": args.start, "asked": args.angle,
             "liquid": args.liquid, "frames": args.frames, **result, "layering": layering}
 
 
@@ -149,14 +169,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("angle", type=float)
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--liquid", choices=("scene", "water"), default="scene")
+    parser.add_argument("--particles", type=int, default=None,
+                        help="the shipped liquid at this many particles, validation.studies.drop_size's settings")
     parser.add_argument("--shipped", action="store_true", help="the package as it is, for comparison")
+    parser.add_argument("--uncalibrated", action="store_true", help="the candidate with the shipped calibration")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
         print(json.dumps(child(args)), flush=True)
         return
     with tempfile.TemporaryDirectory(prefix="meniscus-candidate-") as tmp:
-        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp))), str(ROOT)]
+        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp), not args.uncalibrated)), str(ROOT)]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(path + [os.environ.get("PYTHONPATH", "")])}
         cmd = [sys.executable, "-m", "validation.studies.uniform_window", "--child", *(argv if argv is not None else sys.argv[1:])]
         sys.exit(subprocess.run(cmd, env=env, cwd=tmp).returncode)
