@@ -9,13 +9,13 @@ has at the particle's place: the first moment of its neighbours, b_i = V0 sum_j 
 (V = m / rho0) gives its depth below a flat surface, and the half-space integral of W gives a uniform liquid's
 deficit D at that depth (`half_space_map`); the expansion side then acts on rho_fluid + rho0 D
 instead of rho_fluid. Here D is computed once per descent, from the positions it starts at (on the
-host: `install_offsets`), and held through the descent. The calibration follows the candidate: on
-a flat lattice surface (or a lattice on a flat solid) each layer's deficit is at or below a
-uniform liquid's there (the outer layer's 0.209 against 0.251), so the expansion side pays nothing,
-and sigma's split gives the bulk term no share (Scene._bulk_sigma) and the slabs that
-`contact_angle` is mapped through carry no expansion energy (InterfaceModel._bulk). With
---uncalibrated the scene keeps the shipped split and slabs (the liquid's sigma is then 0.806 of
-the one asked for).
+host: `install_offsets`), and held through the descent. The calibration follows the candidate (`calibrate`): on a
+flat lattice surface each layer's deficit is at or below a uniform liquid's there (the outer
+layer's 0.209 against 0.251), so sigma's split gives the bulk term no share (Scene._bulk_sigma),
+and `contact_angle` is mapped through slabs whose expansion side reads the same offsets
+(`candidate_interfaces`: each layer's D from its first moment, held through a relaxation and
+updated between relaxations until the layers stop moving). With --uncalibrated the scene keeps the
+shipped split and slabs (the liquid's sigma is then 0.806 of the one asked for).
 
 The solver is changed on a copy of the package made for the run (PATCH: the density pass's energy
 kernel takes the offset), so the package itself has no switch for it. Each run prints the settled
@@ -44,16 +44,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 ROOT = Path(__file__).resolve().parents[2]
-CALIBRATION = {  # the candidate's calibration (the module docstring), as PATCH
-    "meniscus/scene.py": [
-        ("        return expansion_sigma(self.spacing, self.support, expansion_stiffness(cohesive_sigma, self.spacing), HELD)",
-         "        return 0.0"),
-    ],
-    "meniscus/young_dupre.py": [
-        ("        return bulk_numpy(rho, rho_fluid, self.rest_density, self.stiffness, self.expansion, self.held)",
-         "        return bulk_numpy(rho, rho_fluid, self.rest_density, self.stiffness, 0.0, self.held)"),
-    ],
-}
 PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly once
     "meniscus/objective/total.py": [
         ("    solid_far: wp.array(dtype=wp.int32),\n    chunks: int,\n    chunk: int,\n):\n    \"\"\"Density (fluid sum",
@@ -73,11 +63,11 @@ PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly o
 }
 
 
-def patched_package(dest: Path, calibrated: bool = True) -> Path:
-    """A copy of the package under `dest` with PATCH applied, and CALIBRATION unless not
-    `calibrated` (the study fails loudly where the code it patches has changed)."""
+def patched_package(dest: Path) -> Path:
+    """A copy of the package under `dest` with PATCH applied (the study fails loudly where the code
+    it patches has changed)."""
     shutil.copytree(ROOT / "meniscus", dest / "meniscus", ignore=shutil.ignore_patterns("__pycache__"))
-    for name, edits in [*PATCH.items(), *(CALIBRATION.items() if calibrated else [])]:
+    for name, edits in PATCH.items():
         path = dest / name
         text = path.read_text()
         for old, new in edits:
@@ -135,6 +125,52 @@ def install_offsets(support: float, volume: float) -> None:
     Objective.start = start_with_offsets
 
 
+RELAXATIONS = 8  # rounds of a slab's relaxation with its offsets held, each from the last round's layers
+
+
+def candidate_interfaces(model):
+    """The InterfaceModel `model` with the candidate's expansion side: each layer's offset
+    D(|b_k| / h), b_k = V sum over the layers of (z_l - z_k) times the layer's sum of W, held
+    through each relaxation."""
+    import dataclasses
+
+    from meniscus.young_dupre import LAYERS, InterfaceModel, bulk_numpy
+
+    moment, deficit = half_space_map(model.support)
+
+    class CandidateInterfaces(InterfaceModel):
+        def offsets(self, z: np.ndarray) -> np.ndarray:
+            dz = z[None, :] - z[:, None]  # z_l - z_k
+            b = (self._mass / self.rest_density) * (dz * self._at("sum_w", dz)).sum(1)
+            return np.interp(np.abs(b) / self.support, moment, deficit)
+
+        def _bulk(self, rho, rho_fluid):
+            held = getattr(self, "_held_offsets", None)
+            shift = held if held is not None and len(held) == len(rho_fluid) else 0.0  # a lone particle: none
+            return bulk_numpy(rho, rho_fluid + self.rest_density * shift, self.rest_density, self.stiffness,
+                              self.expansion, self.held)
+
+        def _relaxed(self, solid, layers=LAYERS):
+            z = (np.arange(layers) + 0.5) * self.spacing
+            for _ in range(RELAXATIONS):
+                object.__setattr__(self, "_held_offsets", self.offsets(z))
+                z, e = InterfaceModel._relaxed(self, solid, layers)
+            return z, e
+
+    return CandidateInterfaces(**dataclasses.asdict(model))
+
+
+def calibrate() -> None:
+    """The candidate's calibration in this process: no bulk share of sigma, and contact angles
+    through `candidate_interfaces`."""
+    from meniscus.scene import Scene
+    from meniscus.young_dupre import shared
+
+    shipped = Scene.interfaces.fget
+    Scene._bulk_sigma = lambda self, cohesive_sigma: 0.0
+    Scene.interfaces = property(lambda self: shared(candidate_interfaces(shipped(self))))
+
+
 def child(args: argparse.Namespace) -> dict:
     """The run itself, in the process whose package is the patched copy (or the shipped one)."""
     import validation.checks.contact_angle_starts as starts
@@ -151,6 +187,8 @@ def child(args: argparse.Namespace) -> dict:
     if not args.shipped:
         from meniscus.kernels import lattice_correction
 
+        if not args.uncalibrated:
+            calibrate()
         scene = Scene.load(str(starts.SCENE), ['simulation.device="cpu"', *settings])
         # m / rho0: the weight that makes the kernel sum of a uniform liquid's interior exactly 1
         install_offsets(scene.support, scene.spacing**3 * lattice_correction(scene.spacing, scene.support))
@@ -179,7 +217,7 @@ def main(argv: list[str] | None = None) -> None:
         print(json.dumps(child(args)), flush=True)
         return
     with tempfile.TemporaryDirectory(prefix="meniscus-candidate-") as tmp:
-        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp), not args.uncalibrated)), str(ROOT)]
+        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp))), str(ROOT)]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(path + [os.environ.get("PYTHONPATH", "")])}
         cmd = [sys.executable, "-m", "validation.studies.uniform_window", "--child", *(argv if argv is not None else sys.argv[1:])]
         sys.exit(subprocess.run(cmd, env=env, cwd=tmp).returncode)
