@@ -48,3 +48,8 @@ def test_flat_layers_on_a_plate_read_as_wall_layering():
     uniform = measure(x, 0.0)["wall_contrast"]
     x[:, 2] = np.where(x[:, 2] < 4.0, np.floor(x[:, 2]) + 0.5, x[:, 2])  # the lowest 4 d0 in layers
     assert measure(x, 0.0)["wall_contrast"] > 2.0 > 4.0 * uniform
+
+
+def test_a_drop_off_the_plate_has_no_wall_layers():
+    x = ball(3000, 8.0, np.random.default_rng(4)) + np.array([0.0, 0.0, 12.0])
+    assert measure(x, 0.0)["wall_contrast"] is None

@@ -124,8 +124,11 @@ def measure(x: np.ndarray, plate: float | None, deficit: np.ndarray | None = Non
                                    for a, b in bands if (keep & (depth >= a) & (depth < b)).any()}
     if plate is not None:
         r = np.hypot(x[:, 0], x[:, 1])
-        base = np.percentile(r[x[:, 2] < plate + 1.0], 95)
-        out["wall_contrast"] = spread(x[r < 0.6 * base, 2] - plate, *WALL_HEIGHTS)[0]
+        on_plate = x[:, 2] < plate + 1.0
+        out["wall_contrast"] = None  # a drop off the plate (bounced, or broken up) has no wall layers
+        if on_plate.any():
+            base = np.percentile(r[on_plate], 95)
+            out["wall_contrast"] = spread(x[r < 0.6 * base, 2] - plate, *WALL_HEIGHTS)[0]
     return out
 
 
