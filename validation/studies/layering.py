@@ -55,12 +55,17 @@ def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
     return centre, float(np.sqrt(sol[3] + centre @ centre))
 
 
+def clear_of_plate(x: np.ndarray, plate: float | None) -> np.ndarray:
+    """The particles farther than CLEAR_OF_WALL above a plate at height `plate` (all: no plate)."""
+    return x[:, 2] > plate + CLEAR_OF_WALL if plate is not None else np.ones(len(x), bool)
+
+
 def surface_sphere(x: np.ndarray, above: float | None) -> tuple[np.ndarray, float]:
     """The drop's free surface as a sphere (positions in d0), leaving out the particles within
     CLEAR_OF_WALL of a plate at height `above` (None: no plate): fitted first through the sixth
     with the fewest neighbours within 1.6 d0, then again through the sixth farthest from that
     sphere's centre (the first choice can take some of the layer below)."""
-    free = x[:, 2] > above + CLEAR_OF_WALL if above is not None else np.ones(len(x), bool)
+    free = clear_of_plate(x, above)
     counts = np.array([len(n) for n in cKDTree(x).query_ball_point(x, 1.6)])
     centre, _ = fit_sphere(x[free & (counts <= np.percentile(counts[free], 15))])
     dist = np.linalg.norm(x - centre, axis=1)
@@ -105,23 +110,24 @@ def poisson_floor(count: int, centre: np.ndarray, radius: float, above: float | 
             p = p[p[:, 2] > above]
         pts.append(p)
     p = np.concatenate(pts)[:count]
-    keep = p[:, 2] > above + CLEAR_OF_WALL if above is not None else np.ones(count, bool)
-    return shell_contrast(p, centre, radius, keep)[0]
+    return shell_contrast(p, centre, radius, clear_of_plate(p, above))[0]
 
 
 def measure(x: np.ndarray, plate: float | None, deficit: np.ndarray | None = None) -> dict:
     """The layering figures of positions x (d0); `plate`: the plate's height (d0), None for a free
     drop; `deficit`: each particle's fluid density deficit, for its medians by depth."""
     centre, radius = surface_sphere(x, plate)
-    keep = x[:, 2] > plate + CLEAR_OF_WALL if plate is not None else np.ones(len(x), bool)
+    keep = clear_of_plate(x, plate)
     contrast, counts = shell_contrast(x, centre, radius, keep)
     out = {"surface_radius_d0": radius, "shell_contrast": contrast, "layer_spacing_d0": layer_spacing(counts),
            "floor": poisson_floor(int(keep.sum()), centre, radius, plate)}
     if deficit is not None:
         depth = radius - np.linalg.norm(x - centre, axis=1)
-        bands = [(-1.0, 0.5)] + [(a, a + 1.0) for a in (0.5, 1.5, 2.5, 3.5)]
-        out["deficit_by_depth"] = {f"{a:g}-{b:g}": float(np.median(deficit[keep & (depth >= a) & (depth < b)]))
-                                   for a, b in bands if (keep & (depth >= a) & (depth < b)).any()}
+        out["deficit_by_depth"] = {}
+        for a, b in [(-1.0, 0.5)] + [(a, a + 1.0) for a in (0.5, 1.5, 2.5, 3.5)]:
+            band = keep & (depth >= a) & (depth < b)
+            if band.any():
+                out["deficit_by_depth"][f"{a:g}-{b:g}"] = float(np.median(deficit[band]))
     if plate is not None:
         r = np.hypot(x[:, 0], x[:, 1])
         on_plate = x[:, 2] < plate + 1.0
@@ -132,15 +138,22 @@ def measure(x: np.ndarray, plate: float | None, deficit: np.ndarray | None = Non
     return out
 
 
+def kernel_pairs(x: np.ndarray, support: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every pair (i, j), i < j, within the support: their indices, x_j - x_i and the spline w(q) at
+    q = |x_j - x_i| / h, in float64 (the model's kernel is W = (8 / pi h^3) w(q))."""
+    pairs = cKDTree(x).query_pairs(support, output_type="ndarray")
+    d = x[pairs[:, 1]] - x[pairs[:, 0]]
+    return pairs, d, spline_w_numpy(np.linalg.norm(d, axis=1) / support)
+
+
 def fluid_deficits(x: np.ndarray, support: float, mass: float, rest_density: float) -> np.ndarray:
     """1 - rho_fluid / rho0 of every particle (positions in m): the model's kernel sum over the fluid
     (self term included, the lattice-corrected mass), here in float64."""
-    pairs = cKDTree(x).query_pairs(support, output_type="ndarray")
-    w = spline_w_numpy(np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1) / support)
+    pairs, _, w = kernel_pairs(x, support)
     sums = np.ones(len(x))  # the self term, w(0) = 1
     np.add.at(sums, pairs[:, 0], w)
     np.add.at(sums, pairs[:, 1], w)
-    return 1.0 - mass * (SIGMA / support**3) * sums / rest_density  # W = (8 / pi h^3) w(q)
+    return 1.0 - mass * (SIGMA / support**3) * sums / rest_density
 
 
 def scene_settings(start: str, angle: float, liquid: str, particles: int | None) -> list[str]:

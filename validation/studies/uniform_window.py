@@ -41,7 +41,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 ROOT = Path(__file__).resolve().parents[2]
 PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly once
@@ -96,14 +95,15 @@ def half_space_map(support: float, samples: int = 400) -> tuple[np.ndarray, np.n
 
 def first_moments(x: np.ndarray, support: float, volume: float) -> np.ndarray:
     """b_i = V sum_j W_ij (x_j - x_i) over the pairs within the support (V = m / rho0)."""
-    from meniscus.kernels import SIGMA, spline_w_numpy
+    from meniscus.kernels import SIGMA
+    from validation.studies.layering import kernel_pairs
 
-    pairs = cKDTree(x).query_pairs(support, output_type="ndarray")
-    d = x[pairs[:, 1]] - x[pairs[:, 0]]
-    w = volume * SIGMA / support**3 * spline_w_numpy(np.linalg.norm(d, axis=1) / support)
+    pairs, d, q_weight = kernel_pairs(x, support)
+    w = volume * SIGMA / support**3 * q_weight
+    share = w[:, None] * d
     b = np.zeros_like(x)
-    np.add.at(b, pairs[:, 0], w[:, None] * d)
-    np.add.at(b, pairs[:, 1], -w[:, None] * d)
+    np.add.at(b, pairs[:, 0], share)
+    np.add.at(b, pairs[:, 1], -share)
     return b
 
 
