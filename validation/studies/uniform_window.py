@@ -62,11 +62,57 @@ PATCH = {  # file: [(as shipped, as the candidate has it)], each found exactly o
 }
 
 
-def patched_package(dest: Path) -> Path:
+EXACT_PATCH = {  # the offset in the energy, with its gradient (validation.studies.moment_kernels)
+    "meniscus/objective/total.py": [
+        ("from meniscus.params import FluidParams, SolidParams\n",
+         "from meniscus.params import FluidParams, SolidParams\nfrom validation.studies.moment_kernels import table_offset\n"),
+        ("    solid_far: wp.array(dtype=wp.int32),\n    chunks: int,\n    chunk: int,\n):\n    \"\"\"Density (fluid sum",
+         "    solid_far: wp.array(dtype=wp.int32),\n    moments: wp.array2d(dtype=wp.vec4),\n    offset_table: wp.array(dtype=float),\n"
+         "    offset_step: float,\n    chunks: int,\n    chunk: int,\n):\n    \"\"\"Density (fluid sum"),
+        ("    fp[i] = f_solid + expansion_derivative(r_fluid,",
+         "    bm = take_rows(moments, i)\n"
+         "    r_exp = r_fluid + P.rho0 * table_offset(offset_table, offset_step, wp.length(wp.vec3(bm[0], bm[1], bm[2])) / P.h)[0]\n"
+         "    fp[i] = f_solid + expansion_derivative(r_exp,"),
+        ("    fpp[i] = bulk_curvature(r, r_fluid,", "    fpp[i] = bulk_curvature(r, r_exp,"),
+        ("P.volume * bulk_energy(r, r_fluid,", "P.volume * bulk_energy(r, r_exp,"),
+        ("    pair_grad_w: wp.array2d(dtype=wp.vec4),\n    grad: wp.array(dtype=wp.vec3),",
+         "    pair_grad_w: wp.array2d(dtype=wp.vec4),\n    moment_grad: wp.array2d(dtype=wp.vec4),\n    grad: wp.array(dtype=wp.vec3),"),
+        ("    pg = take_rows(pair_grad_w, i)\n", "    pg = take_rows(pair_grad_w, i)\n    mg = take_rows(moment_grad, i)\n"),
+        ("    dii = inertia_curvature(", "    g += wp.vec3(mg[0], mg[1], mg[2])\n    dii = inertia_curvature("),
+    ],
+    "meniscus/objective/evaluate.py": [
+        ("from meniscus.objective import total\n", "from meniscus.objective import total\nfrom validation.studies import moment_kernels\n"),
+        ("        self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)\n",
+         "        self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)\n"
+         "        self.moment_rows = wp.zeros(rows, dtype=wp.vec4, device=dev)\n"
+         "        self.moment_grad = wp.zeros(rows, dtype=wp.vec4, device=dev)\n"
+         "        self.moment_pull = wp.zeros(n, dtype=wp.vec3, device=dev)\n"
+         "        self.never_done = wp.zeros(1, dtype=wp.int32, device=dev)\n"
+         "        step, table = moment_kernels.offset_table(model.params.h)\n"
+         "        self.offset_step, self.offset_table = step, wp.array(table.astype(np.float32), dtype=float, device=dev)\n"),
+        ("        self.launch(self.backend.density_pairs, self.count,\n",
+         "        self.launch(moment_kernels.moment_pairs, self.count,\n"
+         "                    [nb.step_counts, nb.step_indices, x, self.params, done, self.moment_rows])\n"
+         "        self.launch(self.backend.density_pairs, self.count,\n"),
+        ("self.models, self.solid_far],", "self.models, self.solid_far, self.moment_rows, self.offset_table, self.offset_step],"),
+        ("        self.launch(total.energy_gradient, self.count,\n",
+         "        self.launch(moment_kernels.moment_pairs, self.count,\n"
+         "                    [nb.step_counts_inner, nb.step_indices, x, p, self.never_done, self.moment_rows])\n"
+         "        self.launch(moment_kernels.moment_pull, self.count,\n"
+         "                    [self.moment_rows, f.fp, f.fp_solid, p, self.offset_table, self.offset_step, self.moment_pull])\n"
+         "        self.launch(moment_kernels.moment_gradient_pairs, self.count,\n"
+         "                    [nb.step_counts_inner, nb.step_indices, x, p, self.moment_pull, self.moment_grad])\n"
+         "        self.launch(total.energy_gradient, self.count,\n"),
+        ("self.pair_sums, self.pair_grad_w, grad, diag, sums])", "self.pair_sums, self.pair_grad_w, self.moment_grad, grad, diag, sums])"),
+    ],
+}
+
+
+def patched_package(dest: Path, patch: dict = PATCH) -> Path:
     """A copy of the package under `dest` with PATCH applied (the study fails loudly where the code
     it patches has changed)."""
     shutil.copytree(ROOT / "meniscus", dest / "meniscus", ignore=shutil.ignore_patterns("__pycache__"))
-    for name, edits in PATCH.items():
+    for name, edits in patch.items():
         path = dest / name
         text = path.read_text()
         for old, new in edits:
@@ -107,19 +153,40 @@ def first_moments(x: np.ndarray, support: float, volume: float) -> np.ndarray:
     return b
 
 
-def install_offsets(support: float, volume: float) -> None:
-    """Every descent starts by setting each particle's offset to D(|b| / h) at the positions it starts from."""
+class Offsets:
+    """D from a first moment: the half-space map at |b| / h, or with `rounded` the exact candidate's
+    table (validation.studies.moment_kernels: rounded below EPSILON, read as its kernels read it)."""
+
+    def __init__(self, support: float, rounded: bool = False) -> None:
+        self.support, self.rounded = support, rounded
+        if rounded:
+            from validation.studies.moment_kernels import offset_table
+
+            self.step, self.table = offset_table(support)
+        else:
+            self.moment, self.deficit = half_space_map(support)
+
+    def __call__(self, b_sq: np.ndarray) -> np.ndarray:
+        s = np.sqrt(b_sq) / self.support
+        if self.rounded:
+            from validation.studies.moment_kernels import offset_numpy
+
+            return offset_numpy(s, self.step, self.table)
+        return np.interp(s, self.moment, self.deficit)
+
+
+def install_offsets(offsets: Offsets, volume: float) -> None:
+    """Every descent starts by setting each particle's offset to D at the positions it starts from."""
     from meniscus.objective.evaluate import Objective
 
-    moment, deficit = half_space_map(support)
     start = Objective.start
 
     def start_with_offsets(self, x, energy, done):
         n = self.count
-        b = first_moments(x.numpy()[:n].astype(np.float64), support, volume)
-        offsets = np.zeros(self.offset.shape[0], dtype=np.float32)
-        offsets[:n] = np.interp(np.linalg.norm(b, axis=1) / support, moment, deficit)
-        self.offset.assign(offsets)
+        b = first_moments(x.numpy()[:n].astype(np.float64), offsets.support, volume)
+        held = np.zeros(self.offset.shape[0], dtype=np.float32)
+        held[:n] = offsets((b**2).sum(1))
+        self.offset.assign(held)
         start(self, x, energy, done)
 
     Objective.start = start_with_offsets
@@ -128,21 +195,25 @@ def install_offsets(support: float, volume: float) -> None:
 RELAXATIONS = 8  # rounds of a slab's relaxation with its offsets held, each from the last round's layers
 
 
-def candidate_interfaces(model):
+def candidate_interfaces(model, exact: bool = False):
     """The InterfaceModel `model` with the candidate's expansion side: each layer's offset
-    D(|b_k| / h), b_k = V sum over the layers of (z_l - z_k) times the layer's sum of W, held
-    through each relaxation."""
+    D(|b_k| / h), b_k = V sum over the layers of (z_l - z_k) times the layer's sum of W. Held
+    through each relaxation and updated between them (the first candidate), or with `exact` taken
+    at every evaluation of the slab's energy, which is then minimised with its gradient by
+    differences (the offset's own gradient included, as in the exact candidate's descent)."""
     import dataclasses
 
-    from meniscus.young_dupre import LAYERS, InterfaceModel, bulk_numpy
+    from scipy.optimize import minimize
 
-    moment, deficit = half_space_map(model.support)
+    from meniscus.young_dupre import GAP, LAYERS, InterfaceModel, bulk_numpy
+
+    offsets = Offsets(model.support, rounded=exact)
 
     class CandidateInterfaces(InterfaceModel):
         def offsets(self, z: np.ndarray) -> np.ndarray:
             dz = z[None, :] - z[:, None]  # z_l - z_k
             b = (self._mass / self.rest_density) * (dz * self._at("sum_w", dz)).sum(1)
-            return np.interp(np.abs(b) / self.support, moment, deficit)
+            return offsets(b**2)
 
         def _bulk(self, rho, rho_fluid):
             held = getattr(self, "_held_offsets", None)
@@ -150,8 +221,22 @@ def candidate_interfaces(model):
             return bulk_numpy(rho, rho_fluid + self.rest_density * shift, self.rest_density, self.stiffness,
                               self.expansion, self.held)
 
+        def _energy(self, z, solid, gradient=False):
+            if exact:
+                object.__setattr__(self, "_held_offsets", self.offsets(z))
+            return InterfaceModel._energy(self, z, solid, gradient)
+
         def _relaxed(self, solid, layers=LAYERS):
             z = (np.arange(layers) + 0.5) * self.spacing
+            if exact:
+                scale = self.spacing
+                norm = self.cohesion * self.spacing**2 + self.stiffness * self.spacing**3
+                lower = GAP if solid is not None else None
+                res = minimize(lambda u: float(self._energy(u * scale, solid).sum()) / norm, z / scale,
+                               method="L-BFGS-B", bounds=[(lower, None)] * layers,
+                               options={"ftol": 1e-15, "gtol": 1e-10, "maxiter": 5000, "eps": 1e-7})
+                z = res.x * scale
+                return z, self._energy(z, solid)
             for _ in range(RELAXATIONS):
                 object.__setattr__(self, "_held_offsets", self.offsets(z))
                 z, e = InterfaceModel._relaxed(self, solid, layers)
@@ -160,7 +245,7 @@ def candidate_interfaces(model):
     return CandidateInterfaces(**dataclasses.asdict(model))
 
 
-def calibrate() -> None:
+def calibrate(exact: bool = False) -> None:
     """The candidate's calibration in this process: no bulk share of sigma, and contact angles
     through `candidate_interfaces`."""
     from meniscus.scene import Scene
@@ -168,7 +253,7 @@ def calibrate() -> None:
 
     shipped = Scene.interfaces.fget
     Scene._bulk_sigma = lambda self, cohesive_sigma: 0.0
-    Scene.interfaces = property(lambda self: shared(candidate_interfaces(shipped(self))))
+    Scene.interfaces = property(lambda self: shared(candidate_interfaces(shipped(self), exact)))
 
 
 def child(args: argparse.Namespace) -> dict:
@@ -188,15 +273,18 @@ def child(args: argparse.Namespace) -> dict:
         from meniscus.kernels import lattice_correction
 
         if not args.uncalibrated:
-            calibrate()
+            calibrate(args.exact)
         scene = Scene.load(str(starts.SCENE), ['simulation.device="cpu"', *settings])
         # m / rho0: the weight that makes the kernel sum of a uniform liquid's interior exactly 1
-        install_offsets(scene.support, scene.spacing**3 * lattice_correction(scene.spacing, scene.support))
+        if not args.exact:
+            install_offsets(Offsets(scene.support), scene.spacing**3 * lattice_correction(scene.spacing, scene.support))
     result = settled_angle(str(starts.SCENE), settings, frames=args.frames)
     x = result.pop("positions").astype(np.float64)
     spacing = starts.LIQUIDS[args.liquid][0]
     layering = measure(x / spacing, 0.0)
     model = "shipped" if args.shipped else "candidate, uncalibrated" if args.uncalibrated else "candidate"
+    if args.exact and not args.shipped:
+        model += ", exact"
     return {"model": model, "start": args.start, "asked": args.angle,
             "liquid": args.liquid, "frames": args.frames, **result, "layering": layering}
 
@@ -211,13 +299,16 @@ def main(argv: list[str] | None = None) -> None:
                         help="the shipped liquid at this many particles, validation.studies.drop_size's settings")
     parser.add_argument("--shipped", action="store_true", help="the package as it is, for comparison")
     parser.add_argument("--uncalibrated", action="store_true", help="the candidate with the shipped calibration")
+    parser.add_argument("--exact", action="store_true",
+                        help="the offset in the energy with its gradient (moment_kernels), not held through a descent")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
         print(json.dumps(child(args)), flush=True)
         return
     with tempfile.TemporaryDirectory(prefix="meniscus-candidate-") as tmp:
-        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp))), str(ROOT)]
+        patch = EXACT_PATCH if args.exact else PATCH
+        path = [str(ROOT)] if args.shipped else [str(patched_package(Path(tmp), patch)), str(ROOT)]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(path + [os.environ.get("PYTHONPATH", "")])}
         cmd = [sys.executable, "-m", "validation.studies.uniform_window", "--child", *(argv if argv is not None else sys.argv[1:])]
         sys.exit(subprocess.run(cmd, env=env, cwd=tmp).returncode)
