@@ -139,3 +139,21 @@ def test_the_moment_kernels_give_the_pair_sums_with_half_lists():
     wp.launch(moment_gradient_pairs, n, [*args, wp.array(pull.astype(np.float32), dtype=wp.vec3, device=dev), rows, 1, 0],
               device=dev)
     assert np.allclose(rows.numpy()[0, :, :3], moment_gradient_numpy(x, pull, h, mass / rho0), atol=2e-4)
+
+
+def test_the_exact_slabs_gradient_includes_the_offsets_own():
+    """The exact candidate's slab energy against central differences, free and on a solid: without
+    the offset's term the gradient misses (checked: 1e-2 of the largest component and more)."""
+    from meniscus.scene import Scene
+    from validation.studies.uniform_window import candidate_interfaces
+
+    scene = Scene.load("droplet", ['simulation.device="cpu"'])
+    slab = candidate_interfaces(scene.interfaces, exact=True)
+    rng = np.random.default_rng(0)
+    for solid in (None, 0.04):
+        z = (np.arange(16) + 0.5 + 0.05 * rng.normal(size=16)) * scene.spacing
+        g = slab._energy(z, solid, gradient=True)[1]
+        step = 1e-6 * scene.spacing
+        fd = np.array([(slab._energy(z + step * np.eye(16)[m], solid).sum()
+                        - slab._energy(z - step * np.eye(16)[m], solid).sum()) / (2 * step) for m in range(16)])
+        assert np.abs(fd - g).max() < 1e-6 * np.abs(fd).max(), solid

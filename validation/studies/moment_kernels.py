@@ -49,6 +49,13 @@ def offset_numpy(b_norm_over_h: np.ndarray, step: float, table: np.ndarray) -> n
     return table[k] + (u - k) * (table[k + 1] - table[k])
 
 
+def offset_slope_numpy(b_norm_over_h: np.ndarray, step: float, table: np.ndarray) -> np.ndarray:
+    """dD/ds of the segment `offset_numpy` reads (zero beyond the table, as in the kernels)."""
+    u = b_norm_over_h / step
+    k = np.clip(np.floor(u).astype(int), 0, len(table) - 2)
+    return np.where(u >= len(table) - 1, 0.0, (table[k + 1] - table[k]) / step)
+
+
 @wp.func
 def table_offset(table: wp.array(dtype=float), step: float, s: float) -> wp.vec2:
     """(D, dD/ds) at s = |b| / h."""

@@ -199,13 +199,11 @@ def candidate_interfaces(model, exact: bool = False):
     """The InterfaceModel `model` with the candidate's expansion side: each layer's offset
     D(|b_k| / h), b_k = V sum over the layers of (z_l - z_k) times the layer's sum of W. Held
     through each relaxation and updated between them (the first candidate), or with `exact` taken
-    at every evaluation of the slab's energy, which is then minimised with its gradient by
-    differences (the offset's own gradient included, as in the exact candidate's descent)."""
+    at every evaluation of the slab's energy, its gradient then including the offset's own, as in
+    the exact candidate's descent."""
     import dataclasses
 
-    from scipy.optimize import minimize
-
-    from meniscus.young_dupre import GAP, LAYERS, InterfaceModel, bulk_numpy
+    from meniscus.young_dupre import LAYERS, InterfaceModel, bulk_numpy
 
     offsets = Offsets(model.support, rounded=exact)
 
@@ -222,21 +220,33 @@ def candidate_interfaces(model, exact: bool = False):
                               self.expansion, self.held)
 
         def _energy(self, z, solid, gradient=False):
-            if exact:
-                object.__setattr__(self, "_held_offsets", self.offsets(z))
-            return InterfaceModel._energy(self, z, solid, gradient)
+            if not exact:
+                return InterfaceModel._energy(self, z, solid, gradient)
+            dz = z[None, :] - z[:, None]  # z_l - z_k
+            volume = self._mass / self.rest_density
+            b = volume * (dz * self._at("sum_w", dz)).sum(1)
+            object.__setattr__(self, "_held_offsets", offsets(b**2))
+            out = InterfaceModel._energy(self, z, solid, gradient)
+            if not gradient:
+                return out
+            e, grad = out
+            # the offset's own gradient: c_k = V0 f'_k rho0 D'(|b_k| / h) sign(b_k) / h, and
+            # d b_k / d z_m = V g'(z_m - z_k) (m != k), -V sum_l g'(z_l - z_k) (m = k), g(u) = u A(u)
+            rho_fluid = self._mass * self._at("sum_w", dz).sum(1)
+            rho = rho_fluid + (self.rest_density * self._at("phi_w", z) if solid is not None else 0.0)
+            f_fluid = self._bulk(rho, rho_fluid)[2]
+            from validation.studies.moment_kernels import offset_slope_numpy
+
+            slope = offset_slope_numpy(np.abs(b) / self.support, offsets.step, offsets.table)
+            c = self.spacing**3 * f_fluid * self.rest_density * slope * np.sign(b) / self.support
+            g_prime = self._at("sum_w", dz) + dz * self._at("sum_w", dz, 1)  # even in dz
+            grad = grad + volume * (g_prime * (c[None, :] - c[:, None])).sum(1)  # rows m: sum_k g'(z_k - z_m)(c_k - c_m)
+            return e, grad
 
         def _relaxed(self, solid, layers=LAYERS):
-            z = (np.arange(layers) + 0.5) * self.spacing
             if exact:
-                scale = self.spacing
-                norm = self.cohesion * self.spacing**2 + self.stiffness * self.spacing**3
-                lower = GAP if solid is not None else None
-                res = minimize(lambda u: float(self._energy(u * scale, solid).sum()) / norm, z / scale,
-                               method="L-BFGS-B", bounds=[(lower, None)] * layers,
-                               options={"ftol": 1e-15, "gtol": 1e-10, "maxiter": 5000, "eps": 1e-7})
-                z = res.x * scale
-                return z, self._energy(z, solid)
+                return InterfaceModel._relaxed(self, solid, layers)
+            z = (np.arange(layers) + 0.5) * self.spacing
             for _ in range(RELAXATIONS):
                 object.__setattr__(self, "_held_offsets", self.offsets(z))
                 z, e = InterfaceModel._relaxed(self, solid, layers)
@@ -256,6 +266,13 @@ def calibrate(exact: bool = False) -> None:
     Scene.interfaces = property(lambda self: shared(candidate_interfaces(shipped(self), exact)))
 
 
+def model_name(args: argparse.Namespace) -> str:
+    if args.shipped:
+        return "shipped"
+    name = "candidate, uncalibrated" if args.uncalibrated else "candidate"
+    return name + ", exact" if args.exact else name
+
+
 def child(args: argparse.Namespace) -> dict:
     """The run itself, in the process whose package is the patched copy (or the shipped one)."""
     import validation.checks.contact_angle_starts as starts
@@ -264,6 +281,15 @@ def child(args: argparse.Namespace) -> dict:
     from validation.studies import drop_size
     from validation.studies.layering import measure
 
+    if args.start == "ring":  # the Rayleigh check's free drop, kicked into its l = 2 mode
+        from validation.checks.rayleigh import ring
+
+        if not (args.shipped or args.exact):
+            raise SystemExit("uniform_window: ring runs the shipped model or the exact candidate (--exact): the held "
+                             "offsets need captured steps off, which the Rayleigh check's scene leaves on")
+        if args.exact and not args.uncalibrated:
+            calibrate(exact=True)
+        return {"model": model_name(args), "start": "ring", **ring(args.particles or 2196)}
     if args.particles is not None:
         starts.PANCAKE_LAYERS = 8  # drop_size's pancake
         settings = ['simulation.graph="off"', *drop_size.settings(args.angle, args.start, args.particles)]
@@ -282,17 +308,14 @@ def child(args: argparse.Namespace) -> dict:
     x = result.pop("positions").astype(np.float64)
     spacing = starts.LIQUIDS[args.liquid][0]
     layering = measure(x / spacing, 0.0)
-    model = "shipped" if args.shipped else "candidate, uncalibrated" if args.uncalibrated else "candidate"
-    if args.exact and not args.shipped:
-        model += ", exact"
-    return {"model": model, "start": args.start, "asked": args.angle,
+    return {"model": model_name(args), "start": args.start, "asked": args.angle,
             "liquid": args.liquid, "frames": args.frames, **result, "layering": layering}
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m validation.studies.uniform_window")
-    parser.add_argument("start", choices=("fall", "touch", "pancake"))
-    parser.add_argument("angle", type=float)
+    parser.add_argument("start", choices=("fall", "touch", "pancake", "ring"))
+    parser.add_argument("angle", type=float, nargs="?", default=90.0, help="the requested angle (not for ring)")
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--liquid", choices=("scene", "water"), default="scene")
     parser.add_argument("--particles", type=int, default=None,
