@@ -11,6 +11,7 @@ import warp as wp
 from meniscus.backend.device import Backend
 from meniscus.kernels import lattice_correction
 from meniscus.motion import SolidMotion
+from meniscus.objective.uniform_deficit import deficit_table
 from meniscus.params import FluidParams, SolidParams
 from meniscus.scene import Scene
 from meniscus.solids import SolidSet
@@ -77,11 +78,14 @@ class Model:
         # two kernels' reaches (Psi's, for adhesion, passes h beyond colour support h/2) plus the trust radius
         self.solid_reach = max(h, sc.psi_support) + p.trust
         p.mass = mass * lattice_correction(d0, h)
+        p.moment_volume = p.mass / rho0
         p.rho0 = rho0
         p.volume = d0**3
         p.stiffness = sc.model.solver.bulk_stiffness
         p.expansion = sc.expansion_stiffness
         p.expansion_held = sc.expansion_held
+        p.uniform_deficit_step, table = deficit_table(h)
+        p.uniform_deficit = wp.array(table, dtype=float, device=self.device)
         p.inertia_weight = mass / self.dt**2
         cohesion = sc.cohesion * sc.surface_unit
         p.cohesion_weight = 0.5 * cohesion * d0**6

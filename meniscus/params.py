@@ -23,6 +23,9 @@ class FluidParams:
     stiffness: float  # lambda of the bulk energy, Pa
     expansion: float  # mu, its resistance to expansion, Pa (meniscus.objective.bulk)
     expansion_held: float  # the deficit up to which mu holds in full; it fades to nothing at twice it
+    uniform_deficit: wp.array(dtype=float)  # D by |b| / h, what a uniform liquid misses at a depth (meniscus.objective.uniform_deficit)
+    uniform_deficit_step: float  # the table's step in |b| / h
+    moment_volume: float  # m / rho0, the weight of the first moment b
     inertia_weight: float  # m / dt^2
     half_pairs: int  # 1: each pair is listed once, under one of its particles (meniscus.neighbors), and both sides are summed
 

@@ -57,13 +57,20 @@ def sigma_per_kappa(spacing: float, smoothing_ratio: float, rest_density: float)
 @lru_cache(maxsize=16)
 def expansion_sigma(spacing: float, support: float, expansion: float, held: float) -> float:
     """The surface energy (N/m) of the bulk term's resistance to expansion (meniscus.objective.bulk)
-    on the same flat lattice surface: each layer's density deficit, the energy V0 f it keeps, per area."""
+    on the same flat lattice surface: each layer's density deficit beyond a uniform liquid's at its
+    depth (meniscus.objective.uniform_deficit), the energy V0 f it keeps, per area."""
+    from meniscus.objective.uniform_deficit import deficit_numpy, deficit_table
+
     if expansion == 0.0:
         return 0.0
     init_warp()  # expansion_energy is a Warp function: Warp starts quietly, as for a simulation
     offsets, w = lattice_weights(spacing, support)
+    step, table = deficit_table(support)
     total = 0.0
     for depth in range(int(np.ceil(support / spacing)) + 1):
-        deficit = w[offsets[:, 2] > depth].sum() / w.sum()  # the neighbours above the surface are missing
-        total += expansion_energy(float(deficit), float(expansion), float(held)) * spacing**3
+        present = offsets[:, 2] <= depth  # the neighbours above the surface are missing
+        deficit = w[~present].sum() / w.sum()
+        moment = abs((w * offsets[:, 2])[present].sum()) / w.sum() * spacing / support  # |b| / h
+        beyond = max(deficit - float(deficit_numpy(np.array([moment]), step, table)[0][0]), 0.0)
+        total += expansion_energy(float(beyond), float(expansion), float(held)) * spacing**3
     return total / spacing**2

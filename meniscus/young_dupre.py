@@ -9,11 +9,13 @@ the energy's minimum (by symmetry a lattice slab relaxes in z alone): the first 
 sits where the solid's share of the density, the compression it causes and the adhesion balance,
 which an unrelaxed lattice misses. Per particle the energy is that of the simulation,
 
-    e_k = V0 f(rho_k, rho_fluid,k) + K_f V0^2 / 2 sum_j Psi(r_kj) + V0 K_s Phi_Psi(z_k),
-    rho_k = m sum_j W(r_kj) + rho0 Phi_W(z_k),
+    e_k = V0 f(rho_k, rho_fluid,k + rho0 D(|b_k| / h)) + K_f V0^2 / 2 sum_j Psi(r_kj) + V0 K_s Phi_Psi(z_k),
+    rho_k = m sum_j W(r_kj) + rho0 Phi_W(z_k),   b_k = V sum_j W(r_kj) (z_j - z_k),
 
 with Phi_W, Phi_Psi the kernels' integrals over the half-space under the face (a radial Gauss
-quadrature here, an independent route to what meniscus.boundary integrates triangle by triangle).
+quadrature here, an independent route to what meniscus.boundary integrates triangle by triangle)
+and D the uniform liquid's deficit at the layer's depth (meniscus.objective.uniform_deficit), read
+from the same table as the kernels read it, its gradient included in the relaxation.
 Everything is numpy and takes milliseconds, so the mapping follows each scene's own sigma, spacing
 and bulk window instead of a table measured for one scene.
 """
@@ -30,6 +32,7 @@ from scipy.optimize import brentq, minimize, minimize_scalar
 
 from meniscus.kernels import lattice_correction, spline_w_numpy
 from meniscus.objective.bulk import BINDING_PER_WINDOW, BOUND
+from meniscus.objective.uniform_deficit import deficit_numpy, deficit_table
 from meniscus.surface_units import psi_numpy
 
 LAYERS = 16  # slab thickness in layers: the faces' relaxations do not reach each other
@@ -119,14 +122,19 @@ class InterfaceModel:
         """Each layer's energy per particle at heights z (solid: its K_s, None for no solid), and
         with `gradient` the total's gradient in z."""
         dz = z[:, None] - z[None, :]
-        rho_fluid = self._mass * self._at("sum_w", dz).sum(1)
+        layer_w = self._at("sum_w", dz)
+        rho_fluid = self._mass * layer_w.sum(1)
         rho = rho_fluid.copy()
         v0 = self.spacing**3
         e = 0.5 * self.cohesion * self.spacing**6 * self._at("sum_psi", dz).sum(1)
         if solid is not None:
             rho += self.rest_density * self._at("phi_w", z)
             e += solid * v0 * self._at("phi_psi", z)
-        f, f_rho, f_fluid = self._bulk(rho, rho_fluid)
+        volume = self._mass / self.rest_density
+        moment = -volume * (dz * layer_w).sum(1)  # b_k = V sum_j W (z_j - z_k)
+        step, table = deficit_table(self.support)
+        deficit, slope = deficit_numpy(np.abs(moment) / self.support, step, table)
+        f, f_rho, f_fluid = self._bulk(rho, rho_fluid + self.rest_density * deficit)
         e = e + v0 * f
         if not gradient:
             return e
@@ -136,6 +144,11 @@ class InterfaceModel:
         grad += v0 * self._mass * ((g_pair[:, None] + g_pair[None, :]) * a).sum(1)
         if solid is not None:
             grad += v0 * (f_rho * self.rest_density * self._at("phi_w", z, 1) + solid * self._at("phi_psi", z, 1))
+        # through the moments: the pull c_k = V0 f'_k rho0 D'(|b_k| / h) sign(b_k) / h, and db_k/dz_m =
+        # V g'(z_m - z_k) for m != k, -V sum_j g'(z_j - z_k) for m = k, with g(u) = u sum_w(u) even in g'
+        pull = v0 * f_fluid * self.rest_density * slope * np.sign(moment) / self.support
+        g_prime = layer_w + dz * a
+        grad += volume * (g_prime * (pull[None, :] - pull[:, None])).sum(1)
         return e, grad
 
     def _bulk(self, rho: np.ndarray, rho_fluid: np.ndarray):

@@ -26,7 +26,8 @@ def slab_energy(side: int, layers: int, sigma: float) -> tuple[float, int]:
 def test_sigma_is_the_surface_energy_of_lattice_slabs(sigma):
     """`sigma = ...` means sigma: the solver's whole energy of four lattice slabs (cohesion and bulk
     term), fitted as E = e N + sigma A + lambda L + c (edges and corners kept out of sigma), gives
-    back the sigma asked for; the bulk term's own share is its half-space layer sum."""
+    back the sigma asked for; the bulk term's own share is its half-space layer sum, each layer's
+    deficit counted beyond a uniform liquid's."""
     rows, rhs = [], []
     for side in (10, 16):
         for layers in (5, 8):
@@ -37,9 +38,10 @@ def test_sigma_is_the_surface_energy_of_lattice_slabs(sigma):
     assert np.linalg.solve(np.array(rows), np.array(rhs))[1] == pytest.approx(sigma, rel=2e-3)
     s = scene(surface_tension={"sigma": sigma})
     mu = s.expansion_stiffness
-    # the outermost layer (s = 0.79) keeps the whole plateau mu HELD^2; the next (deficit 0.00217) mu d^2 / 2
-    assert expansion_sigma(D0, 2.4 * D0, mu, HELD) == pytest.approx((mu * HELD**2 + 0.5 * mu * 0.00217**2) * D0,
-                                                                     rel=1e-3)
+    # the outermost layer misses 0.209 of its kernel sum, less than the 0.226 a uniform liquid misses
+    # at its first moment, and pays nothing; the next misses 0.00217, 0.00198 beyond a uniform
+    # liquid's (meniscus.objective.uniform_deficit), and keeps mu d^2 / 2
+    assert expansion_sigma(D0, 2.4 * D0, mu, HELD) == pytest.approx(0.5 * mu * 0.00198**2 * D0, rel=1e-2)
 
 
 def scene(**tables) -> Scene:
@@ -49,14 +51,16 @@ def scene(**tables) -> Scene:
 
 
 def test_the_expansion_side_holds_the_tension_of_the_liquids_own_surface():
-    """mu = HOLD_FACTOR sigma_c / (d0 HELD), sigma_c the cohesion's share: the same share of sigma at
-    every spacing and sigma; none without cohesion."""
+    """mu = HOLD_FACTOR sigma_c / (d0 HELD), sigma_c the cohesion's share of sigma, nearly all of it
+    at every spacing and sigma; none without cohesion."""
     for spacing, sigma in ((0.005, 4.27), (0.0025, 0.072), (0.001, 0.072)):
         s = scene(simulation={"particle_spacing": spacing}, surface_tension={"sigma": sigma})
         sigma_c = s.cohesion * s._sigma_per_kappa
         assert s.expansion_held == HELD
         assert s.expansion_stiffness == pytest.approx(HOLD_FACTOR * sigma_c / (spacing * HELD))
-        assert sigma_c / sigma == pytest.approx(1.0 / (1.0 + HOLD_FACTOR * HELD), rel=2e-2)
+        # a flat lattice face misses no more than a uniform liquid does, so the bulk keeps almost nothing
+        assert sigma_c + expansion_sigma(spacing, s.support, s.expansion_stiffness, HELD) == pytest.approx(sigma, rel=1e-6)
+        assert sigma_c / sigma > 0.995
     assert scene().expansion_stiffness == 0.0
 
 
@@ -103,9 +107,11 @@ def test_the_interior_stays_at_rest_density_and_without_the_expansion_side_swell
 
 
 def brute_force_energy(scene: Scene, x: np.ndarray) -> float:
-    """E at x = x* with no solid, pair by pair in float64: sum_i V0 f(rho_i) + K_f V0^2 / 2
-    sum_{i != j} Psi(r_ij), rho_i = m sum_j W(r_ij) (i itself included)."""
+    """E at x = x* with no solid, pair by pair in float64: sum_i V0 f(rho_i, rho_i + rho0 D_i) +
+    K_f V0^2 / 2 sum_{i != j} Psi(r_ij), rho_i = m sum_j W(r_ij) (i itself included), D_i the
+    uniform liquid's deficit at the first moment b_i = V sum_j W(r_ij) (x_j - x_i)."""
     from meniscus.kernels import lattice_correction, spline_w_numpy
+    from meniscus.objective.uniform_deficit import deficit_numpy, deficit_table
     from meniscus.surface_units import psi_numpy
     from meniscus.young_dupre import bulk_numpy
 
@@ -113,8 +119,12 @@ def brute_force_energy(scene: Scene, x: np.ndarray) -> float:
     rho0 = scene.model.simulation.rest_density
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     mass = rho0 * d0**3 * lattice_correction(d0, h)
-    rho = mass * (8.0 / (np.pi * h**3) * spline_w_numpy(r / h)).sum(1)
-    f = bulk_numpy(rho, rho, rho0, scene.model.solver.bulk_stiffness, scene.expansion_stiffness, scene.expansion_held)[0]
+    w = 8.0 / (np.pi * h**3) * spline_w_numpy(r / h)
+    rho = mass * w.sum(1)
+    moment = (mass / rho0) * (w[:, :, None] * (x[None, :, :] - x[:, None, :])).sum(1)
+    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h))[0]
+    f = bulk_numpy(rho, rho + rho0 * uniform, rho0, scene.model.solver.bulk_stiffness, scene.expansion_stiffness,
+                   scene.expansion_held)[0]
     psi = psi_numpy(r / h_psi) / h_psi**5
     np.fill_diagonal(psi, 0.0)
     return float(d0**3 * f.sum() + 0.5 * scene.cohesion * scene.surface_unit * d0**6 * psi.sum())

@@ -96,7 +96,9 @@ def expansion_by_quadrature(deficit: np.ndarray, mu: float, held: float) -> np.n
 @pytest.mark.parametrize("stretch", [0.85, 1.0])
 def test_energy_matches_independent_evaluation_without_solids(stretch):
     """Inertia, bulk (compression, and the expansion side that cohesion calls for) and cohesion, each
-    summed here from its formula (the expansion energy as the integral of its force)."""
+    summed here from its formula (the expansion energy as the integral of its force, the uniform
+    liquid's deficit from pair sums of the first moment)."""
+    from meniscus.objective.uniform_deficit import deficit_numpy, deficit_table
     from meniscus.surface_units import psi_numpy
 
     sim = make_sim(solids=(), cohesion=0.05)
@@ -108,8 +110,12 @@ def test_energy_matches_independent_evaluation_without_solids(stretch):
     r = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     rho = m * lattice_correction(d0, h) * spline_w(r, h).sum(axis=1)
     s = np.maximum(rho / 1000.0, 1.0)
-    bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(1.0 - rho / 1000.0, sim.params.expansion,
-                                                                                        sim.params.expansion_held))
+    # the expansion side reads the deficit beyond a uniform liquid's at each particle's depth
+    moment = d0**3 * lattice_correction(d0, h) * (spline_w(r, h)[:, :, None] * (x[None, :, :] - x[:, None, :])).sum(axis=1)
+    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h))[0]
+    assert uniform.max() > 0.1  # the block's surface
+    bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(
+        np.maximum(1.0 - rho / 1000.0 - uniform, 0.0), sim.params.expansion, sim.params.expansion_held))
     inertia = 0.5 * sim.params.inertia_weight * ((x - xp.astype(np.float64)) ** 2).sum(axis=1)
     h_psi = sim.params.psi.support
     psi = psi_numpy(r / h_psi) / h_psi**5
@@ -474,37 +480,45 @@ def assert_columns_close(got: np.ndarray, want: np.ndarray) -> None:
 @pytest.mark.parametrize("cohesion", [0.0, 0.07])
 def test_the_cpus_vectorised_density_pass_matches_warps_loop(half: bool, cohesion: float):
     """pair_passes.density_pairs_cpu (C++ that LLVM vectorises, the CPU's pass) against
-    density_pairs (Warp's loop, CUDA's): the same pair sums and cohesion energies within float32
-    rounding, with half lists (mirrors added to the rows) and full."""
+    density_pairs (Warp's loop, CUDA's): the same pair sums, first moments and cohesion energies
+    within float32 rounding, with half lists (mirrors added to the rows) and full."""
     from meniscus.backend import cpu_pair_loops as pair_passes
 
     sim = disordered_block(half, cohesion)
-    nb, n = sim.neighbors, sim.count
+    nb, n, o = sim.neighbors, sim.count, sim.solver.objective
     results = []
     for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
-        sim.solver.objective.pair_sums.zero_()
+        o.pair_sums.zero_()
+        o.moment_sums.zero_()
         sim.solver.minimizer.done.zero_()
-        sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.solver.minimizer.done, sim.solver.objective.pair_sums, sim.solver.objective.pair_energy])
-        results.append(np.column_stack([sim.solver.objective.pair_sums.numpy()[:, :n].sum(axis=0), sim.solver.objective.pair_energy.numpy()[:n]]))
+        sim.launch(kernel, n, [nb.counts, nb.indices, sim.x, sim.params, sim.solver.minimizer.done, o.pair_sums,
+                               o.moment_sums, o.pair_energy])
+        results.append(np.column_stack([o.pair_sums.numpy()[:, :n].sum(axis=0), o.pair_energy.numpy()[:n],
+                                        o.moment_sums.numpy()[:, :n, :3].sum(axis=0)]))
+    assert np.abs(results[0][:, 5:]).max() > 0.0
     assert_columns_close(results[1].astype(np.float64), results[0].astype(np.float64))
     if cohesion == 0.0:
-        assert not results[1][:, 1:].any()
+        assert not results[1][:, 1:5].any()  # no cohesion: only W and the moments
 
 
 @pytest.mark.parametrize("half", [True, False])
 def test_the_cpus_vectorised_gradient_pass_matches_warps_loop(half: bool):
-    """pair_passes.gradient_pairs_cpu against gradient_pairs: the bulk's force, the curvature sum
-    and sum_j gradW_ij, with half lists and full."""
+    """pair_passes.gradient_pairs_cpu against gradient_pairs: the bulk's force with the moments'
+    part (from random pulls, so that every pair has one), the curvature sum and sum_j gradW_ij,
+    with half lists and full."""
     from meniscus.backend import cpu_pair_loops as pair_passes
 
     sim = disordered_block(half, 0.07)
     nb, n, f = sim.neighbors, sim.count, sim.solver.objective.fields
+    pull = np.zeros((f.pull.shape[0], 3), np.float32)
+    pull[:n] = np.random.default_rng(4).normal(size=(n, 3)) * np.abs(f.fp.numpy()[:n]).max()
+    f.pull.assign(pull)
     results = []
     for kernel in (pair_passes.gradient_pairs, pair_passes.gradient_pairs_cpu):
         sim.solver.objective.pair_sums.zero_()
         sim.solver.objective.pair_grad_w.zero_()
-        sim.launch(kernel, n, [nb.counts_inner, nb.indices, sim.x, sim.params, f.fp, f.fpp, sim.solver.objective.pair_sums,
-                               sim.solver.objective.pair_grad_w])
+        sim.launch(kernel, n, [nb.counts_inner, nb.indices, sim.x, sim.params, f.fp, f.fpp, f.pull,
+                               sim.solver.objective.pair_sums, sim.solver.objective.pair_grad_w])
         results.append(np.column_stack([sim.solver.objective.pair_sums.numpy()[:, :n].sum(axis=0),
                                         sim.solver.objective.pair_grad_w.numpy()[:, :n, :3].sum(axis=0)]).astype(np.float64))
     assert np.abs(results[0][:, :3]).max() > 0.0 and np.abs(results[0][:, 3]).max() > 0.0
@@ -530,8 +544,8 @@ def test_the_cpus_vectorised_density_pass_matches_warps_loop_pair_by_pair():
         for kernel in (pair_passes.density_pairs, pair_passes.density_pairs_cpu):
             rows = wp.zeros((1, 2), dtype=wp.vec4, device="cpu")
             energy = wp.zeros(2, dtype=float, device="cpu")
-            wp.launch(kernel, 2, [counts, index, x, P, wp.zeros(1, dtype=wp.int32, device="cpu"), rows, energy, 1, 0],
-                      device="cpu")
+            wp.launch(kernel, 2, [counts, index, x, P, wp.zeros(1, dtype=wp.int32, device="cpu"), rows,
+                                  wp.zeros((1, 2), dtype=wp.vec4, device="cpu"), energy, 1, 0], device="cpu")
             out.append(np.concatenate([rows.numpy()[0, 0], energy.numpy()[:1]]).astype(np.float64))  # W, grad, energy
         # each term to its own scale: W, the cohesion's gradient (a vector), the energy
         for got, want in ((out[1][:1], out[0][:1]), (out[1][1:4], out[0][1:4]), (out[1][4:], out[0][4:])):

@@ -42,19 +42,22 @@ PAIR_BATCH = 64  # entries per pass of the vectorised loops (their terms' stack 
 
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
-return wp::vec_t<5, float>();
+return wp::vec_t<8, float>();
 #else
 const int* list = (const int*)(nbr_index.data) + base;
 const float* xs = (const float*)(x.data);
 const float* tab_q = (const float*)(psi_q.data);
 const float* tab_s = (const float*)(psi_s.data);
 float* dst = (float*)((char*)(rows.data) + row * rows.strides[0]);
+float* dst_m = (float*)((char*)(rows_moment.data) + row * rows_moment.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
 const float inv_h = 1.0f / h, h2 = h * h;  // W = W(0) w(q), W(0) = w_zero = 8/(pi h^3)
+const float vol = moment_volume;
 const float inv_s = inv_support, inv_s2 = inv_s * inv_s, scale = inv_s2 * inv_s2 * inv_s, tiny = 1.0e-9f * support;
 const float coh = surface != 0 ? weight : 0.0f;
-%(SPLINE)s%(PIECE)sfloat sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f;
+%(SPLINE)s%(PIECE)sfloat sw = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, e = 0.0f, bx = 0.0f, by = 0.0f, bz = 0.0f;
 alignas(16) float terms[4 * %(BATCH)d];
+alignas(16) float shares[4 * %(BATCH)d];  // V W_ij (x_i - x_j): j's share of b_j
 int close[%(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
     const int m = count - start < %(BATCH)d ? count - start : %(BATCH)d;
@@ -75,8 +78,11 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float within = s < 1.0f && !close[k] ? scale : 0.0f;
         const float g = (4.0f * coh) * ds * within * inv_s2;
         e += coh * vs * within;
+        const float vw = vol * w;
         sw += w; sx += g * dx; sy += g * dy; sz += g * dz;
+        bx -= vw * dx; by -= vw * dy; bz -= vw * dz;
         terms[4 * k] = w; terms[4 * k + 1] = -g * dx; terms[4 * k + 2] = -g * dy; terms[4 * k + 3] = -g * dz;
+        shares[4 * k] = vw * dx; shares[4 * k + 1] = vw * dy; shares[4 * k + 2] = vw * dz; shares[4 * k + 3] = 0.0f;
     }
     for (int k = 0; closer != 0 && k < m; ++k) {  // the few pairs closer than a quarter of Psi's support
         if (!close[k])
@@ -96,11 +102,13 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         for (int k = 0; k < m; ++k) {
             quad* to = (quad*)(dst + 4 * list[start + k]);
             *to += *(const quad*)(terms + 4 * k);
+            quad* to_m = (quad*)(dst_m + 4 * list[start + k]);
+            *to_m += *(const quad*)(shares + 4 * k);
         }
     }
 }
-wp::vec_t<5, float> total;
-total[0] = sw; total[1] = sx; total[2] = sy; total[3] = sz; total[4] = e;
+wp::vec_t<8, float> total;
+total[0] = sw; total[1] = sx; total[2] = sy; total[3] = sz; total[4] = e; total[5] = bx; total[6] = by; total[7] = bz;
 return total;
 #endif
 """ % {"BATCH": PAIR_BATCH, "SQ": int(PSI_SQ_INTERVALS), "Q": int(PSI_INTERVALS), "FROM": float(PSI_SQ_FROM),
@@ -108,19 +116,22 @@ return total;
 def density_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
                      xi: wp.vec3, h: float, w_zero: float, support: float, inv_support: float,
                      psi_q: wp.array(dtype=wp.vec4), psi_s: wp.array(dtype=wp.vec4), weight: float, surface: int,
-                     half: int, rows: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=5, dtype=float):
+                     half: int, moment_volume: float, rows: wp.array2d(dtype=wp.vec4),
+                     rows_moment: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=8, dtype=float):
     """Particle i's entries of the density pass: (sum_j W_ij, the cohesion's gradient on i, i's half
-    of the cohesion energy), each entry's mirror added to row `row` of `rows` when `half`."""
+    of the cohesion energy, b_i), each entry's mirror added to row `row` of `rows` (b's to
+    `rows_moment`) when `half`."""
     ...
 
 
 @wp.func
 def density_list_native(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
-                        xi: wp.vec3, P: FluidParams, rows: wp.array2d(dtype=wp.vec4),
-                        row: int) -> wp.types.vector(length=5, dtype=float):
+                        xi: wp.vec3, P: FluidParams, rows: wp.array2d(dtype=wp.vec4), rows_moment: wp.array2d(dtype=wp.vec4),
+                        row: int) -> wp.types.vector(length=8, dtype=float):
     """`density_list` by the loop of `density_list_cpu`."""
     return density_list_cpu(nbr_index, base, count, x, xi, P.h, kernel_w(0.0, P.h), P.psi.support, P.psi.inv_support,
-                            P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, rows, row)
+                            P.psi.psi, P.psi.psi_sq, P.cohesion_weight, P.surface, P.half_pairs, P.moment_volume, rows,
+                            rows_moment, row)
 
 
 density_pairs_cpu = make_density_pairs(density_list_native, "density_pairs_cpu")
@@ -134,11 +145,13 @@ return wp::vec_t<7, float>();
 const float* xs = (const float*)(x.data);
 const float* fps = (const float*)(fp.data);
 const float* fpps = (const float*)(fpp.data);
+const float* pulls = (const float*)(pull.data);
 float* dst_f = (float*)((char*)(rows_force.data) + row * rows_force.strides[0]);
 float* dst_g = (float*)((char*)(rows_grad_w.data) + row * rows_grad_w.strides[0]);
 const float x0 = xi[0], x1 = xi[1], x2 = xi[2];
 const float inv_h = 1.0f / h, h2 = h * h, dw_scale = w_zero * inv_h;  // dW/dr = W(0) w'(q) / h
-const float tiny = 1.0e-12f * h, pair_mass = volume_mass, fp_own = fp_i, fpp_own = fpp_i;
+const float tiny = 1.0e-12f * h, pair_mass = volume_mass, fp_own = fp_i, fpp_own = fpp_i, vol = moment_volume;
+const float c0 = pull_i[0], c1 = pull_i[1], c2 = pull_i[2];
 float fx = 0.0f, fy = 0.0f, fz = 0.0f, gx = 0.0f, gy = 0.0f, gz = 0.0f, curv = 0.0f;
 float terms[7 * %(BATCH)d];
 for (int start = 0; start < count; start += %(BATCH)d) {
@@ -155,11 +168,16 @@ for (int start = 0; start < count; start += %(BATCH)d) {
         const float wx = a * dx, wy = a * dy, wz = a * dz;
         const float b = pair_mass * (fp_own + fps[j]);
         const float gg = wx * wx + wy * wy + wz * wz;
-        fx += b * wx; fy += b * wy; fz += b * wz;
+        // the moments' part, V [((c_j - c_i) . d) gradW + W (c_j - c_i)] (uniform_deficit.moment_pair_gradient)
+        const float vw = r2 < h2 ? vol * w_zero * spline_w(q) : 0.0f;
+        const float ex = pulls[3 * j] - c0, ey = pulls[3 * j + 1] - c1, ez = pulls[3 * j + 2] - c2;
+        const float ed = vol * (ex * dx + ey * dy + ez * dz);
+        const float mx = ed * wx + vw * ex, my = ed * wy + vw * ey, mz = ed * wz + vw * ez;
+        fx += b * wx + mx; fy += b * wy + my; fz += b * wz + mz;
         gx += wx; gy += wy; gz += wz;
         curv += fpps[j] * gg;
         float* t = terms + 7 * k;
-        t[0] = -b * wx; t[1] = -b * wy; t[2] = -b * wz; t[3] = fpp_own * gg; t[4] = -wx; t[5] = -wy; t[6] = -wz;
+        t[0] = -b * wx - mx; t[1] = -b * wy - my; t[2] = -b * wz - mz; t[3] = fpp_own * gg; t[4] = -wx; t[5] = -wy; t[6] = -wz;
     }
     if (half != 0) {
         for (int k = 0; k < m; ++k) {
@@ -178,23 +196,26 @@ return total;
 #endif
 """ % {"BATCH": PAIR_BATCH, "SPLINE": SPLINE_CPP})
 def gradient_list_cpu(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
-                      xi: wp.vec3, h: float, w_zero: float, volume_mass: float, fp: wp.array(dtype=float),
-                      fpp: wp.array(dtype=float), fp_i: float, fpp_i: float, half: int,
+                      xi: wp.vec3, h: float, w_zero: float, volume_mass: float, moment_volume: float,
+                      fp: wp.array(dtype=float), fpp: wp.array(dtype=float), pull: wp.array(dtype=wp.vec3), fp_i: float,
+                      fpp_i: float, pull_i: wp.vec3, half: int,
                       rows_force: wp.array2d(dtype=wp.vec4),
                       rows_grad_w: wp.array2d(dtype=wp.vec4), row: int) -> wp.types.vector(length=7, dtype=float):
-    """Particle i's entries of the gradient pass: (the bulk's force on i, sum_j f''_j |gradW_ij|^2,
-    sum_j gradW_ij), each entry's mirror added to row `row` of the two row arrays when `half`."""
+    """Particle i's entries of the gradient pass: (the bulk's force on i with the moments' part,
+    sum_j f''_j |gradW_ij|^2, sum_j gradW_ij), each entry's mirror added to row `row` of the two row
+    arrays when `half`."""
     ...
 
 
 @wp.func
 def gradient_list_native(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: wp.array(dtype=wp.vec3),
-                         xi: wp.vec3, P: FluidParams, fp: wp.array(dtype=float), fpp: wp.array(dtype=float), fp_i: float,
-                         fpp_i: float, rows_force: wp.array2d(dtype=wp.vec4), rows_grad_w: wp.array2d(dtype=wp.vec4),
+                         xi: wp.vec3, P: FluidParams, fp: wp.array(dtype=float), fpp: wp.array(dtype=float),
+                         pull: wp.array(dtype=wp.vec3), fp_i: float, fpp_i: float, pull_i: wp.vec3,
+                         rows_force: wp.array2d(dtype=wp.vec4), rows_grad_w: wp.array2d(dtype=wp.vec4),
                          row: int) -> wp.types.vector(length=7, dtype=float):
     """`gradient_list` by the loop of `gradient_list_cpu`."""
-    return gradient_list_cpu(nbr_index, base, count, x, xi, P.h, kernel_w(0.0, P.h), P.volume * P.mass, fp, fpp, fp_i,
-                             fpp_i, P.half_pairs, rows_force, rows_grad_w, row)
+    return gradient_list_cpu(nbr_index, base, count, x, xi, P.h, kernel_w(0.0, P.h), P.volume * P.mass, P.moment_volume,
+                             fp, fpp, pull, fp_i, fpp_i, pull_i, P.half_pairs, rows_force, rows_grad_w, row)
 
 
 gradient_pairs_cpu = make_gradient_pairs(gradient_list_native, "gradient_pairs_cpu")

@@ -20,7 +20,7 @@ FAR = 1.0e30  # a recording place that no particle is within the model's reach o
 class ParticleFields:
     """Per-particle quantities the objective evaluates at one set of positions."""
 
-    NAMES = ("rho", "normal_integral", "fp", "fp_solid", "fpp", "adhesion_n", "cohesion_grad")
+    NAMES = ("rho", "normal_integral", "fp", "fp_solid", "fpp", "adhesion_n", "cohesion_grad", "pull")
 
     def __init__(self, n: int, device: str) -> None:
         self.rho = wp.zeros(n, dtype=float, device=device)
@@ -30,6 +30,7 @@ class ParticleFields:
         self.fpp = wp.zeros(n, dtype=float, device=device)
         self.adhesion_n = wp.zeros(n, dtype=wp.vec3, device=device)
         self.cohesion_grad = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.pull = wp.zeros(n, dtype=wp.vec3, device=device)  # dE/db, the moment's (meniscus.objective.uniform_deficit)
 
     def arrays(self) -> list[wp.array]:
         return [getattr(self, name) for name in self.NAMES]
@@ -55,6 +56,7 @@ class Objective:
         rows = (self.launch.rows, n)  # the pair passes' sums (rows: parallel.chunk_row), cleared by the kernel that reads them
         self.pair_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.pair_grad_w = wp.zeros(rows, dtype=wp.vec4, device=dev)
+        self.moment_sums = wp.zeros(rows, dtype=wp.vec4, device=dev)
         self.pair_energy = wp.zeros(n, dtype=float, device=dev)  # each particle's share of the cohesion energy
         self.boundary_mode = wp.zeros(1, dtype=wp.int32, device=dev)  # EXACT, RECORD, MODEL or REFRESH
         self.model_x = wp.zeros(n, dtype=wp.vec3, device=dev)  # where each particle's boundary model was recorded
@@ -78,9 +80,10 @@ class Objective:
         cost: such calls learn their own choice of threads, parallel.Launcher)."""
         nb, m = self.neighbors, self.model
         self.launch(self.backend.density_pairs, self.count,
-                    [nb.step_counts, nb.step_indices, x, self.params, done, self.pair_sums, self.pair_energy])
+                    [nb.step_counts, nb.step_indices, x, self.params, done, self.pair_sums, self.moment_sums,
+                     self.pair_energy])
         self.launch(total.density_energy, self.count,
-                    [x, self.x_pred, self.params, m.solid_params, done, self.pair_sums, self.pair_energy,
+                    [x, self.x_pred, self.params, m.solid_params, done, self.pair_sums, self.moment_sums, self.pair_energy,
                      *fields.arrays(), energy, self.boundary_mode, self.model_x, self.models, self.solid_far],
                     role="" if integrates else "modelled")
 
@@ -93,7 +96,7 @@ class Objective:
         stopping rule's sums (meniscus.minimize.sums)."""
         nb, f, p = self.neighbors, self.fields, self.params
         self.launch(self.backend.gradient_pairs, self.count,
-                    [nb.step_counts_inner, nb.step_indices, x, p, f.fp, f.fpp, self.pair_sums, self.pair_grad_w])
+                    [nb.step_counts_inner, nb.step_indices, x, p, f.fp, f.fpp, f.pull, self.pair_sums, self.pair_grad_w])
         self.launch(total.energy_gradient, self.count,
                     [x, self.x_pred, p, f.normal_integral, f.fp_solid, f.fpp, f.adhesion_n, f.cohesion_grad,
                      self.pair_sums, self.pair_grad_w, grad, diag, sums])

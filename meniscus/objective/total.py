@@ -23,6 +23,7 @@ from meniscus.objective.bulk import (bulk_curvature, bulk_energy, bulk_solid_for
                                      expansion_derivative)
 from meniscus.objective.inertia import inertia_curvature, inertia_energy, inertia_gradient
 from meniscus.objective.solid_terms import boundary_terms, far_terms
+from meniscus.objective.uniform_deficit import moment_pull, uniform_deficit
 from meniscus.params import FluidParams, SolidParams
 
 wp.set_module_options({"enable_backward": False})  # no adjoints: nothing is differentiated (half the compile time)
@@ -47,6 +48,7 @@ def density_energy(
     S: SolidParams,
     done: wp.array(dtype=wp.int32),
     pair_sums: wp.array2d(dtype=wp.vec4),
+    moment_sums: wp.array2d(dtype=wp.vec4),
     pair_energy: wp.array(dtype=float),
     rho: wp.array(dtype=float),
     normal_integral: wp.array(dtype=wp.vec3),
@@ -55,6 +57,7 @@ def density_energy(
     fpp: wp.array(dtype=float),
     adhesion_n: wp.array(dtype=wp.vec3),
     cohesion_grad: wp.array(dtype=wp.vec3),
+    pull: wp.array(dtype=wp.vec3),
     energy: wp.array2d(dtype=wp.float64),
     boundary_mode: wp.array(dtype=wp.int32),
     model_x: wp.array(dtype=wp.vec3),
@@ -64,14 +67,18 @@ def density_energy(
     chunk: int,
 ):
     """Density (fluid sum + rho0 Phi), N, f' (df/drho_fluid: what the pairs see), its compression
-    part (what the solid's term sees), f'', the adhesion and cohesion gradients, and the energy
-    sum, from the pair sums of `meniscus.objective.pair_sums.density_pairs`. Where solid_far (predict)
-    the boundary terms are zero without a query."""
+    part (what the solid's term sees), f'', the adhesion and cohesion gradients, the moment's pull
+    and the energy sum, from the pair sums of `meniscus.objective.pair_sums.density_pairs`. The
+    expansion side reads the fluid density plus the uniform liquid's deficit at the particle's
+    depth (meniscus.objective.uniform_deficit). Where solid_far (predict) the boundary terms are
+    zero without a query."""
     i = chunk_item(wp.tid(), chunk, chunks)
     if done[0] != 0:
         return
     xi = x[i]
     pairs = take_rows(pair_sums, i)
+    m = take_rows(moment_sums, i)
+    moment = wp.vec3(m[0], m[1], m[2])
     b = BoundaryTerms()
     if solid_far[i] == 0:
         b = boundary_terms(xi, i, S, P.h, boundary_mode[0], model_x, model)
@@ -81,11 +88,15 @@ def density_energy(
     r = r_fluid + P.rho0 * b.phi
     rho[i] = r
     normal_integral[i] = b.n_w
+    deficit = uniform_deficit(P.uniform_deficit, P.uniform_deficit_step, wp.length(moment) / P.h)
+    r_exp = r_fluid + P.rho0 * deficit[0]  # what the expansion side reads
     f_solid = compression_derivative(r, P.rho0, P.stiffness)
+    f_exp = expansion_derivative(r_exp, P.rho0, P.expansion, P.expansion_held)
     fp_solid[i] = f_solid
-    fp[i] = f_solid + expansion_derivative(r_fluid, P.rho0, P.expansion, P.expansion_held)
-    fpp[i] = bulk_curvature(r, r_fluid, P.rho0, P.stiffness, P.expansion, P.expansion_held)
-    e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, r_fluid, P.rho0, P.stiffness,
+    fp[i] = f_solid + f_exp
+    fpp[i] = bulk_curvature(r, r_exp, P.rho0, P.stiffness, P.expansion, P.expansion_held)
+    pull[i] = moment_pull(moment, deficit[1], f_exp, P.volume, P.rho0, P.h)
+    e = inertia_energy(xi, x_pred[i], P.inertia_weight) + P.volume * bulk_energy(r, r_exp, P.rho0, P.stiffness,
                                                                                  P.expansion, P.expansion_held)
     if P.surface != 0:
         adhesion_n[i] = b.adhesion_n
@@ -147,6 +158,7 @@ def commit_trial(
     fpp_trial: wp.array(dtype=float),
     adh_trial: wp.array(dtype=wp.vec3),
     coh_trial: wp.array(dtype=wp.vec3),
+    pull_trial: wp.array(dtype=wp.vec3),
     x: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     n: wp.array(dtype=wp.vec3),
@@ -155,6 +167,7 @@ def commit_trial(
     fpp: wp.array(dtype=float),
     adh: wp.array(dtype=wp.vec3),
     coh: wp.array(dtype=wp.vec3),
+    pull: wp.array(dtype=wp.vec3),
     chunks: int,
     chunk: int,
 ):
@@ -170,3 +183,4 @@ def commit_trial(
     fpp[i] = fpp_trial[i]
     adh[i] = adh_trial[i]
     coh[i] = coh_trial[i]
+    pull[i] = pull_trial[i]
