@@ -26,10 +26,8 @@ CHECKS = (
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
-    "rayleigh": "issue 31: the 2,196-particle drop rings at 1.10 of Rayleigh's period, just past the 10% "
-                "(17,000 particles: 1.07)",
-    "contact_angle_starts": "issue 31: pancakes stop short of their angle (the contact line pins as it recedes), "
-                            "and some falling or placed drops miss by more than 8 degrees",
+    "contact_angle_starts": "issue 31: the pancake asked for 150 degrees breaks up, and some starts miss by more "
+                            "than 8 degrees (the shipped liquid placed at 150, water's pancake at 60)",
 }
 
 
