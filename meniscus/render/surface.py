@@ -6,6 +6,7 @@ import numpy as np
 import pysplashsurf
 
 MIN_PARTICLES = 4  # fewer make no surface worth drawing (and nothing to reconstruct)
+SUPPORT_SPACINGS = 2.4  # the colour field's support in d0 (reconstruct_surface); in particle radii the smoothing length is the same number
 
 
 def _empty() -> tuple[np.ndarray, np.ndarray]:
@@ -23,12 +24,15 @@ def reconstruct_surface(positions: np.ndarray, particle_spacing: float) -> tuple
     """Triangle mesh (vertices float32 (V, 3), faces int64 (F, 3)) of the liquid; empty for < 4 particles.
 
     pysplashsurf takes the smoothing length and the cube size in multiples of the particle radius,
-    not in metres: absolute values give thousands of micro-blobs."""
+    not in metres: absolute values give thousands of micro-blobs. Its colour field's compact
+    support (twice the smoothing length) is SUPPORT_SPACINGS d0, the simulation's own kernel
+    support at the default smoothing ratio: a narrower field resolves the particles' own
+    arrangement, which at a disordered free surface shows as dents."""
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     if len(positions) < MIN_PARTICLES:
         return _empty()
     mesh, _ = pysplashsurf.reconstruction_pipeline(
-        positions, particle_radius=0.5 * particle_spacing, smoothing_length=2.0, cube_size=0.75,
+        positions, particle_radius=0.5 * particle_spacing, smoothing_length=SUPPORT_SPACINGS, cube_size=0.75,
         iso_surface_threshold=0.6, mesh_cleanup=True, mesh_smoothing_iters=25, mesh_smoothing_weights=True,
     )
     vertices = np.asarray(mesh.mesh.vertices, dtype=np.float32)

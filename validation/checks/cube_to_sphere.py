@@ -4,7 +4,7 @@ meniscus/scenes/cube_to_sphere.toml: a cube of 1728 particles, zero gravity, sur
 spread is std/mean of the surface radius, measured two ways: the outermost free-surface particle in
 each of 48 equal solid-angle bins (sensitive to the particles' own disorder at the surface, about
 d0/3, which alone is 4% of this drop's radius), and the vertices of the liquid surface reconstructed
-from the particles (meniscus.render.surface, what a renderer shows; smoothing length 2 d0). Both
+from the particles (meniscus.render.surface, what a renderer shows; its colour field over 2.4 d0). Both
 are held under 3% at the last frame; the spread every 10 frames and that of the ideal, a lattice
 ball of the same particle count, are printed for reference. (The objective's monotonicity within a
 step is a unit test: tests/test_descent.py.)
