@@ -5,9 +5,10 @@ One pass over a particle's list serves several terms at once, because the pairs 
 distances are shared: the density pass sums W for the bulk term and the first moment b that its
 expansion side reads (meniscus.objective.uniform_deficit), and evaluates Psi for cohesion (its
 energy and its gradient, which depends on the positions alone); the gradient pass sums the bulk
-term's pair forces, the moments' part of the gradient and the preconditioner's curvature. Each pair's contribution is the term's
-own function (meniscus.objective.bulk, meniscus.objective.cohesion). With half lists
-(meniscus.neighbors) each pair is listed once and adds its mirror to j.
+term's pair forces, the moments' part of the gradient and the preconditioner's curvature. Each
+pair's contribution is the term's own function (meniscus.objective.bulk, .cohesion,
+.uniform_deficit). With half lists (meniscus.neighbors) each pair is listed once and adds its
+mirror to j.
 
 The partial sums go to rows that the per-particle kernels of meniscus.objective.total add up
 (`take_rows`). This module is compiled with relaxed floating-point rules (RELAXED_FP: products
@@ -56,9 +57,9 @@ def density_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: 
                  row: int) -> wp.types.vector(length=8, dtype=float):
     """Particle i's entries of the density pass, Warp's loop (CUDA's): (sum_j W_ij, the cohesion's
     gradient on i, i's share of the cohesion energy, b_i = V sum_j W_ij (x_j - x_i)), each entry's
-    mirror added to row `row` of `rows` (b's to `rows_moment`) with half lists. The cohesion's gradient depends on the positions alone, so it is taken
-    here, from the same evaluation of Psi as its energy, and the gradient pass needs only the pairs
-    within h. W is symmetric and the gradient antisymmetric, so with half lists each pair adds its
+    mirror added to row `row` of `rows` (b's to `rows_moment`) with half lists. The cohesion's
+    gradient depends on the positions alone, so it is taken here, from the same evaluation of Psi
+    as its energy, and the gradient pass needs only the pairs within h. W is symmetric and the gradient antisymmetric, so with half lists each pair adds its
     mirror to j (half the kernel evaluations; the gather of full lists would count every pair
     twice), and i keeps the whole pair's energy."""
     sums = wp.vec4(0.0, 0.0, 0.0, 0.0)
