@@ -84,7 +84,7 @@ class Model:
         p.stiffness = sc.model.solver.bulk_stiffness
         p.expansion = sc.expansion_stiffness
         p.expansion_held = sc.expansion_held
-        p.uniform_deficit_step, table = deficit_table(h)
+        p.uniform_deficit_step, table = deficit_table(h, d0)
         p.uniform_deficit = wp.array(table, dtype=float, device=self.device)
         p.inertia_weight = mass / self.dt**2
         cohesion = sc.cohesion * sc.surface_unit

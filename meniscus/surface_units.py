@@ -65,7 +65,7 @@ def expansion_sigma(spacing: float, support: float, expansion: float, held: floa
         return 0.0
     init_warp()  # expansion_energy is a Warp function: Warp starts quietly, as for a simulation
     offsets, w = lattice_weights(spacing, support)
-    step, table = deficit_table(support)
+    step, table = deficit_table(support, spacing)
     total = 0.0
     for depth in range(int(np.ceil(support / spacing)) + 1):
         present = offsets[:, 2] <= depth  # the neighbours above the surface are missing

@@ -132,7 +132,7 @@ class InterfaceModel:
             e += solid * v0 * self._at("phi_psi", z)
         volume = self._mass / self.rest_density
         moment = -volume * (dz * layer_w).sum(1)  # b_k = V sum_j W (z_j - z_k)
-        step, table = deficit_table(self.support)
+        step, table = deficit_table(self.support, self.spacing)
         deficit, slope = deficit_numpy(np.abs(moment) / self.support, step, table)
         f, f_rho, f_fluid = self._bulk(rho, rho_fluid + self.rest_density * deficit)
         e = e + v0 * f

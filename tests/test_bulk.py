@@ -122,7 +122,7 @@ def brute_force_energy(scene: Scene, x: np.ndarray) -> float:
     w = 8.0 / (np.pi * h**3) * spline_w_numpy(r / h)
     rho = mass * w.sum(1)
     moment = (mass / rho0) * (w[:, :, None] * (x[None, :, :] - x[:, None, :])).sum(1)
-    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h))[0]
+    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h, d0))[0]
     f = bulk_numpy(rho, rho + rho0 * uniform, rho0, scene.model.solver.bulk_stiffness, scene.expansion_stiffness,
                    scene.expansion_held)[0]
     psi = psi_numpy(r / h_psi) / h_psi**5

@@ -112,7 +112,7 @@ def test_energy_matches_independent_evaluation_without_solids(stretch):
     s = np.maximum(rho / 1000.0, 1.0)
     # the expansion side reads the deficit beyond a uniform liquid's at each particle's depth
     moment = d0**3 * lattice_correction(d0, h) * (spline_w(r, h)[:, :, None] * (x[None, :, :] - x[:, None, :])).sum(axis=1)
-    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h))[0]
+    uniform = deficit_numpy(np.linalg.norm(moment, axis=1) / h, *deficit_table(h, d0))[0]
     assert uniform.max() > 0.1  # the block's surface
     bulk = d0**3 * (0.25 * sim.params.stiffness * (s**2 - 1) ** 2 + expansion_by_quadrature(
         np.maximum(1.0 - rho / 1000.0 - uniform, 0.0), sim.params.expansion, sim.params.expansion_held))

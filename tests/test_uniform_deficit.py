@@ -32,25 +32,38 @@ def moment_gradient(x: np.ndarray, pull: np.ndarray, h: float, volume: float) ->
 
 
 def test_the_map_is_the_half_space_integral_of_w():
-    """D and |b| at depths below a flat surface against a direct quadrature of W over the liquid's
-    side (a fine grid, independent of the map's plane integrals); D is 1/2 at the surface, 0 a
-    support deep, and rises with |b|."""
-    h = 1.0
-    moment, deficit = half_space_map(h)
-    assert abs(deficit[-1] - 0.5) < 1e-3 and abs(deficit[0]) < 1e-6 and np.all(np.diff(deficit) >= -1e-12)
+    """D and |b| at depths below a flat surface, down to the outermost layer's depth, against a direct
+    quadrature of W over the liquid's side (a fine grid, independent of the map's plane integrals),
+    and the map's slope h / depth there by a difference of two quadratures; D is 0 a support deep,
+    rises with |b|, and goes on from the outermost layer's depth with that slope up to 1/2."""
+    h, spacing = 1.0, 1.0 / 2.4
+    moment, deficit = half_space_map(h, spacing)
+    assert abs(deficit[-1] - 0.5) < 1e-9 and abs(deficit[0]) < 1e-6 and np.all(np.diff(deficit) >= -1e-12)
     g = np.linspace(-h, h, 161)
     cell = (g[1] - g[0]) ** 3
     gx, gy, gz = np.meshgrid(g, g, g, indexing="ij")
     w = SIGMA / h**3 * spline_w_numpy(np.sqrt(gx**2 + gy**2 + gz**2) / h) * cell
-    for depth in (0.2, 0.5):
+
+    def quadrature(depth):
         inside = gz <= depth  # the liquid lies below the surface at height `depth` above the point
-        missing, b = w[~inside].sum(), (w * gz)[inside].sum()
-        assert np.interp(abs(b) / h, moment, deficit) == pytest.approx(missing, abs=2e-3)
+        return w[~inside].sum(), abs((w * gz)[inside].sum()) / h
+
+    for depth in (0.25, 0.5):
+        missing, b = quadrature(depth)
+        assert np.interp(b, moment, deficit) == pytest.approx(missing, abs=2e-3)
+    (d1, b1), (d2, b2) = quadrature(0.25 + 0.5 * (g[1] - g[0])), quadrature(0.35 + 0.5 * (g[1] - g[0]))
+    assert (d2 - d1) / (b2 - b1) == pytest.approx(h / 0.3, rel=0.02)
+    edge = 0.5 * spacing  # meniscus.objective.uniform_deficit.EDGE_DEPTH
+    beyond = deficit > 0.3  # past the outermost layer's 0.23 (the half-space's own slope there exceeds 7)
+    line = np.diff(deficit[beyond]) / np.diff(moment[beyond])
+    assert np.allclose(line, h / edge, rtol=1e-6)
+    at_edge = quadrature(edge + 0.5 * (g[1] - g[0]))
+    assert np.interp(at_edge[1], moment, deficit) == pytest.approx(at_edge[0], abs=3e-3)
 
 
 def test_the_table_is_the_map_rounded_at_zero_and_shifted_beyond():
-    step, table = deficit_table(2.4)
-    moment, deficit = half_space_map(2.4)
+    step, table = deficit_table(2.4, 1.0)
+    moment, deficit = half_space_map(2.4, 1.0)
     assert table[0] == 0.0 and abs(table[-1] - deficit[-1]) < 1e-6
     s = np.array([2.0, 4.0, 8.0]) * ROUNDING
     assert np.allclose(deficit_numpy(s, step, table)[0], np.interp(s - ROUNDING / 2, moment, deficit), atol=1e-4)
@@ -123,7 +136,7 @@ def test_a_uniform_liquids_flat_face_is_not_pulled_by_the_expansion_side():
 
     spacing, h = 1.0, 2.4
     offsets, w = lattice_weights(spacing, h)
-    step, table = deficit_table(h)
+    step, table = deficit_table(h, spacing)
     for depth, (missing_lo, missing_hi) in ((0, (0.205, 0.212)), (3, (-1e-12, 1e-12))):
         present = offsets[:, 2] <= depth
         missing = w[~present].sum() / w.sum()

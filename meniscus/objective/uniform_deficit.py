@@ -35,32 +35,50 @@ import numpy as np
 import warp as wp
 
 ROUNDING = 0.01  # |b| / h below which D is rounded to a parabola
+EDGE_DEPTH = 0.5  # the depth of a flat liquid's outermost layer below its surface, in spacings
 TABLE_SAMPLES = 4096
 
 
 @lru_cache(maxsize=16)
-def half_space_map(support: float, samples: int = 400) -> tuple[np.ndarray, np.ndarray]:
-    """(|b| / h, D) at depths from h down to 0 below a flat surface over a uniform liquid, |b|
-    increasing: b the first moment of W over the liquid, D the share of W's integral beyond the
-    surface."""
+def half_space_map(support: float, spacing: float, samples: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """(|b| / h, D), |b| increasing: under a flat surface over a uniform liquid, b the first moment
+    of W over the liquid and D the share of W's integral beyond the surface, at depths from h up to
+    EDGE_DEPTH spacings below the surface; above that, the straight line on with the slope there.
+
+    Along the map dD/d(|b| / h) = h / depth exactly (both are integrals of W over the plane at the
+    surface, the moment's weighted by the depth), so the raw map is steepest at the surface, where
+    its slope grows without bound and a particle's pull c = dE/db with it. No particle of a flat
+    liquid sits above its outermost layer, EDGE_DEPTH spacings below the surface, so the half-space
+    has nothing to say there; the particles that do reach beyond that moment stand on a convex edge
+    or on the surface alone. The map stops at the outermost layer's depth and goes on with the slope
+    h / depth it has there up to D = 1/2, so that D' and the pull stay bounded (docs/method.md, "The
+    uniform liquid's deficit")."""
     from meniscus.kernels import SIGMA, spline_w_numpy
 
-    r = np.linspace(0.0, support, 4001)
-    w = SIGMA / support**3 * spline_w_numpy(r / support)
-    u = np.linspace(-support, support, 4001)
-    plane = np.array([2 * np.pi * np.trapezoid(w[r >= abs(z)] * r[r >= abs(z)], r[r >= abs(z)]) for z in u])
-    depths = np.linspace(0.0, support, samples)
-    deficit = np.array([np.trapezoid(plane[u >= a], u[u >= a]) for a in depths])
-    moment = np.array([np.trapezoid((u * plane)[u >= a], u[u >= a]) for a in depths]) / support
-    order = np.argsort(moment)
-    return moment[order], deficit[order]
+    u = np.linspace(0.0, support, 4001)  # depth below the surface, and radius
+    w = SIGMA / support**3 * spline_w_numpy(u / support)
+    plane = 2 * np.pi * tail_integral(w * u, u)  # W's integral over the plane at distance u
+    deficit, moment = tail_integral(plane, u), tail_integral(u * plane, u) / support
+    edge = min(EDGE_DEPTH * spacing, support)
+    depths = np.linspace(support, edge, samples)
+    moment, deficit = np.interp(depths, u, moment), np.interp(depths, u, deficit)
+    slope = support / edge
+    top = moment[-1] + max(0.5 - deficit[-1], 0.0) / slope
+    line = np.linspace(moment[-1], top, samples)[1:]
+    return np.concatenate([moment, line]), np.concatenate([deficit, deficit[-1] + slope * (line - moment[-1])])
+
+
+def tail_integral(f: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The integral of f from each u[k] to u[-1] (the trapezoid rule)."""
+    pieces = 0.5 * (f[1:] + f[:-1]) * np.diff(u)
+    return np.concatenate([np.cumsum(pieces[::-1])[::-1], [0.0]])
 
 
 @lru_cache(maxsize=16)
-def deficit_table(support: float) -> tuple[float, np.ndarray]:
-    """(the table's step in |b| / h, D at each step): the rounded half-space map up to the largest
-    moment, constant beyond it (a particle outside the liquid's surface reads the surface's D)."""
-    moment, deficit = half_space_map(support)
+def deficit_table(support: float, spacing: float) -> tuple[float, np.ndarray]:
+    """(the table's step in |b| / h, D at each step): the rounded half-space map up to its largest
+    moment, constant beyond it (a particle beyond the map's end reads its last D)."""
+    moment, deficit = half_space_map(support, spacing)
     top = float(moment[-1]) + ROUNDING
     s = np.linspace(0.0, top, TABLE_SAMPLES)
     rounded = np.where(s < ROUNDING, s * s / (2.0 * ROUNDING), s - 0.5 * ROUNDING)
