@@ -3,7 +3,9 @@
 Each request goes through `solid[0].contact_angle` on the plane of validation/droplet_by_angle.toml,
 which meniscus.young_dupre turns into adhesion by Young's law on the model's relaxed slab energies:
 nothing here was fitted to these runs. Three starts of the same volume:
-- fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances);
+- fall: a sphere released 4 d0 above the plate (it lands and spreads: the contact line advances),
+  run for the frames its fall takes on top of FRAMES, so that it has as many frames on the plate as
+  the other starts (water's fall at its low gravity takes 85 frames);
 - touch: a sphere resting on the plate (the line advances from a point);
 - pancake: a flat square four particle layers thick of the same volume (the line recedes where the
   angle is above the pancake's own, about 15 degrees, and advances below).
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import math
 import sys
+import tomllib
 from concurrent.futures import ProcessPoolExecutor
 
 from pathlib import Path
@@ -39,6 +42,7 @@ LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
     "water": (0.0025, 0.072, 2145, 0.01),
 }
 FRAMES = 150
+FALL_LIFT = 4.0  # the falling sphere's gap above the plate, in spacings
 PANCAKE_LAYERS = 4
 
 
@@ -53,13 +57,23 @@ def settings(liquid: str, start: str, angle: float) -> list[str]:
         side = math.sqrt(volume / height)
         return [*out, 'fluid[0].shape="box"', f"fluid[0].size=[{side},{side},{height}]",
                 f"fluid[0].center=[0.0,0.0,{0.5 * height + 0.5 * spacing}]"]
-    lift = 4.0 * spacing if start == "fall" else 0.5 * spacing
+    lift = FALL_LIFT * spacing if start == "fall" else 0.5 * spacing
     return [*out, f"fluid[0].particles={particles}", f"fluid[0].center=[0.0,0.0,{radius + lift}]"]
+
+
+def frames(liquid: str, start: str) -> int:
+    """FRAMES on the plate: a falling start gets the frames its fall takes as well."""
+    if start != "fall":
+        return FRAMES
+    spacing, _, _, gravity = LIQUIDS[liquid]
+    with open(SCENE, "rb") as f:
+        frame_rate = tomllib.load(f)["simulation"]["frame_rate"]
+    return FRAMES + math.ceil(math.sqrt(2.0 * FALL_LIFT * spacing / gravity) * frame_rate)
 
 
 def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
     liquid, start, angle = job
-    return liquid, start, angle, settled_angle(str(SCENE), settings(liquid, start, angle), frames=FRAMES)
+    return liquid, start, angle, settled_angle(str(SCENE), settings(liquid, start, angle), frames=frames(liquid, start))
 
 
 def main(quick: bool = False) -> None:
