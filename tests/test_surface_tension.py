@@ -80,7 +80,9 @@ def plane_run(out, segments: int, merge: bool) -> dict:
     """validation/checks/plane_triangles.py's run_case for a smaller drop: meniscus/scenes/droplet.toml
     at gravity 0.3 with exact integrals (solver.boundary_update = "every_iteration"), a drop of 700
     particles (not 2196) starting 5 mm over the plane as the scene's does, for 36 frames; its angles
-    (measure_run: the cap fits over the last third) and the triangles it simulated."""
+    (measure_run: the cap fits from frame 12, two thirds of the run: the drop lands at frame 7 and
+    rings with a period of about 20 frames, over which the last third's mean may agree by chance)
+    and the triangles it simulated."""
     from contextlib import nullcontext
     from unittest import mock
 
@@ -96,7 +98,7 @@ def plane_run(out, segments: int, merge: bool) -> dict:
     with nullcontext() if merge else as_given:
         sim = Simulation(scene)
     run_to_folder(sim, out, 36)
-    return {"simulated_triangles": sim.solids.device_triangles, **measure_run(out)}
+    return {"simulated_triangles": sim.solids.device_triangles, **measure_run(out, first_frame=12)}
 
 
 def test_a_plane_of_2_triangles_and_one_of_3200_give_the_same_contact_angle(tmp_path):
@@ -106,8 +108,9 @@ def test_a_plane_of_2_triangles_and_one_of_3200_give_the_same_contact_angle(tmp_
     7.5 mm across, are smaller than the kernel's support (12 mm; Psi's 15 mm): a particle near the
     plane integrates some 30 of them, interior triangles of a flat patch whose edge terms are
     skipped, by the foot point's sweep (boundary.triangle_integrals), while the 2 large triangles
-    take the whole turn without the angles. Measured here 105.9 against 105.7 degrees; with
-    Psi's height taken as W's in either path, 131 against 106."""
+    take the whole turn without the angles. Measured here 107.6 against 107.5 degrees; with
+    Psi's height taken as W's in either path, 20 degrees apart or more; with interior triangles dropped
+    when the foot point lies within 2% of an edge, 5.7 apart."""
     coarse = plane_run(tmp_path / "coarse", 1, merge=True)
     fine = plane_run(tmp_path / "fine", 40, merge=False)
     assert (coarse["simulated_triangles"], fine["simulated_triangles"]) == (2, 3200)
