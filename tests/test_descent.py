@@ -268,23 +268,36 @@ def drop_falling_on_ball(update: str | int) -> Simulation:
     }), threads=1)
 
 
-def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_bit():
+@pytest.fixture(scope="module")
+def exact_drop_on_ball() -> dict:
+    """drop_falling_on_ball("every_iteration") stepped with Simulation.step 35 times, as three tests
+    below run it (read only): its positions, velocities and clear marks after 25 steps, the share
+    of particles far from the solid at each of the first 25 steps, and the 95th percentile of the
+    density's excess every 5 steps."""
+    sim = drop_falling_on_ball("every_iteration")
+    far, worst = [], 0.0
+    for step in range(1, 36):
+        sim.step()
+        if step <= 25:
+            far.append(sim.solver.objective.solid_far.numpy()[: sim.count].mean())
+        if step == 25:
+            at_25 = (sim.positions(), sim.velocities(), sim.solver.clear.numpy()[: sim.count].copy(), sim.count)
+        if step % 5 == 0:
+            worst = max(worst, np.percentile(sim.densities() / 1000.0 - 1.0, 95))
+    return {"positions": at_25[0], "velocities": at_25[1], "clear": at_25[2], "count": at_25[3], "far": far,
+            "worst_compression": worst}
+
+
+def test_trials_far_from_every_solid_skip_the_collision_test_without_changing_a_bit(exact_drop_on_ball):
     """A particle whose trust region around x* holds no triangle cannot meet one in any trial, so
     its trials skip the ray and gap tests: a drop landing on a curved mesh, with particles on both
     sides of that line, takes exactly the same steps as with every trial tested."""
-    runs = []
-    for skip in (True, False):
-        sim = drop_falling_on_ball("every_iteration")
-        for _ in range(25):
-            if skip:
-                sim.step()
-            else:
-                step_testing_every_trial(sim)
-        runs.append((sim.positions(), sim.velocities()))
-        if skip:
-            clear = sim.solver.clear.numpy()[: sim.count]
-            assert 0 < clear.sum() < sim.count  # some trials were tested, some skipped
-    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    skipped = exact_drop_on_ball  # Simulation.step: trials of clear particles skip the tests
+    assert 0 < skipped["clear"].sum() < skipped["count"]  # some trials were tested, some skipped
+    sim = drop_falling_on_ball("every_iteration")
+    for _ in range(25):
+        step_testing_every_trial(sim)
+    assert np.array_equal(skipped["positions"], sim.positions()) and np.array_equal(skipped["velocities"], sim.velocities())
 
 
 def step_testing_every_trial(sim: Simulation) -> None:
@@ -300,21 +313,26 @@ def step_testing_every_trial(sim: Simulation) -> None:
 
 
 @pytest.mark.parametrize("update", ["every_iteration", "when_moved"])
-def test_particles_far_from_every_solid_skip_the_boundary_integrals_without_changing_a_bit(update: str):
+def test_particles_far_from_every_solid_skip_the_boundary_integrals_without_changing_a_bit(update: str, request):
     """Where no triangle lies within h plus the trust radius of x* (solver.predict's solid_far),
     the boundary terms are zero for the whole step and are not integrated: a drop landing on a
     curved mesh takes exactly the steps it takes with every particle's terms integrated, with the
     exact integrals and with boundary models kept over steps."""
     runs = []
     for solid_reach in (None, 1.0e30):
-        sim = drop_falling_on_ball(update)
-        if solid_reach is not None:
-            sim.model.solid_reach = solid_reach
-        far = []
-        for _ in range(25):
-            sim.step()
-            far.append(sim.solver.objective.solid_far.numpy()[: sim.count].mean())
-        runs.append((sim.positions(), sim.velocities()))
+        if solid_reach is None and update == "every_iteration":  # the shared run (exact_drop_on_ball)
+            shared = request.getfixturevalue("exact_drop_on_ball")
+            far = shared["far"]
+            runs.append((shared["positions"], shared["velocities"]))
+        else:
+            sim = drop_falling_on_ball(update)
+            if solid_reach is not None:
+                sim.model.solid_reach = solid_reach
+            far = []
+            for _ in range(25):
+                sim.step()
+                far.append(sim.solver.objective.solid_far.numpy()[: sim.count].mean())
+            runs.append((sim.positions(), sim.velocities()))
         if solid_reach is None:
             assert max(far) < 0.9 and min(far) < 0.5 < max(far)  # some skipped, some integrated; more once it lands
         else:
@@ -362,7 +380,7 @@ def test_a_trial_held_by_a_particles_own_trust_radius_is_made_again_with_the_who
     assert not sim.solver.minimizer.pressed.numpy()[:n].any()
 
 
-def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density():
+def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density(exact_drop_on_ball):
     """solver.boundary_update = K integrates the triangles exactly every K iterations and models
     them to first order in between. Over 35 steps of a drop hitting a curved mesh, the worst
     compression of its most compressed particles (95th percentile of the density, integrated
@@ -370,8 +388,8 @@ def test_a_boundary_model_anchored_every_few_iterations_keeps_the_exact_density(
     descent gives, while one model for the whole step lets particles press into the wall (the
     teardrops scene: largest error 0.27% against 6.7%, BENCHMARKS.md). One step's reading is not
     enough: at step 20 the two were 1.06x apart, and 1.7x five steps later."""
-    errors = {}
-    for update in ("every_iteration", 4, "every_step"):
+    errors = {"every_iteration": exact_drop_on_ball["worst_compression"]}
+    for update in (4, "every_step"):
         sim = drop_falling_on_ball(update)
         worst = 0.0
         for step in range(1, 36):
