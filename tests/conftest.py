@@ -1,4 +1,13 @@
-import warp as wp
+import os
+
+# OpenBLAS's own threads (numpy's and scipy's, two on two cores) are woken for every small call of
+# the Young-Dupre slab relaxations (meniscus.young_dupre, L-BFGS-B), and they wait on the cores the
+# simulations' helper threads hold: a scene with a contact_angle took 5 to 25 s to load instead of
+# 1 to 8. One BLAS thread gives the same bits (the calls are small); set before numpy is imported,
+# and inherited by the command lines the tests start.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import warp as wp  # noqa: E402
 
 wp.config.quiet = True
 wp.config.enable_backward = False  # the tests' own kernels are never differentiated either
