@@ -76,45 +76,22 @@ def test_closed_mesh_orientation_does_not_matter(tmp_path):
     assert np.array_equal(results[0], results[1])
 
 
-def plane_run(out, segments: int, merge: bool) -> dict:
-    """validation/checks/plane_triangles.py's run_case for a smaller drop: meniscus/scenes/droplet.toml
-    at gravity 0.3 with exact integrals (solver.boundary_update = "every_iteration"), a drop of 700
-    particles (not 2196) starting 5 mm over the plane as the scene's does, for 36 frames; its angles
-    (measure_run: the cap fits from frame 12, two thirds of the run: the drop lands at frame 7 and
-    rings with a period of about 20 frames, over which the last third's mean may agree by chance)
-    and the triangles it simulated."""
-    from contextlib import nullcontext
-    from unittest import mock
-
-    from meniscus import solids
-    from meniscus.analysis.contact_angle import measure_run
-    from meniscus.io.output import run_to_folder
-
-    scene = Scene.load("droplet", ['simulation.device="cpu"', "simulation.threads=2", "simulation.gravity=[0.0,0.0,-0.3]",
-                                   f"solid[0].segments={segments}", 'solver.boundary_update="every_iteration"',
-                                   "fluid[0].particles=700", "fluid[0].center=[0.0,0.0,0.033]"])
-    init = solids.SolidSet.__init__
-    as_given = mock.patch.object(solids.SolidSet, "__init__", lambda self, s, device, simplify=True: init(self, s, device, False))
-    with nullcontext() if merge else as_given:
-        sim = Simulation(scene)
-    run_to_folder(sim, out, 36)
-    return {"simulated_triangles": sim.solids.device_triangles, **measure_run(out, first_frame=12)}
-
-
 def test_a_plane_of_2_triangles_and_one_of_3200_give_the_same_contact_angle(tmp_path):
     """The droplet on a plane of 3,200 triangles kept as given (not merged into 2, as a scene's
-    plane would be) takes the angle it takes on 2 triangles, within 2 degrees (issue 3; measured
-    0.6 over 60 frames on 20,000 triangles, validation/checks/plane_triangles.py). The triangles,
-    7.5 mm across, are smaller than the kernel's support (12 mm; Psi's 15 mm): a particle near the
-    plane integrates some 30 of them, interior triangles of a flat patch whose edge terms are
-    skipped, by the foot point's sweep (boundary.triangle_integrals), while the 2 large triangles
-    take the whole turn without the angles. Measured here 107.6 against 107.5 degrees; with
-    Psi's height taken as W's in either path, 20 degrees apart or more; with interior triangles dropped
-    when the foot point lies within 2% of an edge, 5.7 apart."""
-    coarse = plane_run(tmp_path / "coarse", 1, merge=True)
-    fine = plane_run(tmp_path / "fine", 40, merge=False)
+    plane would be) takes the angle it takes on 2 triangles, within 2 degrees (issue 3;
+    validation/checks/plane_triangles.py holds 20,000 triangles to the same over 60 frames). The
+    triangles, 7.5 mm across, are smaller than the kernel's support (12 mm; Psi's 15 mm): a
+    particle near the plane integrates some 30 of them, interior triangles of a flat patch whose
+    edge terms are skipped, by the foot point's sweep (boundary.triangle_integrals), while the 2
+    large triangles take the whole turn. It fails with Psi's height taken as W's in the sweep. Over
+    45 frames, the last 15 read: a smaller drop's line stops where its ringing leaves it, some
+    degrees apart between two runs."""
+    from validation.checks.plane_triangles import run_case
+
+    coarse = run_case(tmp_path / "coarse", 1, merge=True, frames=45, threads=2)
+    fine = run_case(tmp_path / "fine", 40, merge=False, frames=45, threads=2)
     assert (coarse["simulated_triangles"], fine["simulated_triangles"]) == (2, 3200)
-    # the cap fits compared (both drops ring alike; over 36 frames a drop need not count as settled,
+    # the cap fits compared (both drops sag alike; over 45 frames a drop need not count as settled,
     # and an unsettled one gets no gravity-corrected angle)
     assert abs(fine["contact_angle"] - coarse["contact_angle"]) < 2.0, (coarse, fine)
     assert 90.0 < coarse["contact_angle"] < 115.0  # a drop standing at about 100 degrees, not a film
