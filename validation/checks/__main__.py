@@ -26,8 +26,8 @@ CHECKS = (
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
-    "contact_angle_starts": "issue 31: the pancake asked for 150 degrees breaks up, and some starts miss by more "
-                            "than 8 degrees (the shipped liquid placed at 150, water's pancake at 60)",
+    "contact_angle_starts": "issue 31: at 150 degrees the pancakes break up, the shipped liquid's placed drop lands "
+                            "low and water beads above the request or bounces; water's pancake at 60 stops short",
 }
 
 
