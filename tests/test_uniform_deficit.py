@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from meniscus.kernels import SIGMA, spline_dw_numpy, spline_w_numpy
-from meniscus.objective.uniform_deficit import ROUNDING, deficit_numpy, deficit_table, half_space_map
+from meniscus.objective.uniform_deficit import EDGE_DEPTH, ROUNDING, deficit_numpy, deficit_table, half_space_map
 from tests.test_descent import disordered_block
 
 
@@ -53,7 +53,7 @@ def test_the_map_is_the_half_space_integral_of_w():
         assert np.interp(b, moment, deficit) == pytest.approx(missing, abs=2e-3)
     (d1, b1), (d2, b2) = quadrature(0.25 + 0.5 * (g[1] - g[0])), quadrature(0.35 + 0.5 * (g[1] - g[0]))
     assert (d2 - d1) / (b2 - b1) == pytest.approx(h / 0.3, rel=0.02)
-    edge = 0.5 * spacing  # meniscus.objective.uniform_deficit.EDGE_DEPTH
+    edge = EDGE_DEPTH * spacing
     beyond = deficit > 0.3  # past the outermost layer's 0.23 (the half-space's own slope there exceeds 7)
     line = np.diff(deficit[beyond]) / np.diff(moment[beyond])
     assert np.allclose(line, h / edge, rtol=1e-6)

@@ -59,9 +59,10 @@ def density_list(nbr_index: wp.array(dtype=wp.int32), base: int, count: int, x: 
     gradient on i, i's share of the cohesion energy, b_i = V sum_j W_ij (x_j - x_i)), each entry's
     mirror added to row `row` of `rows` (b's to `rows_moment`) with half lists. The cohesion's
     gradient depends on the positions alone, so it is taken here, from the same evaluation of Psi
-    as its energy, and the gradient pass needs only the pairs within h. W is symmetric and the gradient antisymmetric, so with half lists each pair adds its
-    mirror to j (half the kernel evaluations; the gather of full lists would count every pair
-    twice), and i keeps the whole pair's energy."""
+    as its energy, and the gradient pass needs only the pairs within h. W is symmetric and the
+    gradient antisymmetric, so with half lists each pair adds its mirror to j (half the kernel
+    evaluations; the gather of full lists would count every pair twice), and i keeps the whole
+    pair's energy."""
     sums = wp.vec4(0.0, 0.0, 0.0, 0.0)
     moment = wp.vec3(0.0, 0.0, 0.0)
     e_coh = float(0.0)

@@ -43,6 +43,8 @@ LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
 }
 FRAMES = 150
 FALL_LIFT = 4.0  # the falling sphere's gap above the plate, in spacings
+with open(SCENE, "rb") as scene_file:
+    FRAME_RATE = tomllib.load(scene_file)["simulation"]["frame_rate"]
 PANCAKE_LAYERS = 4
 
 
@@ -66,9 +68,7 @@ def frames(liquid: str, start: str) -> int:
     if start != "fall":
         return FRAMES
     spacing, _, _, gravity = LIQUIDS[liquid]
-    with open(SCENE, "rb") as f:
-        frame_rate = tomllib.load(f)["simulation"]["frame_rate"]
-    return FRAMES + math.ceil(math.sqrt(2.0 * FALL_LIFT * spacing / gravity) * frame_rate)
+    return FRAMES + math.ceil(math.sqrt(2.0 * FALL_LIFT * spacing / gravity) * FRAME_RATE)
 
 
 def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
