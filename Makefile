@@ -14,8 +14,13 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# Two worker processes, each taking the next test as it finishes the last: much of a test is
+# single-threaded set-up (imports, scenes, meshes), which one process overlaps with the other's
+# stepping. Not more by default: a test's simulation already uses every core. TEST_WORKERS=0 runs
+# the suite in one process.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
 
 # a run, a snapshot and a render, all in out/ (nothing tracked is touched)
 demo: $(STAMP)
