@@ -25,7 +25,6 @@ done again).
 
 from __future__ import annotations
 
-import mapbox_earcut
 import numpy as np
 
 # scipy.sparse is imported by flat_patch_labels, the one part that needs it: it takes a tenth of a
@@ -270,6 +269,8 @@ def retriangulate(vertices: np.ndarray, normal_sum: np.ndarray, starts: np.ndarr
     order = [outer[0]] + [k for k in range(len(loops)) if k != outer[0]]
     rings = np.concatenate([planar[k] for k in order])
     ring_ends = np.cumsum([len(loops[k]) for k in order]).astype(np.uint32)
+    import mapbox_earcut  # here, not at the top: most runs merge no patch and need not load it
+
     local = np.asarray(mapbox_earcut.triangulate_float64(rings, ring_ends), dtype=np.int64).reshape(-1, 3)
     if len(local) == 0 or len(np.unique(local)) < len(rings):
         return None  # ear-cutting dropped a corner in line with its neighbours: the patch would not meet theirs

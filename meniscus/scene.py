@@ -643,20 +643,15 @@ class Scene:
 
     @property
     def _cohesive_sigma(self) -> float:
-        """The cohesion's share of sigma, N/m. Given sigma, it is the root of
-        sigma_c + (the bulk term's surface energy at the stiffness sigma_c sets) = sigma, which rises
-        with sigma_c, so bisection finds it."""
+        """The cohesion's share of sigma, N/m. Given sigma, it solves
+        sigma_c + (the bulk term's surface energy at the stiffness sigma_c sets) = sigma. The
+        stiffness is proportional to sigma_c (meniscus.objective.bulk.expansion_stiffness) and the
+        bulk term's energy to the stiffness (each of its parts carries mu), so the second term is
+        sigma_c times its value at sigma_c = 1 N/m, and sigma_c = sigma / (1 + that value)."""
         st = self.model.surface_tension
         if st.sigma is None:
             return (st.cohesion or 0.0) * self._sigma_per_kappa
-        total = lambda c: c + self._bulk_sigma(c)  # noqa: E731
-        if st.sigma <= total(0.0):
-            return 0.0
-        low, high = 0.0, st.sigma
-        for _ in range(60):
-            mid = 0.5 * (low + high)
-            low, high = (mid, high) if total(mid) < st.sigma else (low, mid)
-        return 0.5 * (low + high)
+        return st.sigma / (1.0 + self._bulk_sigma(1.0))
 
     def _bulk_sigma(self, cohesive_sigma: float) -> float:
         """The bulk term's own surface energy (N/m) at the window a cohesion of this sigma sets."""

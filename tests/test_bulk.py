@@ -65,11 +65,12 @@ def test_the_expansion_side_holds_the_tension_of_the_liquids_own_surface():
 
 
 def test_sigma_key_leaves_the_bulk_terms_share_to_cohesion():
-    """Given sigma, the cohesion's share and the bulk term's own (at the stiffness it sets) add up to it."""
+    """Given sigma, the cohesion's share and the bulk term's own (at the stiffness it sets) add up to
+    it: the scene's closed form (the bulk term's energy proportional to sigma_c) is the root."""
     for sigma in (0.072, 1.0, 4.27):
         s = scene(surface_tension={"sigma": sigma})
         sigma_c = s.cohesion * s._sigma_per_kappa
-        assert sigma_c + expansion_sigma(D0, 2.4 * D0, s.expansion_stiffness, HELD) == pytest.approx(sigma, rel=1e-9)
+        assert sigma_c + expansion_sigma(D0, 2.4 * D0, s.expansion_stiffness, HELD) == pytest.approx(sigma, rel=1e-12)
 
 
 def test_an_old_expansion_stiffness_warns_and_changes_nothing():
