@@ -1,10 +1,13 @@
-"""Start-up as a user meets it: whole processes of `python -m meniscus --help` and of the droplet's
+"""Start-up as a user meets it: whole processes of `python -m meniscus --help`, of the droplet's
 first frame (`python -m meniscus run droplet --out TMP --frames 1`, which exits once frame 1 is
-written), each timed from launch to exit.
+written) and of a scene whose solid asks for a contact angle, up to its frame 0 (its set-up: the
+droplet without adhesion, validation/droplet_by_angle.toml, asked 60 degrees), each timed from
+launch to exit.
 
 Run: .venv/bin/python -m benchmarks.startup [--rounds N] [--against TREE]
-Each command runs once untimed per tree first, so that the Warp kernel cache and the bytecode are
-warm, as they are for every run after a user's first. With --against, the two trees' processes
+Each command runs once untimed per tree first, so that the Warp kernel cache, the set-up results
+kept between runs (meniscus.io.result_cache) and the bytecode are warm, as they are for every run
+after a user's first. With --against, the two trees' processes
 alternate (A B, B A, ...), so that a machine whose speed drifts costs both alike; the ratio is the
 other tree's median over this one's. Each row also gives the processes' CPU time (user + system,
 all threads): on a machine shared with other work it moves less than the wall time does. Python's own bytecode writing is left on in the children even
@@ -27,7 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def commands(out: Path) -> dict[str, list[str]]:
     return {"--help": ["-m", "meniscus", "--help"],
-            "droplet, first frame": ["-m", "meniscus", "run", "droplet", "--out", str(out), "--frames", "1"]}
+            "droplet, first frame": ["-m", "meniscus", "run", "droplet", "--out", str(out), "--frames", "1"],
+            "contact_angle, set-up": ["-m", "meniscus", "run", "validation/droplet_by_angle.toml", "--set",
+                                      "solid[0].contact_angle=60.0", "--out", str(out), "--frames", "0"]}
 
 
 def launch(tree: Path, args: list[str]) -> tuple[float, float]:

@@ -16,8 +16,10 @@ with Phi_W, Phi_Psi the kernels' integrals over the half-space under the face (a
 quadrature here, an independent route to what meniscus.boundary integrates triangle by triangle)
 and D the uniform liquid's deficit at the layer's depth (meniscus.objective.uniform_deficit), read
 from the same table as the kernels read it, its gradient included in the relaxation.
-Everything is numpy and takes milliseconds, so the mapping follows each scene's own sigma, spacing
-and bulk window instead of a table measured for one scene.
+Everything is numpy (and scipy's minimisers), so the mapping follows each scene's own sigma,
+spacing and bulk window instead of a table measured for one scene. What a scene asks of it (the
+adhesion for an angle, whether a drop holds) is kept on disk between runs (meniscus.io.result_cache),
+and scipy is imported only when something must be computed.
 """
 
 from __future__ import annotations
@@ -27,9 +29,8 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.optimize import brentq, minimize, minimize_scalar
 
+from meniscus.io.result_cache import ResultCache, kept
 from meniscus.kernels import lattice_correction, spline_w_numpy
 from meniscus.objective.bulk import BINDING_PER_WINDOW, BOUND
 from meniscus.objective.uniform_deficit import deficit_numpy, deficit_table
@@ -38,6 +39,10 @@ from meniscus.surface_units import psi_numpy
 LAYERS = 16  # slab thickness in layers: the faces' relaxations do not reach each other
 FILM_LAYERS = 4  # films up to this thickness are weighed against the bare solid (smallest_angle)
 GAP = 1.0e-3  # in d0: no particle comes nearer the solid than the collision gap (meniscus.collision)
+# the code the kept results depend on: a change to any of these files starts a new cache file
+RESULTS = ResultCache("interfaces", ("meniscus.young_dupre", "meniscus.kernels", "meniscus.objective.bulk",
+                                     "meniscus.objective.uniform_deficit", "meniscus.surface_units",
+                                     "meniscus.surface_tables"))
 
 
 def _half_space(f, support: float, z: np.ndarray) -> np.ndarray:
@@ -97,6 +102,8 @@ class InterfaceModel:
         """Splines in the height of: one layer's lattice sums of W and Psi at a vertical offset (the
         point itself included at 0: its W(0) is the density's self term, its Psi(0) a constant that
         cancels in every energy difference), and the half-space integrals Phi_W, Phi_Psi."""
+        from scipy.interpolate import CubicSpline
+
         reach = max(self.support, self.psi_support)
         dz = np.linspace(0.0, reach, 801)
         r = np.sqrt(self._in_plane()[None, :] + dz[:, None] ** 2)
@@ -164,6 +171,8 @@ class InterfaceModel:
             e, g = self._energy(u * scale, solid, gradient=True)
             return float(e.sum()) / norm, g * scale / norm
 
+        from scipy.optimize import minimize
+
         start = np.arange(layers) + 0.5
         lower = GAP if solid is not None else None
         res = minimize(total, start, jac=True, method="L-BFGS-B", bounds=[(lower, None)] * layers,
@@ -186,6 +195,8 @@ class InterfaceModel:
     def adsorbed_excess(self, adhesion: float) -> float:
         """The energy (J) of one particle alone on a solid of adhesion K_s, at its best height,
         beyond a particle's bulk energy: where it is below zero, particles leave a drop for the solid."""
+        from scipy.optimize import minimize_scalar
+
         v0 = self.spacing**3
         alone_w = 8.0 / (math.pi * self.support**3)  # the density's self term: no neighbours
         self_psi = 0.5 * self.cohesion * self.spacing**6 * psi_numpy(np.zeros(1))[0] / self.psi_support**5
@@ -214,18 +225,22 @@ class InterfaceModel:
         pairs = psi_numpy(r / self.psi_support).sum() / self.psi_support**5
         return float(0.5 * self.cohesion * self.spacing**6 * pairs + self.spacing**3 * f[0])
 
+    @kept(RESULTS)
     def drop_holds(self, adhesion: float) -> bool:
         """Whether a drop keeps its particles on a solid of adhesion K_s: neither one particle alone
         on it nor a film of 1 to FILM_LAYERS layers has less energy than the same particles in bulk."""
         films = min(self.film_excess(adhesion, n) for n in range(1, FILM_LAYERS + 1))
         return films > 0.0 and self.adsorbed_excess(adhesion) > 0.0
 
+    @kept(RESULTS)
     def smallest_angle(self) -> float:
         """The smallest angle (degrees) at which a drop holds (`drop_holds`). Below it particles leave
         a drop one by one for the solid, or it spreads as a film a particle or two thick: the
         particle scale's own wetting transition (the interface is a few particles wide, so such a
         film is not two interfaces, and a particle alone on the solid gains more adhesion than it
         loses cohesion)."""
+        from scipy.optimize import brentq
+
         def margin(k: float) -> float:
             films = min(self.film_excess(k, n) for n in range(1, FILM_LAYERS + 1)) * self.spacing**2
             return min(films, self.adsorbed_excess(k))
@@ -255,8 +270,11 @@ class InterfaceModel:
         c = -self.gamma_sl(adhesion) / self.gamma_lv()
         return math.degrees(math.acos(min(1.0, max(-1.0, c))))
 
+    @kept(RESULTS)
     def adhesion_for(self, angle_degrees: float) -> float:
         """K_s (J/m) whose Young angle is `angle_degrees`."""
+        from scipy.optimize import brentq
+
         target = math.cos(math.radians(angle_degrees))
         cos_at = lambda k: -self.gamma_sl(k) / self.gamma_lv()  # noqa: E731
         low, high = 0.0, self.cohesion
