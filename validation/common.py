@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meniscus.analysis.contact_angle import drop_angle, sessile_drop
+from meniscus.analysis.contact_angle import drop_angle, sessile_drop, settling
 from meniscus.analysis.sessile import SessileDrop
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
@@ -88,7 +88,9 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=
     `meniscus contact-angle` does: the spherical-cap fit over the last third of the frames (2
     atan(h/r) where the drop is too flat for a cap), and that reading as the true angle of a drop
     sagging at the scene's gravity (the reading itself where there is nothing to correct, or the drop
-    is too flat to). `watch(sim, frame)`, if given, is called after every frame."""
+    is too flat to). `watch(sim, frame)`, if given, is called after every frame. Also whether the drop
+    had settled over the frames read (meniscus.analysis.contact_angle.settling: its angle and base
+    radius over their second half against their first), which the reading alone does not say."""
     scene = Scene.load(scene_path, ['simulation.device="cpu"', "simulation.threads=1", *settings])
     sim = Simulation(scene)
     if watch is None:
@@ -97,13 +99,14 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=
         for frame in range(1, frames - frames // 3 + 1):
             sim.advance(1)
             watch(sim, frame)
-    caps, heights = [], []
+    caps, heights, bases = [], [], []
     for k in range(frames // 3):
         sim.advance(1)
         if watch is not None:
             watch(sim, frames - frames // 3 + k + 1)
         est = drop_angle(sim.positions().astype(np.float64), 0.0, scene.spacing, scene.support)
         heights.append(est.height_degrees)
+        bases.append(est.base_radius)
         if est.cap_degrees is not None:
             caps.append(est.cap_degrees)
     cap = float(np.mean(caps)) if len(caps) == len(heights) else None
@@ -113,4 +116,4 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=
     return {"reading": reading, "reading_std": float(np.std(caps or heights)),
             "true": reading if true is None else true,  # a drop too flat for the correction keeps its reading
             "particles": sim.count, "mean_iterations": sim.descent_report()["mean_iterations"],
-            "positions": sim.positions()}
+            **settling(caps if cap is not None else heights, bases), "positions": sim.positions()}

@@ -15,7 +15,9 @@ barely wets on the plate, little enough that the cap fit stays readable up to 15
 angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
 contact-angle`'s true angle), over the last third of FRAMES frames.
 Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
-the smallest angle over the starts) reported per request.
+the smallest angle over the starts) reported per request. A drop that had not settled over the
+frames read (its angle or base radius still drifting, validation.common.settled_angle) is said to
+be so beside its reading: such a reading is a phase of its motion, not its angle.
 Run: python -m validation.checks.contact_angle_starts [--quick]   (about 30 min on 2 cores; --quick: the
 scene's liquid only)
 """
@@ -85,8 +87,10 @@ def main(quick: bool = False) -> None:
     table = {}
     for liquid, start, angle, r in results:
         table.setdefault((liquid, angle), {})[start] = r["true"]
+        moving = "" if r["settled"] is not False else (f", not settled: angle drift {r['angle_drift']:+.1f} deg, base "
+                                                        f"{100 * r['base_drift']:+.0f}%")
         print(f"  contact_angle_starts: {liquid} {start} asked {angle:g}: true {r['true']:.1f} deg "
-              f"(cap fit {r['reading']:.1f}, {r['particles']} particles)", flush=True)
+              f"(cap fit {r['reading']:.1f} +- {r['reading_std']:.1f}, {r['particles']} particles{moving})", flush=True)
         verdict.expect(f"{liquid}, {start}, asked {angle:g} deg: |true angle - request|", abs(r["true"] - angle),
                        at_most=TOLERANCE, unit=" deg", digits=2)
     for (liquid, angle), by_start in table.items():
