@@ -341,8 +341,9 @@ def contact_angle(
                f"over {_count(len(result['frames']), 'frame')}{gravity_text}", err=True)
     if result["settled"] is False:
         typer.echo(f"warning: the drop has not settled over these frames (angle {result['angle_drift']:+.1f} deg, "
-                   f"base radius {100 * result['base_drift']:+.1f}% from their first half to their second): the "
-                   "angle is not a resting one; run more frames", err=True)
+                   f"base radius {100 * result['base_drift']:+.1f}% from their first half to their second; the "
+                   f"angle spread {result['angle_spread']:.1f} deg): the angle is not a resting one; run more frames",
+                   err=True)
     elif result["settled"] is None:
         typer.echo("warning: fewer than 4 frames read: whether the drop has settled cannot be told", err=True)
 

@@ -80,7 +80,8 @@ def test_a_block_overlapping_a_closed_solid_keeps_only_what_lies_outside_it(tmp_
 
 
 def test_settling_tells_a_drop_still_spreading_from_one_at_rest():
-    """Fixed cases: the angle's and the base radius's drift between the halves of the frames read."""
+    """Fixed cases: the angle's and the base radius's drift between the halves of the frames read,
+    and the angle's spread over them."""
     at_rest = settling([95.0, 95.4, 94.8, 95.2, 95.1, 94.9], [0.010, 0.0101, 0.0100, 0.0101, 0.0100, 0.0101])
     assert at_rest["settled"] is True and abs(at_rest["angle_drift"]) < 0.2
     spreading = settling([60.0, 55.0, 51.0, 48.0, 46.0, 44.0], [0.010, 0.011, 0.012, 0.0125, 0.013, 0.0133])
@@ -88,6 +89,10 @@ def test_settling_tells_a_drop_still_spreading_from_one_at_rest():
     assert spreading["angle_drift"] == pytest.approx(np.mean([48.0, 46.0, 44.0]) - np.mean([60.0, 55.0, 51.0]))
     creeping_base = settling([90.0] * 6, [0.010, 0.010, 0.010, 0.0103, 0.0103, 0.0103])  # 3% wider, same angle
     assert creeping_base["settled"] is False
+    ringing = settling([84.0, 90.0, 96.0, 90.0, 84.0, 90.0, 96.0, 90.0], [0.010] * 8)  # the same mean in both halves
+    assert ringing["angle_drift"] == pytest.approx(0.0)
+    assert ringing["angle_spread"] == pytest.approx(np.std([84.0, 90.0, 96.0, 90.0]))
+    assert ringing["settled"] is False
     assert settling([90.0, 91.0, 90.0], [0.01] * 3)["settled"] is None  # too few frames to tell
 
 

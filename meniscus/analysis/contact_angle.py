@@ -85,22 +85,26 @@ def wall_height(run_dir: Path, x: np.ndarray, spacing: float) -> float:
     return best if best is not None else float(lowest - 0.5 * spacing)
 
 
-SETTLED_DEGREES = 2.0  # the angle may drift this much between the halves of the frames read
+SETTLED_DEGREES = 2.0  # the angle may drift this much between the halves of the frames read, and spread as much
 SETTLED_BASE = 0.02  # and the base radius this share of itself
 
 
 def settling(angles: list[float], bases: list[float]) -> dict:
     """Whether the drop has settled over the frames read: the mean angle and base radius of their
-    second half against their first (a spreading or receding drop still changes both). With fewer
-    than 4 frames it cannot be told (settled None)."""
+    second half against their first (a spreading or receding drop still changes both), and the
+    angle's spread over them (a drop that still rings can swing about the same mean in both halves;
+    a resting one's cap fit moves by a few tenths of a degree, particle noise). With fewer than 4
+    frames it cannot be told (settled None)."""
     if len(angles) < 4:
-        return {"settled": None, "angle_drift": None, "base_drift": None}
+        return {"settled": None, "angle_drift": None, "base_drift": None, "angle_spread": None}
     half = len(angles) // 2
     angle_drift = float(np.mean(angles[half:]) - np.mean(angles[:half]))
+    angle_spread = float(np.std(angles))
     first_base = float(np.mean(bases[:half]))
     base_drift = float(np.mean(bases[half:]) / first_base - 1.0) if first_base > 0 else float("inf")
-    settled = abs(angle_drift) <= SETTLED_DEGREES and abs(base_drift) <= SETTLED_BASE
-    return {"settled": bool(settled), "angle_drift": angle_drift, "base_drift": base_drift}
+    settled = max(abs(angle_drift), angle_spread) <= SETTLED_DEGREES and abs(base_drift) <= SETTLED_BASE
+    return {"settled": bool(settled), "angle_drift": angle_drift, "base_drift": base_drift,
+            "angle_spread": angle_spread}
 
 
 def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
