@@ -69,6 +69,8 @@ def test_kept_results_are_keyed_by_the_fields_and_the_arguments(tmp_path, monkey
     assert Model(3.0).value(3.0) == 27.0 and Model.calls == 3
     _, again = counting_cache()  # a new process's view: the file alone
     assert again(2.0).value(0.1) == Model(2.0).value(0.1) and again.calls == 0
+    monkeypatch.setenv("MENISCUS_CACHE_DIR", str(tmp_path / "elsewhere"))  # moved: nothing kept there yet
+    assert Model(2.0).value(3.0) == 18.0 and Model.calls == 4
 
 
 def test_a_change_to_the_code_starts_a_new_file(tmp_path, monkeypatch):

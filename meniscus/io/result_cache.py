@@ -60,7 +60,7 @@ class ResultCache:
 
     def __init__(self, name: str, modules: tuple[str, ...]) -> None:
         self.name, self.modules = name, modules
-        self._entries: dict | None = None
+        self._entries: dict = {}  # the files read so far, by path (the folder may be moved mid-process)
 
     def path(self) -> Path | None:
         folder = cache_dir()
@@ -78,9 +78,9 @@ class ResultCache:
         path = self.path()
         if path is None:
             return None
-        if self._entries is None:
-            self._entries = self._read(path)
-        return self._entries.get(key)
+        if path not in self._entries:
+            self._entries[path] = self._read(path)
+        return self._entries[path].get(key)
 
     def put(self, key: str, value) -> None:
         path = self.path()
@@ -88,7 +88,7 @@ class ResultCache:
             return
         entries = self._read(path)  # what other processes wrote meanwhile
         entries[key] = value
-        self._entries = entries
+        self._entries[path] = entries
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=path.name, suffix=".tmp",
