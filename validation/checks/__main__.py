@@ -27,7 +27,7 @@ CHECKS = (
 )
 KNOWN_FAILURES = {
     "contact_angle_starts": "issue 31: at 150 degrees the pancakes jump off the plate, the shipped liquid's placed "
-                            "drop lands low and water beads above the request or bounces; water's pancake at 60 "
+                            "drop lands low and water's drops bob or bounce unsettled; water's pancake at 60 "
                             "stops short",
 }
 
