@@ -83,27 +83,46 @@ def sweep_drop() -> SessileDrop:
     return sessile_drop(Scene.load("droplet", sweep_settings()), 2196)
 
 
-def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=None) -> dict:
+def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=None,
+                  longest: int | None = None) -> dict:
     """Run a drop on the plane at z = 0 for `frames` frames on one CPU thread and read its angle as
     `meniscus contact-angle` does: the spherical-cap fit over the last third of the frames (2
     atan(h/r) where the drop is too flat for a cap), and that reading as the true angle of a drop
     sagging at the scene's gravity (the reading itself where there is nothing to correct, or the drop
     is too flat to). `watch(sim, frame)`, if given, is called after every frame. Also whether the drop
     had settled over the frames read (meniscus.analysis.contact_angle.settling: its angle and base
-    radius over their second half against their first), which the reading alone does not say."""
+    radius over their second half against their first, and the angle's spread), which the reading
+    alone does not say. With `longest`, a drop that has not settled runs on, a third of `frames` at a
+    time, each new third read in place of the last, until it has or `longest` frames have run
+    (`frames_run` says how many)."""
     scene = Scene.load(scene_path, ['simulation.device="cpu"', "simulation.threads=1", *settings])
     sim = Simulation(scene)
+    window = frames // 3
+    advance_watched(sim, frames - window, watch, 0)
+    result = read_window(sim, scene, window, watch, frames - window)
+    run = frames
+    while longest is not None and result["settled"] is False and run + window <= longest:
+        result = read_window(sim, scene, window, watch, run)
+        run += window
+    return {**result, "frames_run": run, "mean_iterations": sim.descent_report()["mean_iterations"],
+            "positions": sim.positions()}
+
+
+def advance_watched(sim: Simulation, frames: int, watch, done: int) -> None:
+    """`frames` more frames, `watch(sim, frame)` after each if given (frame counted from `done`)."""
     if watch is None:
-        sim.advance(frames - frames // 3)
-    else:
-        for frame in range(1, frames - frames // 3 + 1):
-            sim.advance(1)
-            watch(sim, frame)
-    caps, heights, bases = [], [], []
-    for k in range(frames // 3):
+        sim.advance(frames)
+        return
+    for k in range(frames):
         sim.advance(1)
-        if watch is not None:
-            watch(sim, frames - frames // 3 + k + 1)
+        watch(sim, done + k + 1)
+
+
+def read_window(sim: Simulation, scene: Scene, frames: int, watch, done: int) -> dict:
+    """The reading of `settled_angle` over the next `frames` frames, and whether it had settled."""
+    caps, heights, bases = [], [], []
+    for k in range(frames):
+        advance_watched(sim, 1, watch, done + k)
         est = drop_angle(sim.positions().astype(np.float64), 0.0, scene.spacing, scene.support)
         heights.append(est.height_degrees)
         bases.append(est.base_radius)
@@ -115,5 +134,4 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=
     true = drop.true_angle(cap) if drop is not None and cap is not None else None
     return {"reading": reading, "reading_std": float(np.std(caps or heights)),
             "true": reading if true is None else true,  # a drop too flat for the correction keeps its reading
-            "particles": sim.count, "mean_iterations": sim.descent_report()["mean_iterations"],
-            **settling(caps if cap is not None else heights, bases), "positions": sim.positions()}
+            "particles": sim.count, **settling(caps if cap is not None else heights, bases)}

@@ -13,11 +13,15 @@ Two liquids: the scene's (sigma 4.27 N/m, d0 5 mm, 2196 particles) and water (si
 2.5 mm, 2145 particles); gravity keeps the Bond number at 0.04-0.06 (enough to hold a drop that
 barely wets on the plate, little enough that the cap fit stays readable up to 150 degrees), and each
 angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
-contact-angle`'s true angle), over the last third of FRAMES frames.
+contact-angle`'s true angle), over the last third of FRAMES frames. A drop that has not settled
+there (meniscus.analysis.contact_angle.settling: still spreading, receding or ringing) runs on a
+third at a time, each third read in place of the last, up to LONGEST times its frames: what is
+asked of the model is the angle a drop comes to rest at, and at 150 degrees the drops bob on the
+plate for hundreds of frames (water's about 130 frames a cycle), so that 150 frames read a phase
+of the swing.
 Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
-the smallest angle over the starts) reported per request. A drop that had not settled over the
-frames read (its angle or base radius still drifting, validation.common.settled_angle) is said to
-be so beside its reading: such a reading is a phase of its motion, not its angle.
+the smallest angle over the starts) reported per request. A drop still not settled at the end is
+said to be so beside its reading, with its spread.
 Run: python -m validation.checks.contact_angle_starts [--quick]   (about 30 min on 2 cores; --quick: the
 scene's liquid only)
 """
@@ -45,6 +49,7 @@ LIQUIDS = {  # name: (spacing, sigma, particles, gravity)
 }
 FRAMES = 150
 FALL_LIFT = 4.0  # the falling sphere's gap above the plate, in spacings
+LONGEST = 4  # a drop that has not settled runs on, up to this many times its frames
 with open(SCENE, "rb") as scene_file:
     FRAME_RATE = tomllib.load(scene_file)["simulation"]["frame_rate"]
 PANCAKE_LAYERS = 4
@@ -75,7 +80,9 @@ def frames(liquid: str, start: str) -> int:
 
 def run(job: tuple[str, str, float]) -> tuple[str, str, float, dict]:
     liquid, start, angle = job
-    return liquid, start, angle, settled_angle(str(SCENE), settings(liquid, start, angle), frames=frames(liquid, start))
+    count = frames(liquid, start)
+    return liquid, start, angle, settled_angle(str(SCENE), settings(liquid, start, angle), frames=count,
+                                               longest=LONGEST * count)
 
 
 def main(quick: bool = False) -> None:
@@ -89,6 +96,8 @@ def main(quick: bool = False) -> None:
         table.setdefault((liquid, angle), {})[start] = r["true"]
         moving = "" if r["settled"] is not False else (f", not settled: angle drift {r['angle_drift']:+.1f} deg, base "
                                                         f"{100 * r['base_drift']:+.0f}%")
+        if r["frames_run"] > frames(liquid, start):
+            moving += f", read over frames {r['frames_run'] - frames(liquid, start) // 3}-{r['frames_run']}"
         print(f"  contact_angle_starts: {liquid} {start} asked {angle:g}: true {r['true']:.1f} deg "
               f"(cap fit {r['reading']:.1f} +- {r['reading_std']:.1f}, {r['particles']} particles{moving})", flush=True)
         verdict.expect(f"{liquid}, {start}, asked {angle:g} deg: |true angle - request|", abs(r["true"] - angle),
