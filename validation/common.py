@@ -93,17 +93,23 @@ def settled_angle(scene_path: str, settings: list[str], frames: int = 60, watch=
     had settled over the frames read (meniscus.analysis.contact_angle.settling: its angle and base
     radius over their second half against their first, and the angle's spread), which the reading
     alone does not say. With `longest`, a drop that has not settled runs on, a third of `frames` at a
-    time, each new third read in place of the last, until it has or `longest` frames have run
-    (`frames_run` says how many)."""
+    time, and is read again over the last third of all the frames run, until it has settled or
+    `longest` frames have run (`frames_run` says how many): a window that grows with the run spans
+    the slow swings that a short one can catch at one phase."""
     scene = Scene.load(scene_path, ['simulation.device="cpu"', "simulation.threads=1", *settings])
     sim = Simulation(scene)
-    window = frames // 3
-    advance_watched(sim, frames - window, watch, 0)
-    result = read_window(sim, scene, window, watch, frames - window)
-    run = frames
-    while longest is not None and result["settled"] is False and run + window <= longest:
-        result = read_window(sim, scene, window, watch, run)
-        run += window
+    step = frames // 3
+    advance_watched(sim, frames - step, watch, 0)
+    estimates = []  # the drop's cap fit, height angle and base radius at each frame from frames - step on
+    run = frames - step
+    while True:
+        for _ in range(step):
+            advance_watched(sim, 1, watch, run)
+            run += 1
+            estimates.append(drop_angle(sim.positions().astype(np.float64), 0.0, scene.spacing, scene.support))
+        result = reading(scene, sim.count, estimates[len(estimates) - run // 3:])
+        if longest is None or result["settled"] is not False or run + step > longest:
+            break
     return {**result, "frames_run": run, "mean_iterations": sim.descent_report()["mean_iterations"],
             "positions": sim.positions()}
 
@@ -118,20 +124,16 @@ def advance_watched(sim: Simulation, frames: int, watch, done: int) -> None:
         watch(sim, done + k + 1)
 
 
-def read_window(sim: Simulation, scene: Scene, frames: int, watch, done: int) -> dict:
-    """The reading of `settled_angle` over the next `frames` frames, and whether it had settled."""
-    caps, heights, bases = [], [], []
-    for k in range(frames):
-        advance_watched(sim, 1, watch, done + k)
-        est = drop_angle(sim.positions().astype(np.float64), 0.0, scene.spacing, scene.support)
-        heights.append(est.height_degrees)
-        bases.append(est.base_radius)
-        if est.cap_degrees is not None:
-            caps.append(est.cap_degrees)
+def reading(scene: Scene, count: int, estimates: list) -> dict:
+    """`settled_angle`'s reading over these frames' estimates (meniscus.analysis.contact_angle.drop_angle),
+    and whether the drop had settled over them."""
+    heights = [e.height_degrees for e in estimates]
+    bases = [e.base_radius for e in estimates]
+    caps = [e.cap_degrees for e in estimates if e.cap_degrees is not None]
     cap = float(np.mean(caps)) if len(caps) == len(heights) else None
-    drop = sessile_drop(scene, sim.count)
-    reading = cap if cap is not None else float(np.mean(heights))
+    drop = sessile_drop(scene, count)
+    value = cap if cap is not None else float(np.mean(heights))
     true = drop.true_angle(cap) if drop is not None and cap is not None else None
-    return {"reading": reading, "reading_std": float(np.std(caps or heights)),
-            "true": reading if true is None else true,  # a drop too flat for the correction keeps its reading
-            "particles": sim.count, **settling(caps if cap is not None else heights, bases)}
+    return {"reading": value, "reading_std": float(np.std(caps or heights)),
+            "true": value if true is None else true,  # a drop too flat for the correction keeps its reading
+            "particles": count, **settling(caps if cap is not None else heights, bases)}

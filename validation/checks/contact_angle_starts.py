@@ -15,10 +15,10 @@ barely wets on the plate, little enough that the cap fit stays readable up to 15
 angle is the cap fit read through the Young-Laplace shape of the sagging drop (`meniscus
 contact-angle`'s true angle), over the last third of FRAMES frames. A drop that has not settled
 there (meniscus.analysis.contact_angle.settling: still spreading, receding or ringing) runs on a
-third at a time, each third read in place of the last, up to LONGEST times its frames: what is
-asked of the model is the angle a drop comes to rest at, and at 150 degrees the drops bob on the
-plate for hundreds of frames (water's about 130 frames a cycle), so that 150 frames read a phase
-of the swing.
+third of its frames at a time, read again each time over the last third of all the frames run, up
+to LONGEST times its frames: what is asked of the model is the angle a drop comes to rest at, and
+at 150 degrees the drops bob on the plate for hundreds of frames (water's about 130 frames a
+cycle), so that 150 frames read a phase of the swing, and so would a window that did not grow.
 Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
 the smallest angle over the starts) reported per request. A drop still not settled at the end is
 said to be so beside its reading, with its spread.
@@ -97,7 +97,7 @@ def main(quick: bool = False) -> None:
         moving = "" if r["settled"] is not False else (f", not settled: angle drift {r['angle_drift']:+.1f} deg, base "
                                                         f"{100 * r['base_drift']:+.0f}%")
         if r["frames_run"] > frames(liquid, start):
-            moving += f", read over frames {r['frames_run'] - frames(liquid, start) // 3}-{r['frames_run']}"
+            moving += f", read over frames {r['frames_run'] - r['frames_run'] // 3 + 1}-{r['frames_run']}"
         print(f"  contact_angle_starts: {liquid} {start} asked {angle:g}: true {r['true']:.1f} deg "
               f"(cap fit {r['reading']:.1f} +- {r['reading_std']:.1f}, {r['particles']} particles{moving})", flush=True)
         verdict.expect(f"{liquid}, {start}, asked {angle:g} deg: |true angle - request|", abs(r["true"] - angle),
