@@ -26,9 +26,8 @@ CHECKS = (
     ("stress", ("100", "1")),
 )
 KNOWN_FAILURES = {
-    "contact_angle_starts": "issue 31: at 150 degrees the pancakes jump off the plate, the shipped liquid's placed "
-                            "drop lands low and water's drops bob or bounce unsettled; water's pancake at 60 "
-                            "stops short",
+    "contact_angle_starts": "issue 31: at 150 degrees the shipped liquid's placed drop rests about 10 low and "
+                            "water's pancake jumps off the plate; water's pancake at 60 stops short",
 }
 
 
