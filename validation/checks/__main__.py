@@ -4,7 +4,7 @@ A check that fails or crashes does not stop the others: all run, and the verdict
 A check in KNOWN_FAILURES is reported as a known failure with its issue and does not fail the
 run; if it passes, the run fails, so that the entry is removed once the issue is done.
 
-Run: python -m validation.checks [NAME ...]   (default: all, in the order of CHECKS; about 50 min on 2 cores, 25 of them contact_angle_starts)
+Run: python -m validation.checks [NAME ...]   (default: all, in the order of CHECKS; about 70 min on 2 cores, 45 of them contact_angle_starts)
 """
 
 from __future__ import annotations

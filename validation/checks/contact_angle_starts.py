@@ -22,7 +22,7 @@ cycle), so that 150 frames read a phase of the swing, and so would a window that
 Asserted: every true angle within TOLERANCE of its request, and the hysteresis (the largest minus
 the smallest angle over the starts) reported per request. A drop still not settled at the end is
 said to be so beside its reading, with its spread.
-Run: python -m validation.checks.contact_angle_starts [--quick]   (about 30 min on 2 cores; --quick: the
+Run: python -m validation.checks.contact_angle_starts [--quick]   (about 45 min on 2 cores; --quick: the
 scene's liquid only)
 """
 
