@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meniscus.analysis.contact_angle import drop_angle, sessile_drop, settling
+from meniscus.analysis.contact_angle import drop_angle, sessile_drop, summarise
 from meniscus.analysis.sessile import SessileDrop
 from meniscus.scene import Scene
 from meniscus.simulation import Simulation
@@ -125,15 +125,15 @@ def advance_watched(sim: Simulation, frames: int, watch, done: int) -> None:
 
 
 def reading(scene: Scene, count: int, estimates: list) -> dict:
-    """`settled_angle`'s reading over these frames' estimates (meniscus.analysis.contact_angle.drop_angle),
-    and whether the drop had settled over them."""
-    heights = [e.height_degrees for e in estimates]
-    bases = [e.base_radius for e in estimates]
-    caps = [e.cap_degrees for e in estimates if e.cap_degrees is not None]
-    cap = float(np.mean(caps)) if len(caps) == len(heights) else None
+    """`settled_angle`'s reading over these frames' estimates (meniscus.analysis.contact_angle.drop_angle,
+    summarised as `meniscus contact-angle` does), and whether the drop had settled over them."""
+    summary = summarise(estimates)
+    cap = summary["spherical_cap"]["mean"] if summary["spherical_cap"] else None
     drop = sessile_drop(scene, count)
-    value = cap if cap is not None else float(np.mean(heights))
+    value = summary["contact_angle"]
     true = drop.true_angle(cap) if drop is not None and cap is not None else None
-    return {"reading": value, "reading_std": float(np.std(caps or heights)),
+    caps = [e.cap_degrees for e in estimates if e.cap_degrees is not None]
+    spread = float(np.std(caps or [e.height_degrees for e in estimates]))
+    return {"reading": value, "reading_std": spread,
             "true": value if true is None else true,  # a drop too flat for the correction keeps its reading
-            "particles": count, **settling(caps if cap is not None else heights, bases)}
+            "particles": count, **{k: summary[k] for k in ("settled", "angle_drift", "base_drift", "angle_spread")}}

@@ -118,27 +118,33 @@ def measure_run(run_dir: str | Path, first_frame: int | None = None) -> dict:
     if len(frames) < 2:
         raise ValueError(f"{run_dir}: needs at least 2 frames")
     start = len(frames) - max(1, len(frames) // 3) if first_frame is None else first_frame
-    caps, heights, bases, used = [], [], [], []
+    estimates, used = [], []
     for path in frames[start:]:
         x = read_positions(path).astype(np.float64)
-        est = drop_angle(x, wall_height(run_dir, x, spacing), spacing, h)
-        if est.cap_degrees is not None:
-            caps.append(est.cap_degrees)
-        heights.append(est.height_degrees)
-        bases.append(est.base_radius)
+        estimates.append(drop_angle(x, wall_height(run_dir, x, spacing), spacing, h))
         used.append(int(path.stem))
-    result = {"height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))}, "frames": used}
+    summary = summarise(estimates)
+    result = {"height_base": summary["height_base"], "frames": used, **summary}
+    drop = sessile_drop(scene, len(x))
+    cap = result["spherical_cap"]
+    correct = drop is not None and cap and result["settled"] is not False
+    result["gravity_corrected"] = drop.true_angle(cap["mean"]) if correct else None
+    return result
+
+
+def summarise(estimates: list[AngleEstimate]) -> dict:
+    """Mean and spread of both estimates over these frames, the contact angle they give (the cap
+    fit's mean, or height/base's where some frame is too flat for a cap) and `settling`."""
+    caps = [e.cap_degrees for e in estimates if e.cap_degrees is not None]
+    heights = [e.height_degrees for e in estimates]
+    result = {"height_base": {"mean": float(np.mean(heights)), "std": float(np.std(heights))}}
     if len(caps) == len(heights):
         result["spherical_cap"] = {"mean": float(np.mean(caps)), "std": float(np.std(caps))}
         result["contact_angle"] = result["spherical_cap"]["mean"]
     else:  # too flat for a cap in some frames: the height/base estimate is the measurement
         result["spherical_cap"] = None
         result["contact_angle"] = result["height_base"]["mean"]
-    result.update(settling(caps if len(caps) == len(heights) else heights, bases))
-    drop = sessile_drop(scene, len(x))
-    cap = result["spherical_cap"]
-    correct = drop is not None and cap and result["settled"] is not False
-    result["gravity_corrected"] = drop.true_angle(cap["mean"]) if correct else None
+    result.update(settling(caps if len(caps) == len(heights) else heights, [e.base_radius for e in estimates]))
     return result
 
 
